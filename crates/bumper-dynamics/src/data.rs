@@ -1,0 +1,96 @@
+//! The preallocated workspace of the algorithms ([`Data`]).
+//!
+//! Fields are grouped by the algorithm that fills them; each states its shape, unit and frame.
+//! Indices `i` run over joints (0 = universe), `k` over velocity entries (dim nv).
+
+use crate::model::Model;
+use crate::spatial::{Force, Inertia, Motion, Se3};
+use nalgebra::{DMatrix, DVector, Dyn, Matrix6, OMatrix, U6};
+
+/// A 6 x nv matrix (spatial Jacobians), linear rows first.
+pub type Matrix6xX = OMatrix<f64, U6, Dyn>;
+
+/// Workspace for one [`Model`]. Allocate once with [`Data::new`]; no algorithm allocates after.
+#[derive(Clone, Debug)]
+pub struct Data {
+    pub(crate) nq: usize,
+    pub(crate) nv: usize,
+    // --- kinematics (forward_kinematics, every dynamics algorithm) ---
+    /// Placement of joint `i` in its parent joint's frame at the current q (njoints).
+    pub li_mi: Vec<Se3>,
+    /// Placement of joint `i` in the world (njoints).
+    pub o_mi: Vec<Se3>,
+    /// Placement of frame `f` in the world, filled by [`crate::update_frame_placements`] (nframes).
+    pub o_mf: Vec<Se3>,
+    /// Twist of body `i` in its joint frame (m/s, rad/s) (njoints).
+    pub v: Vec<Motion>,
+    // --- RNEA ---
+    /// Spatial acceleration of body `i` in its joint frame, gravity included as a base
+    /// acceleration of `-g` (njoints).
+    pub a: Vec<Motion>,
+    /// Net spatial force transmitted by joint `i`, in its frame (N, N·m) (njoints).
+    pub f: Vec<Force>,
+    /// Joint torques of [`crate::rnea`] (N·m or N) (nv).
+    pub tau: DVector<f64>,
+    /// Nonlinear effects `h = C(q,v) v + g(q)` of [`crate::nonlinear_effects`] (nv).
+    pub nle: DVector<f64>,
+    /// Generalised gravity `g(q)` of [`crate::gravity`] (nv).
+    pub g: DVector<f64>,
+    // --- CRBA ---
+    /// Composite rigid-body inertia of the subtree of `i`, in joint frame `i` (njoints).
+    pub ycrb: Vec<Inertia>,
+    /// Joint-space inertia matrix `M(q)` (kg·m², full symmetric) (nv x nv).
+    pub m: DMatrix<f64>,
+    // --- Jacobians and Coriolis (world frame, about the world origin) ---
+    /// Joint Jacobian columns: motion subspace of each velocity entry in world coordinates, about the
+    /// world origin (6 x nv).
+    pub j: Matrix6xX,
+    /// Time derivative of [`Data::j`] (6 x nv), filled by [`crate::coriolis_matrix`].
+    pub dj: Matrix6xX,
+    /// Twist of body `i` in world coordinates about the world origin (njoints).
+    pub ov: Vec<Motion>,
+    /// Composite inertia of subtree `i` in world coordinates (6 x 6 each) (njoints).
+    pub o_ycrb: Vec<Matrix6<f64>>,
+    /// Composite Coriolis operator `B` of subtree `i` (6 x 6 each) (njoints).
+    pub b: Vec<Matrix6<f64>>,
+    /// Scratch: `dF/dv` columns (6 x nv).
+    pub dfdv: Matrix6xX,
+    /// Coriolis matrix `C(q,v)` with `dM/dt = C + C^T` (Christoffel-consistent) (nv x nv).
+    pub c: DMatrix<f64>,
+    /// `C(q,v)^T v` (nv), as used by the momentum observer's `n = g - C^T v`.
+    pub ctv: DVector<f64>,
+    /// `dM/dt (q, v) = C + C^T` (nv x nv).
+    pub mdot: DMatrix<f64>,
+}
+
+impl Data {
+    /// Allocates every buffer for `model`.
+    pub fn new(model: &Model) -> Data {
+        let nj = model.njoints();
+        let nv = model.nv;
+        Data {
+            nq: model.nq,
+            nv,
+            li_mi: vec![Se3::identity(); nj],
+            o_mi: vec![Se3::identity(); nj],
+            o_mf: vec![Se3::identity(); model.frames.len()],
+            v: vec![Motion::zero(); nj],
+            a: vec![Motion::zero(); nj],
+            f: vec![Force::zero(); nj],
+            tau: DVector::zeros(nv),
+            nle: DVector::zeros(nv),
+            g: DVector::zeros(nv),
+            ycrb: vec![Inertia::zero(); nj],
+            m: DMatrix::zeros(nv, nv),
+            j: Matrix6xX::zeros(nv),
+            dj: Matrix6xX::zeros(nv),
+            ov: vec![Motion::zero(); nj],
+            o_ycrb: vec![Matrix6::zeros(); nj],
+            b: vec![Matrix6::zeros(); nj],
+            dfdv: Matrix6xX::zeros(nv),
+            c: DMatrix::zeros(nv, nv),
+            ctv: DVector::zeros(nv),
+            mdot: DMatrix::zeros(nv, nv),
+        }
+    }
+}
