@@ -15,11 +15,11 @@ use crate::data::Data;
 use crate::error::DynamicsError;
 use crate::kinematics::{check, joint_motion, joint_placement};
 use crate::model::Model;
-use crate::spatial::{Force, force_cross_matrix, motion_cross_matrix};
-use nalgebra::{DMatrix, DVector, Vector6};
+use crate::spatial::{Force, InertiaAtOrigin, mat3_axpby, mat3_mul, mat3_tr_vec, mat3_vec, outer, skew};
+use nalgebra::{DMatrix, DVector};
 
-/// Coriolis matrix `C(q, v)` (nv x nv) in `data.c`; also fills `data.j` (joint Jacobian columns,
-/// world frame about the world origin) and `data.dj` (their time derivative).
+/// Coriolis matrix `C(q, v)` (nv x nv) in `data.c`; also fills `data.o_mi`, `data.v`,
+/// `data.s_world` (joint Jacobian columns, world frame about the world origin) and `data.ds_world`.
 pub fn coriolis_matrix<'a>(
     model: &Model,
     data: &'a mut Data,
@@ -63,84 +63,79 @@ pub fn mass_matrix_dot<'a>(
     Ok(&data.mdot)
 }
 
-#[inline]
-fn col(m: &crate::data::Matrix6xX, k: usize) -> Vector6<f64> {
-    m.fixed_view::<6, 1>(0, k).into_owned()
-}
-
 fn coriolis_impl(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
-    // Forward pass: placements, world twists, world inertias, B operators, J and dJ columns.
+    // Forward pass: placements, world twists, world inertias, B operators, S and dS columns.
     for (i, j) in model.joints.iter().enumerate().skip(1) {
         let li = joint_placement(j, q);
         let vj = joint_motion(model, j, v);
         let (o, vi) = if j.parent == 0 {
             (li, vj)
         } else {
-            (
-                data.o_mi[j.parent].mul(&li),
-                li.act_inv_motion(&data.v[j.parent]).add(&vj),
-            )
+            (data.o_mi[j.parent].mul(&li), li.act_inv_motion(&data.v[j.parent]).add(&vj))
         };
         data.li_mi[i] = li;
         data.o_mi[i] = o;
         data.v[i] = vi;
         let ov = o.act_motion(&vi);
         data.ov[i] = ov;
-        let oy = o.act_inertia(&j.inertia);
-        let ym = oy.matrix();
-        let oh: Force = oy.mul_motion(&ov);
-        let crm = motion_cross_matrix(&ov);
-        // B = ½ (crf(v) I − I crm(v)) + ½ h̄ with crf(v) = −crm(v)^T.
-        let mut b = (crm.transpose() * ym + ym * crm) * -0.5;
-        b += force_cross_matrix(&Force {
-            lin: oh.lin * 0.5,
-            ang: oh.ang * 0.5,
-        });
-        data.o_ycrb[i] = ym;
-        data.b[i] = b;
+        let oy = InertiaAtOrigin::from_transformed(&o, &j.inertia);
+        let oh = oy.mul_motion(&ov);
+        // B = ½ (v ×* I − I v ×) + ½ (I v)×̄ in closed form. With I = [[m, -[h]x], [[h]x, I_o]] and
+        // I v = (f, n): B = [[0, -[f]x], [0, B_ang]],
+        // B_ang = -½ (h v_linᵀ + v_lin hᵀ - 2 (v_lin·h) 1) + ½ ([ω]x I_o - I_o [ω]x) - ½ [n]x.
+        let w = skew(&ov.ang);
+        let hv = oy.h.dot(&ov.lin);
+        let sym = mat3_axpby(-0.5, &outer(&oy.h, &ov.lin), -0.5, &outer(&ov.lin, &oy.h));
+        let comm = mat3_axpby(0.5, &mat3_mul(&w, &oy.io), -0.5, &mat3_mul(&oy.io, &w));
+        let mut b_ang = mat3_axpby(1.0, &mat3_axpby(1.0, &sym, 1.0, &comm), -0.5, &skew(&oh.ang));
+        b_ang[(0, 0)] += hv;
+        b_ang[(1, 1)] += hv;
+        b_ang[(2, 2)] += hv;
+        data.o_ycrb[i] = oy;
+        data.b_f[i] = oh.lin;
+        data.b_ang[i] = b_ang;
         for k in j.idx_v..j.idx_v + j.nv {
             let s = o.act_motion(&model.dof_subspace[k]);
-            let ds = ov.cross(&s);
-            data.j
-                .fixed_view_mut::<6, 1>(0, k)
-                .copy_from(&s.to_vector());
-            data.dj
-                .fixed_view_mut::<6, 1>(0, k)
-                .copy_from(&ds.to_vector());
+            data.s_world[k] = s;
+            data.ds_world[k] = ov.cross(&s);
         }
     }
     // Backward pass over subtrees.
-    data.c.fill(0.0);
+    let nv = model.nv;
+    let cm = data.c.as_mut_slice(); // column-major nv x nv
+    cm.fill(0.0);
     for i in (1..model.njoints()).rev() {
         let j = &model.joints[i];
         let yc = data.o_ycrb[i];
-        let bc = data.b[i];
+        let (bf, ba) = (data.b_f[i], data.b_ang[i]);
         for k in j.idx_v..j.idx_v + j.nv {
-            let f = yc * col(&data.dj, k) + bc * col(&data.j, k);
-            data.dfdv.fixed_view_mut::<6, 1>(0, k).copy_from(&f);
+            let s = &data.s_world[k];
+            // Ic dS + Bc S with Bc (l, a) = (-b_f × a, B_ang a).
+            let f = yc.mul_motion(&data.ds_world[k]);
+            data.f_cols[k] = Force { lin: f.lin - bf.cross(&s.ang), ang: f.ang + mat3_vec(&ba, &s.ang) };
         }
         let end = model.subtree_end_v[i];
         for a in j.idx_v..j.idx_v + j.nv {
-            let ja = col(&data.j, a);
+            let sa = data.s_world[a];
             // Columns of the subtree (this joint's own entries included).
-            for bcol in j.idx_v..end {
-                data.c[(a, bcol)] = ja.dot(&col(&data.dfdv, bcol));
+            for (b, f) in data.f_cols.iter().enumerate().take(end).skip(j.idx_v) {
+                cm[a + b * nv] = sa.dot(f);
             }
-            // Columns of the ancestors.
-            let r1 = yc * ja;
-            let r2 = bc.transpose() * ja;
+            // Columns of the ancestors: C[a, b] = (Ic S_a)·dS_b + (Bcᵀ S_a)·S_b,
+            // Bcᵀ (l, a) = (0, b_f × l + B_angᵀ a).
+            let r1 = yc.mul_motion(&sa);
+            let r2 = bf.cross(&sa.lin) + mat3_tr_vec(&ba, &sa.ang);
             let mut p = model.dof_parent[j.idx_v];
-            while let Some(bcol) = p {
-                data.c[(a, bcol)] = r1.dot(&col(&data.dj, bcol)) + r2.dot(&col(&data.j, bcol));
-                p = model.dof_parent[bcol];
+            while let Some(b) = p {
+                cm[a + b * nv] = r1.dot_motion(&data.ds_world[b]) + r2.dot(&data.s_world[b].ang);
+                p = model.dof_parent[b];
             }
         }
         if j.parent > 0 {
-            let (pi, ii) = (j.parent, i);
-            let add_y = data.o_ycrb[ii];
-            let add_b = data.b[ii];
-            data.o_ycrb[pi] += add_y;
-            data.b[pi] += add_b;
+            let pi = j.parent;
+            data.o_ycrb[pi].add_assign(&yc);
+            data.b_f[pi] += bf;
+            data.b_ang[pi] = mat3_axpby(1.0, &data.b_ang[pi], 1.0, &ba);
         }
     }
 }

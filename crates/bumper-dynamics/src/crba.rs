@@ -2,55 +2,49 @@
 
 use crate::data::Data;
 use crate::error::DynamicsError;
-use crate::kinematics::{check, fk_placements};
+use crate::kinematics::{check, joint_placement};
 use crate::model::Model;
+use crate::spatial::InertiaAtOrigin;
 use nalgebra::DMatrix;
 
 /// Joint-space inertia matrix `M(q)` (nv x nv, symmetric, both triangles filled) in `data.m`.
 ///
-/// Composite inertias are accumulated leaf to root in each joint's frame; for each velocity entry
-/// `k` the force `F = Ic_i S_k` is carried up the chain, giving `M[j, k] = S_j^T F` for every
-/// ancestor entry `j` (Featherstone, RBDA Table 6.2).
-pub fn crba<'a>(
-    model: &Model,
-    data: &'a mut Data,
-    q: &[f64],
-) -> Result<&'a DMatrix<f64>, DynamicsError> {
+/// World-frame CRBA (as Pinocchio's): with `S_k` the motion subspace of entry `k` in world axes and
+/// `Ic_i` the composite inertia of the subtree of joint `i` about the world origin,
+/// `M[a, b] = S_aᵀ Ic_b S_b` for `a` an ancestor-or-self of `b`, zero for unrelated entries.
+/// Also fills `data.o_mi`, `data.li_mi` and `data.s_world` (the Jacobian columns).
+pub fn crba<'a>(model: &Model, data: &'a mut Data, q: &[f64]) -> Result<&'a DMatrix<f64>, DynamicsError> {
     check(model, data, Some(q), None, None)?;
-    fk_placements(model, data, q);
-    for (y, j) in data.ycrb.iter_mut().zip(&model.joints) {
-        *y = j.inertia;
+    for (i, j) in model.joints.iter().enumerate().skip(1) {
+        let li = joint_placement(j, q);
+        let o = if j.parent == 0 { li } else { data.o_mi[j.parent].mul(&li) };
+        data.li_mi[i] = li;
+        data.o_mi[i] = o;
+        data.o_ycrb[i] = InertiaAtOrigin::from_transformed(&o, &j.inertia);
+        for k in j.idx_v..j.idx_v + j.nv {
+            data.s_world[k] = o.act_motion(&model.dof_subspace[k]);
+        }
     }
-    data.m.fill(0.0);
+    let nv = model.nv;
+    let m = data.m.as_mut_slice(); // column-major nv x nv
+    m.fill(0.0);
     for i in (1..model.njoints()).rev() {
         let j = &model.joints[i];
-        let yc = data.ycrb[i];
+        let yc = data.o_ycrb[i];
         for k in j.idx_v..j.idx_v + j.nv {
-            let mut f = yc.mul_motion(&model.dof_subspace[k]);
-            // Entries of this joint (a free flyer has a 6 x 6 diagonal block).
-            for r in j.idx_v..=k {
-                let x = model.dof_subspace[r].dot(&f);
-                data.m[(r, k)] = x;
-                data.m[(k, r)] = x;
-            }
-            // Entries of every ancestor joint.
-            let mut child = i;
-            let mut p = j.parent;
-            while p > 0 {
-                f = data.li_mi[child].act_force(&f);
-                let jp = &model.joints[p];
-                for r in jp.idx_v..jp.idx_v + jp.nv {
-                    let x = model.dof_subspace[r].dot(&f);
-                    data.m[(r, k)] = x;
-                    data.m[(k, r)] = x;
-                }
-                child = p;
-                p = jp.parent;
+            data.f_cols[k] = yc.mul_motion(&data.s_world[k]);
+        }
+        let end = model.subtree_end_v[i];
+        for a in j.idx_v..j.idx_v + j.nv {
+            let sa = data.s_world[a];
+            for (b, f) in data.f_cols.iter().enumerate().take(end).skip(a) {
+                let x = sa.dot(f);
+                m[a + b * nv] = x;
+                m[b + a * nv] = x;
             }
         }
         if j.parent > 0 {
-            let moved = data.li_mi[i].act_inertia(&yc);
-            data.ycrb[j.parent] = data.ycrb[j.parent].add(&moved);
+            data.o_ycrb[j.parent].add_assign(&yc);
         }
     }
     Ok(&data.m)

@@ -4,8 +4,8 @@
 //! Indices `i` run over joints (0 = universe), `k` over velocity entries (dim nv).
 
 use crate::model::Model;
-use crate::spatial::{Force, Inertia, Motion, Se3};
-use nalgebra::{DMatrix, DVector, Dyn, Matrix6, OMatrix, U6};
+use crate::spatial::{Force, InertiaAtOrigin, Motion, Se3};
+use nalgebra::{DMatrix, DVector, Dyn, Matrix3, OMatrix, U6, Vector3};
 
 /// A 6 x nv matrix (spatial Jacobians), linear rows first.
 pub type Matrix6xX = OMatrix<f64, U6, Dyn>;
@@ -36,25 +36,27 @@ pub struct Data {
     pub nle: DVector<f64>,
     /// Generalised gravity `g(q)` of [`crate::gravity`] (nv).
     pub g: DVector<f64>,
-    // --- CRBA ---
-    /// Composite rigid-body inertia of the subtree of `i`, in joint frame `i` (njoints).
-    pub ycrb: Vec<Inertia>,
+    // --- CRBA and Coriolis (world frame, about the world origin) ---
+    /// Composite inertia of the subtree of joint `i` in world axes about the world origin (njoints).
+    pub o_ycrb: Vec<InertiaAtOrigin>,
     /// Joint-space inertia matrix `M(q)` (kg·m², full symmetric) (nv x nv).
     pub m: DMatrix<f64>,
-    // --- Jacobians and Coriolis (world frame, about the world origin) ---
-    /// Joint Jacobian columns: motion subspace of each velocity entry in world coordinates, about the
-    /// world origin (6 x nv).
+    /// Motion subspace of each velocity entry in world axes about the world origin: the columns of
+    /// the joint Jacobian (nv).
+    pub s_world: Vec<Motion>,
+    /// Time derivative of [`Data::s_world`], `v_i × S_k` (nv), filled by [`crate::coriolis_matrix`].
+    pub ds_world: Vec<Motion>,
+    /// Scratch forces per velocity entry (nv): `Ic S_k` (CRBA), `Ic dS_k + Bc S_k` (Coriolis).
+    pub f_cols: Vec<Force>,
+    /// Joint Jacobian `[S_1 .. S_nv]` as a 6 x nv matrix, filled by [`crate::compute_joint_jacobians`].
     pub j: Matrix6xX,
-    /// Time derivative of [`Data::j`] (6 x nv), filled by [`crate::coriolis_matrix`].
-    pub dj: Matrix6xX,
-    /// Twist of body `i` in world coordinates about the world origin (njoints).
+    /// Twist of body `i` in world axes about the world origin (njoints).
     pub ov: Vec<Motion>,
-    /// Composite inertia of subtree `i` in world coordinates (6 x 6 each) (njoints).
-    pub o_ycrb: Vec<Matrix6<f64>>,
-    /// Composite Coriolis operator `B` of subtree `i` (6 x 6 each) (njoints).
-    pub b: Vec<Matrix6<f64>>,
-    /// Scratch: `dF/dv` columns (6 x nv).
-    pub dfdv: Matrix6xX,
+    /// Composite Coriolis operator of subtree `i`: `B = [[0, -[b_f]x], [0, b_ang]]`, its force part
+    /// `b_f` (N) (njoints).
+    pub b_f: Vec<Vector3<f64>>,
+    /// Angular block `b_ang` (3 x 3) of the composite Coriolis operator (njoints).
+    pub b_ang: Vec<Matrix3<f64>>,
     /// Coriolis matrix `C(q,v)` with `dM/dt = C + C^T` (Christoffel-consistent) (nv x nv).
     pub c: DMatrix<f64>,
     /// `C(q,v)^T v` (nv), as used by the momentum observer's `n = g - C^T v`.
@@ -80,14 +82,15 @@ impl Data {
             tau: DVector::zeros(nv),
             nle: DVector::zeros(nv),
             g: DVector::zeros(nv),
-            ycrb: vec![Inertia::zero(); nj],
+            o_ycrb: vec![InertiaAtOrigin::default(); nj],
             m: DMatrix::zeros(nv, nv),
+            s_world: vec![Motion::zero(); nv],
+            ds_world: vec![Motion::zero(); nv],
+            f_cols: vec![Force::zero(); nv],
             j: Matrix6xX::zeros(nv),
-            dj: Matrix6xX::zeros(nv),
             ov: vec![Motion::zero(); nj],
-            o_ycrb: vec![Matrix6::zeros(); nj],
-            b: vec![Matrix6::zeros(); nj],
-            dfdv: Matrix6xX::zeros(nv),
+            b_f: vec![Vector3::zeros(); nj],
+            b_ang: vec![Matrix3::zeros(); nj],
             c: DMatrix::zeros(nv, nv),
             ctv: DVector::zeros(nv),
             mdot: DMatrix::zeros(nv, nv),

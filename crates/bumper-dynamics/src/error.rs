@@ -86,9 +86,7 @@ pub enum UrdfError {
         expected: String,
     },
     /// A joint type bumper does not support.
-    #[error(
-        "{at}: joint '{joint}' has type \"{found}\"; supported: revolute, continuous, prismatic, fixed"
-    )]
+    #[error("{at}: joint '{joint}' has type \"{found}\"; supported: revolute, continuous, prismatic, fixed")]
     UnknownJointType {
         /// Where.
         at: Location,
@@ -120,9 +118,7 @@ pub enum UrdfError {
         link: String,
     },
     /// A link is the child of two joints.
-    #[error(
-        "{at}: link '{link}' is the child of two joints ('{first}' and '{second}'): URDF must be a tree"
-    )]
+    #[error("{at}: link '{link}' is the child of two joints ('{first}' and '{second}'): URDF must be a tree")]
     MultipleParents {
         /// Where (the second joint).
         at: Location,
@@ -163,27 +159,17 @@ pub enum UrdfError {
     },
     /// A rotational inertia that is indefinite (a clearly negative eigenvalue).
     #[error(
-        "{at}: link '{link}' has an inertia that is not positive (semi-)definite: smallest eigenvalue {min_eigenvalue:e} kg m^2 (ixx={ixx}, iyy={iyy}, izz={izz}, ixy={ixy}, ixz={ixz}, iyz={iyz})"
+        "{at}: link '{link}' has an inertia that is not positive (semi-)definite: smallest eigenvalue {min_eigenvalue:e} kg m^2 ({entries})"
     )]
     InertiaNotPositive {
         /// Where.
         at: Location,
         /// Link.
         link: String,
-        /// Smallest eigenvalue found.
+        /// Smallest eigenvalue found (kg·m²).
         min_eigenvalue: f64,
-        /// Entries.
-        ixx: f64,
-        /// Entries.
-        iyy: f64,
-        /// Entries.
-        izz: f64,
-        /// Entries.
-        ixy: f64,
-        /// Entries.
-        ixz: f64,
-        /// Entries.
-        iyz: f64,
+        /// The six entries as written, `ixx=.. iyy=.. izz=.. ixy=.. ixz=.. iyz=..`.
+        entries: String,
     },
     /// A movable joint without a usable axis.
     #[error("{at}: joint '{joint}' ({kind}) {problem}")]

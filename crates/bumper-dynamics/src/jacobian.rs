@@ -11,7 +11,7 @@ use crate::data::{Data, Matrix6xX};
 use crate::error::DynamicsError;
 use crate::kinematics::{check, fk_placements};
 use crate::model::Model;
-use crate::spatial::{Motion, Se3};
+use crate::spatial::{Motion, Se3, mat3_tr_vec};
 use nalgebra::Vector3;
 
 /// Axes in which a frame Jacobian is expressed.
@@ -23,8 +23,10 @@ pub enum ReferenceFrame {
     Local,
 }
 
-/// Forward kinematics plus the world-frame joint Jacobian columns `data.j` (6 x nv, each the joint's
-/// motion subspace in world axes about the world origin). Frame Jacobians read them afterwards.
+/// Forward kinematics plus the world-frame joint Jacobian columns `data.s_world` and `data.j`
+/// (6 x nv, each the joint's motion subspace in world axes about the world origin). Frame
+/// Jacobians read them afterwards ([`crate::crba`] and [`crate::coriolis_matrix`] fill
+/// `data.s_world` too, so frame Jacobians may follow them directly).
 pub fn compute_joint_jacobians<'a>(
     model: &Model,
     data: &'a mut Data,
@@ -34,14 +36,13 @@ pub fn compute_joint_jacobians<'a>(
     fk_placements(model, data, q);
     for k in 0..model.nv {
         let s = data.o_mi[model.dof_joint[k]].act_motion(&model.dof_subspace[k]);
-        data.j
-            .fixed_view_mut::<6, 1>(0, k)
-            .copy_from(&s.to_vector());
+        data.s_world[k] = s;
+        data.j.fixed_view_mut::<6, 1>(0, k).copy_from(&s.to_vector());
     }
     Ok(&data.j)
 }
 
-/// Jacobian (6 x nv, into `out`) of `frame` after [`compute_joint_jacobians`] (or
+/// Jacobian (6 x nv, into `out`) of `frame` after [`compute_joint_jacobians`] (or [`crate::crba`],
 /// [`crate::coriolis_matrix`]) for the current `q`.
 pub fn frame_jacobian(
     model: &Model,
@@ -50,10 +51,7 @@ pub fn frame_jacobian(
     rf: ReferenceFrame,
     out: &mut Matrix6xX,
 ) -> Result<(), DynamicsError> {
-    let f = model
-        .frames
-        .get(frame)
-        .ok_or_else(|| DynamicsError::UnknownFrame(format!("#{frame}")))?;
+    let f = model.frames.get(frame).ok_or_else(|| DynamicsError::UnknownFrame(format!("#{frame}")))?;
     jacobian_at(model, data, f.parent_joint, &f.placement, rf, out)
 }
 
@@ -68,13 +66,8 @@ pub fn point_jacobian(
     rf: ReferenceFrame,
     out: &mut Matrix6xX,
 ) -> Result<(), DynamicsError> {
-    let f = model
-        .frames
-        .get(frame)
-        .ok_or_else(|| DynamicsError::UnknownFrame(format!("#{frame}")))?;
-    let at = f
-        .placement
-        .mul(&Se3::new(nalgebra::Matrix3::identity(), *offset));
+    let f = model.frames.get(frame).ok_or_else(|| DynamicsError::UnknownFrame(format!("#{frame}")))?;
+    let at = f.placement.mul(&Se3::new(nalgebra::Matrix3::identity(), *offset));
     jacobian_at(model, data, f.parent_joint, &at, rf, out)
 }
 
@@ -88,37 +81,25 @@ pub fn jacobian_at(
     out: &mut Matrix6xX,
 ) -> Result<(), DynamicsError> {
     if out.ncols() != model.nv {
-        return Err(DynamicsError::SizeMismatch {
-            what: "out",
-            expected: model.nv,
-            found: out.ncols(),
-        });
+        return Err(DynamicsError::SizeMismatch { what: "out", expected: model.nv, found: out.ncols() });
     }
     if data.j.ncols() != model.nv || joint >= data.o_mi.len() {
-        return Err(DynamicsError::DataMismatch {
-            expected: model.nv,
-            found: data.j.ncols(),
-        });
+        return Err(DynamicsError::DataMismatch { expected: model.nv, found: data.j.ncols() });
     }
     out.fill(0.0);
     let o = data.o_mi[joint].mul(placement);
     let p = o.trans;
     let jm = &model.joints[joint];
-    let mut k = if jm.nv > 0 {
-        Some(jm.idx_v + jm.nv - 1)
-    } else {
-        None
-    };
+    let mut k = if jm.nv > 0 { Some(jm.idx_v + jm.nv - 1) } else { None };
     while let Some(c) = k {
-        let s = data.j.fixed_view::<6, 1>(0, c);
-        let w = Vector3::new(s[3], s[4], s[5]);
-        let lin = Vector3::new(s[0], s[1], s[2]) - p.cross(&w);
+        let s = &data.s_world[c];
+        let w = s.ang;
+        let lin = s.lin - p.cross(&w);
         let (lin, w) = match rf {
             ReferenceFrame::LocalWorldAligned => (lin, w),
-            ReferenceFrame::Local => (o.rot.tr_mul(&lin), o.rot.tr_mul(&w)),
+            ReferenceFrame::Local => (mat3_tr_vec(&o.rot, &lin), mat3_tr_vec(&o.rot, &w)),
         };
-        out.fixed_view_mut::<6, 1>(0, c)
-            .copy_from(&Motion::new(lin, w).to_vector());
+        out.fixed_view_mut::<6, 1>(0, c).copy_from(&Motion::new(lin, w).to_vector());
         k = model.dof_parent[c];
     }
     Ok(())

@@ -2,9 +2,9 @@
 
 use crate::data::Data;
 use crate::error::DynamicsError;
-use crate::model::{JointKind, JointModel, Model};
-use crate::spatial::{Motion, Se3, rotation_about_axis, rotation_from_xyzw};
-use nalgebra::{UnitQuaternion, Vector3};
+use crate::model::{AxisCode, JointKind, JointModel, Model};
+use crate::spatial::{Motion, Se3, mat3_mul, mat3_vec, rotation_about_axis, rotation_from_xyzw};
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 /// Checks that `data` belongs to `model` and that each given vector has its expected length.
 #[inline]
@@ -16,46 +16,47 @@ pub(crate) fn check(
     a: Option<&[f64]>,
 ) -> Result<(), DynamicsError> {
     if data.nv != model.nv || data.nq != model.nq || data.li_mi.len() != model.njoints() {
-        return Err(DynamicsError::DataMismatch {
-            expected: model.nv,
-            found: data.nv,
-        });
+        return Err(DynamicsError::DataMismatch { expected: model.nv, found: data.nv });
     }
     let sizes = [("q", q, model.nq), ("v", v, model.nv), ("a", a, model.nv)];
     for (what, x, n) in sizes {
         if let Some(x) = x
             && x.len() != n
         {
-            return Err(DynamicsError::SizeMismatch {
-                what,
-                expected: n,
-                found: x.len(),
-            });
+            return Err(DynamicsError::SizeMismatch { what, expected: n, found: x.len() });
         }
     }
     Ok(())
 }
 
 /// Placement of joint `j`'s frame in its parent's frame at configuration `q`: `placement * M_J(q)`.
+/// Rotations about a coordinate axis (almost every URDF joint) cost 12 multiplications.
 #[inline]
 pub(crate) fn joint_placement(j: &JointModel, q: &[f64]) -> Se3 {
     match j.kind {
         JointKind::Universe => Se3::identity(),
         JointKind::Free => {
             let p = &q[j.idx_q..j.idx_q + 7];
-            j.placement.mul(&Se3::new(
-                rotation_from_xyzw(p[3], p[4], p[5], p[6]),
-                Vector3::new(p[0], p[1], p[2]),
-            ))
+            j.placement.mul(&Se3::new(rotation_from_xyzw(p[3], p[4], p[5], p[6]), Vector3::new(p[0], p[1], p[2])))
         }
         JointKind::Revolute { axis, .. } => {
-            let r = rotation_about_axis(&axis, q[j.idx_q]);
-            Se3::new(j.placement.rot * r, j.placement.trans)
+            let (s, c) = q[j.idx_q].sin_cos();
+            let p = &j.placement.rot.data.0;
+            // Columns of placement.rot times the elementary rotation.
+            let lin = |a: &[f64; 3], ca: f64, b: &[f64; 3], cb: f64| {
+                [a[0] * ca + b[0] * cb, a[1] * ca + b[1] * cb, a[2] * ca + b[2] * cb]
+            };
+            let cols = match j.axis_code {
+                AxisCode::X => [p[0], lin(&p[1], c, &p[2], s), lin(&p[2], c, &p[1], -s)],
+                AxisCode::Y => [lin(&p[0], c, &p[2], -s), p[1], lin(&p[0], s, &p[2], c)],
+                AxisCode::Z => [lin(&p[0], c, &p[1], s), lin(&p[1], c, &p[0], -s), p[2]],
+                AxisCode::General => mat3_mul(&j.placement.rot, &rotation_about_axis(&axis, q[j.idx_q])).data.0,
+            };
+            Se3::new(Matrix3::from_data(nalgebra::ArrayStorage(cols)), j.placement.trans)
         }
-        JointKind::Prismatic { axis } => Se3::new(
-            j.placement.rot,
-            j.placement.trans + j.placement.rot * (axis * q[j.idx_q]),
-        ),
+        JointKind::Prismatic { axis } => {
+            Se3::new(j.placement.rot, j.placement.trans + mat3_vec(&j.placement.rot, &(axis * q[j.idx_q])))
+        }
     }
 }
 
@@ -66,10 +67,7 @@ pub(crate) fn joint_motion(model: &Model, j: &JointModel, v: &[f64]) -> Motion {
         JointKind::Universe => Motion::zero(),
         JointKind::Free => {
             let s = &v[j.idx_v..j.idx_v + 6];
-            Motion::new(
-                Vector3::new(s[0], s[1], s[2]),
-                Vector3::new(s[3], s[4], s[5]),
-            )
+            Motion::new(Vector3::new(s[0], s[1], s[2]), Vector3::new(s[3], s[4], s[5]))
         }
         _ => model.dof_subspace[j.idx_v].scale(v[j.idx_v]),
     }
@@ -87,23 +85,14 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<(
 pub(crate) fn fk_placements(model: &Model, data: &mut Data, q: &[f64]) {
     for (i, j) in model.joints.iter().enumerate().skip(1) {
         let li = joint_placement(j, q);
-        data.o_mi[i] = if j.parent == 0 {
-            li
-        } else {
-            data.o_mi[j.parent].mul(&li)
-        };
+        data.o_mi[i] = if j.parent == 0 { li } else { data.o_mi[j.parent].mul(&li) };
         data.li_mi[i] = li;
     }
 }
 
 /// Forward kinematics with velocities: placements as [`forward_kinematics`], and `data.v[i]`, the
 /// twist of every body in its own joint frame, for velocity `v` (dim nv).
-pub fn forward_kinematics_velocity(
-    model: &Model,
-    data: &mut Data,
-    q: &[f64],
-    v: &[f64],
-) -> Result<(), DynamicsError> {
+pub fn forward_kinematics_velocity(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> Result<(), DynamicsError> {
     check(model, data, Some(q), Some(v), None)?;
     for (i, j) in model.joints.iter().enumerate().skip(1) {
         let li = joint_placement(j, q);
@@ -111,10 +100,7 @@ pub fn forward_kinematics_velocity(
         let (o, vi) = if j.parent == 0 {
             (li, vj)
         } else {
-            (
-                data.o_mi[j.parent].mul(&li),
-                li.act_inv_motion(&data.v[j.parent]).add(&vj),
-            )
+            (data.o_mi[j.parent].mul(&li), li.act_inv_motion(&data.v[j.parent]).add(&vj))
         };
         data.o_mi[i] = o;
         data.li_mi[i] = li;
@@ -151,24 +137,10 @@ pub fn frame_velocity_world_aligned(model: &Model, data: &Data, frame: usize) ->
 
 /// Integrates a configuration: `out = q ⊕ v dt` (dims nq, nv, nq). The free flyer moves along the
 /// screw `exp(v dt)` in its own frame (as Pinocchio's `integrate`); other joints add `v dt`.
-pub fn integrate(
-    model: &Model,
-    q: &[f64],
-    v: &[f64],
-    dt: f64,
-    out: &mut [f64],
-) -> Result<(), DynamicsError> {
-    for (what, x, n) in [
-        ("q", q.len(), model.nq),
-        ("v", v.len(), model.nv),
-        ("out", out.len(), model.nq),
-    ] {
+pub fn integrate(model: &Model, q: &[f64], v: &[f64], dt: f64, out: &mut [f64]) -> Result<(), DynamicsError> {
+    for (what, x, n) in [("q", q.len(), model.nq), ("v", v.len(), model.nv), ("out", out.len(), model.nq)] {
         if x != n {
-            return Err(DynamicsError::SizeMismatch {
-                what,
-                expected: n,
-                found: x,
-            });
+            return Err(DynamicsError::SizeMismatch { what, expected: n, found: x });
         }
     }
     for j in model.joints.iter().skip(1) {
@@ -183,10 +155,7 @@ pub fn integrate(
                 let (b, c) = if th < 1e-6 {
                     (0.5 - th * th / 24.0, 1.0 / 6.0 - th * th / 120.0)
                 } else {
-                    (
-                        (1.0 - th.cos()) / (th * th),
-                        (th - th.sin()) / (th * th * th),
-                    )
+                    ((1.0 - th.cos()) / (th * th), (th - th.sin()) / (th * th * th))
                 };
                 let dp = vl + w.cross(&vl) * b + w.cross(&w.cross(&vl)) * c;
                 let p = Vector3::new(q[iq], q[iq + 1], q[iq + 2]) + r * dp;

@@ -35,6 +35,11 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+#![forbid(unsafe_code)]
+// UrdfError carries file, line, element and value for the message; it is returned only while
+// loading a model, never on the per-tick path, so its size does not matter.
+#![allow(clippy::result_large_err)]
+
 pub mod coriolis;
 pub mod crba;
 pub mod data;
@@ -50,12 +55,10 @@ pub use coriolis::{coriolis_matrix, coriolis_transpose_times_v, mass_matrix_dot}
 pub use crba::crba;
 pub use data::{Data, Matrix6xX};
 pub use error::{DynamicsError, Location, UrdfError};
-pub use jacobian::{
-    ReferenceFrame, compute_joint_jacobians, frame_jacobian, jacobian_at, point_jacobian,
-};
+pub use jacobian::{ReferenceFrame, compute_joint_jacobians, frame_jacobian, jacobian_at, point_jacobian};
 pub use kinematics::{
-    forward_kinematics, forward_kinematics_velocity, frame_placement, frame_velocity_world_aligned,
-    integrate, update_frame_placements,
+    forward_kinematics, forward_kinematics_velocity, frame_placement, frame_velocity_world_aligned, integrate,
+    update_frame_placements,
 };
 pub use model::{Frame, FrameKind, JointKind, JointModel, Model, RootJoint};
 pub use rnea::{gravity, nonlinear_effects, rnea};

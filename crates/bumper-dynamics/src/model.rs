@@ -80,6 +80,28 @@ pub struct JointModel {
     pub damping: f64,
     /// URDF `<dynamics friction>` (N·m or N), informational.
     pub friction: f64,
+    /// Which coordinate axis a revolute joint turns about (for the fast path of the kinematics).
+    pub(crate) axis_code: AxisCode,
+}
+
+/// A revolute axis that is exactly a positive coordinate axis, or another one.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum AxisCode {
+    X,
+    Y,
+    Z,
+    General,
+}
+
+impl AxisCode {
+    fn of(kind: &JointKind) -> AxisCode {
+        match kind {
+            JointKind::Revolute { axis, .. } if *axis == Vector3::x() => AxisCode::X,
+            JointKind::Revolute { axis, .. } if *axis == Vector3::y() => AxisCode::Y,
+            JointKind::Revolute { axis, .. } if *axis == Vector3::z() => AxisCode::Z,
+            _ => AxisCode::General,
+        }
+    }
 }
 
 /// What a [`Frame`] stands for.
@@ -150,16 +172,11 @@ pub struct Model {
 
 impl Model {
     /// Reads and builds a model from a URDF file.
-    pub fn from_urdf_file(
-        path: impl AsRef<std::path::Path>,
-        root: RootJoint,
-    ) -> Result<Model, UrdfError> {
+    pub fn from_urdf_file(path: impl AsRef<std::path::Path>, root: RootJoint) -> Result<Model, UrdfError> {
         let path = path.as_ref();
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| UrdfError::Io {
-            file: file.clone(),
-            message: e.to_string(),
-        })?;
+        let text =
+            std::fs::read_to_string(path).map_err(|e| UrdfError::Io { file: file.clone(), message: e.to_string() })?;
         Self::from_urdf_str(&text, &file, root)
     }
 
@@ -191,10 +208,7 @@ impl Model {
 
     /// Names of the actuated (1-DoF) joints in model order.
     pub fn actuated_joint_names(&self) -> impl Iterator<Item = &str> {
-        self.joints
-            .iter()
-            .filter(|j| j.nv == 1)
-            .map(|j| j.name.as_str())
+        self.joints.iter().filter(|j| j.nv == 1).map(|j| j.name.as_str())
     }
 
     /// Number of actuated joints (`nv - 6` for a floating base, `nv` otherwise).
@@ -209,14 +223,8 @@ impl Model {
         for j in &self.joints {
             match j.kind {
                 JointKind::Free => q[j.idx_q + 6] = 1.0,
-                JointKind::Revolute {
-                    continuous: false, ..
-                }
-                | JointKind::Prismatic { .. } => {
-                    let (lo, hi) = (
-                        j.limits.lower.unwrap_or(f64::MIN),
-                        j.limits.upper.unwrap_or(f64::MAX),
-                    );
+                JointKind::Revolute { continuous: false, .. } | JointKind::Prismatic { .. } => {
+                    let (lo, hi) = (j.limits.lower.unwrap_or(f64::MIN), j.limits.upper.unwrap_or(f64::MAX));
                     if lo <= hi {
                         q[j.idx_q] = 0.0_f64.clamp(lo, hi);
                     }
@@ -239,18 +247,11 @@ struct Pending {
 }
 
 fn build(raw: RawRobot, file: &str, root: RootJoint) -> Result<Model, UrdfError> {
-    let at = |line: u32| Location {
-        file: file.to_string(),
-        line,
-    };
+    let at = |line: u32| Location { file: file.to_string(), line };
     let mut link_index: HashMap<&str, usize> = HashMap::new();
     for (i, l) in raw.links.iter().enumerate() {
         if link_index.insert(l.name.as_str(), i).is_some() {
-            return Err(UrdfError::Duplicate {
-                at: at(l.line),
-                kind: "link",
-                name: l.name.clone(),
-            });
+            return Err(UrdfError::Duplicate { at: at(l.line), kind: "link", name: l.name.clone() });
         }
     }
     let mut seen_joint: HashMap<&str, usize> = HashMap::new();
@@ -258,33 +259,22 @@ fn build(raw: RawRobot, file: &str, root: RootJoint) -> Result<Model, UrdfError>
     let mut children: Vec<Vec<usize>> = vec![Vec::new(); raw.links.len()];
     for (k, j) in raw.joints.iter().enumerate() {
         if seen_joint.insert(j.name.as_str(), k).is_some() {
-            return Err(UrdfError::Duplicate {
-                at: at(j.line),
-                kind: "joint",
-                name: j.name.clone(),
-            });
+            return Err(UrdfError::Duplicate { at: at(j.line), kind: "joint", name: j.name.clone() });
         }
-        let p = *link_index
-            .get(j.parent.as_str())
-            .ok_or_else(|| UrdfError::UnknownLink {
-                at: at(j.line),
-                joint: j.name.clone(),
-                role: "parent",
-                link: j.parent.clone(),
-            })?;
-        let c = *link_index
-            .get(j.child.as_str())
-            .ok_or_else(|| UrdfError::UnknownLink {
-                at: at(j.line),
-                joint: j.name.clone(),
-                role: "child",
-                link: j.child.clone(),
-            })?;
+        let p = *link_index.get(j.parent.as_str()).ok_or_else(|| UrdfError::UnknownLink {
+            at: at(j.line),
+            joint: j.name.clone(),
+            role: "parent",
+            link: j.parent.clone(),
+        })?;
+        let c = *link_index.get(j.child.as_str()).ok_or_else(|| UrdfError::UnknownLink {
+            at: at(j.line),
+            joint: j.name.clone(),
+            role: "child",
+            link: j.child.clone(),
+        })?;
         if p == c {
-            return Err(UrdfError::Loop {
-                at: at(j.line),
-                link: j.child.clone(),
-            });
+            return Err(UrdfError::Loop { at: at(j.line), link: j.child.clone() });
         }
         if let Some(first) = parent_of[c] {
             return Err(UrdfError::MultipleParents {
@@ -298,29 +288,16 @@ fn build(raw: RawRobot, file: &str, root: RootJoint) -> Result<Model, UrdfError>
         children[p].push(k);
     }
     for ch in &mut children {
-        ch.sort_by(|a, b| {
-            raw.joints[*a]
-                .name
-                .as_bytes()
-                .cmp(raw.joints[*b].name.as_bytes())
-        });
+        ch.sort_by(|a, b| raw.joints[*a].name.as_bytes().cmp(raw.joints[*b].name.as_bytes()));
     }
-    let roots: Vec<usize> = (0..raw.links.len())
-        .filter(|&l| parent_of[l].is_none())
-        .collect();
+    let roots: Vec<usize> = (0..raw.links.len()).filter(|&l| parent_of[l].is_none()).collect();
     let root_link = match roots.as_slice() {
         [r] => *r,
         [] if raw.links.is_empty() => {
-            return Err(UrdfError::Root {
-                file: file.into(),
-                message: "the URDF has no <link>".into(),
-            });
+            return Err(UrdfError::Root { file: file.into(), message: "the URDF has no <link>".into() });
         }
         [] => {
-            return Err(UrdfError::Loop {
-                at: at(raw.links[0].line),
-                link: raw.links[0].name.clone(),
-            });
+            return Err(UrdfError::Loop { at: at(raw.links[0].line), link: raw.links[0].name.clone() });
         }
         many => {
             let names: Vec<&str> = many.iter().map(|&l| raw.links[l].name.as_str()).collect();
@@ -348,6 +325,7 @@ fn build(raw: RawRobot, file: &str, root: RootJoint) -> Result<Model, UrdfError>
         limits: Limits::default(),
         damping: 0.0,
         friction: 0.0,
+        axis_code: AxisCode::General,
     }];
     if root == RootJoint::Floating {
         joints.push(JointModel {
@@ -363,6 +341,7 @@ fn build(raw: RawRobot, file: &str, root: RootJoint) -> Result<Model, UrdfError>
             limits: Limits::default(),
             damping: 0.0,
             friction: 0.0,
+            axis_code: AxisCode::General,
         });
     }
     let root_body = joints.len() - 1;
@@ -371,12 +350,7 @@ fn build(raw: RawRobot, file: &str, root: RootJoint) -> Result<Model, UrdfError>
     let mut total_mass = 0.0;
     let mut welded_mass = 0.0;
     let mut visited = vec![false; raw.links.len()];
-    let mut stack = vec![Pending {
-        joint: None,
-        link: root_link,
-        body: root_body,
-        parent_placement: Se3::identity(),
-    }];
+    let mut stack = vec![Pending { joint: None, link: root_link, body: root_body, parent_placement: Se3::identity() }];
     while let Some(item) = stack.pop() {
         let (body, placement) = match item.joint {
             None => (item.body, Se3::identity()),
@@ -396,14 +370,8 @@ fn build(raw: RawRobot, file: &str, root: RootJoint) -> Result<Model, UrdfError>
                     kind => {
                         let jk = match kind {
                             UrdfJointType::Prismatic => JointKind::Prismatic { axis: rj.axis },
-                            UrdfJointType::Continuous => JointKind::Revolute {
-                                axis: rj.axis,
-                                continuous: true,
-                            },
-                            _ => JointKind::Revolute {
-                                axis: rj.axis,
-                                continuous: false,
-                            },
+                            UrdfJointType::Continuous => JointKind::Revolute { axis: rj.axis, continuous: true },
+                            _ => JointKind::Revolute { axis: rj.axis, continuous: false },
                         };
                         joints.push(JointModel {
                             name: rj.name.clone(),
@@ -418,6 +386,7 @@ fn build(raw: RawRobot, file: &str, root: RootJoint) -> Result<Model, UrdfError>
                             limits: rj.limits,
                             damping: rj.damping,
                             friction: rj.friction,
+                            axis_code: AxisCode::of(&jk),
                         });
                         let id = joints.len() - 1;
                         joint_frames.push(Frame {
@@ -440,27 +409,14 @@ fn build(raw: RawRobot, file: &str, root: RootJoint) -> Result<Model, UrdfError>
             let y = placement.act_inertia(&link.inertia);
             joints[body].inertia = joints[body].inertia.add(&y);
         }
-        link_frames.push(Frame {
-            name: link.name.clone(),
-            kind: FrameKind::Link,
-            parent_joint: body,
-            placement,
-        });
+        link_frames.push(Frame { name: link.name.clone(), kind: FrameKind::Link, parent_joint: body, placement });
         for &k in children[item.link].iter().rev() {
             let c = *link_index.get(raw.joints[k].child.as_str()).unwrap_or(&0);
-            stack.push(Pending {
-                joint: Some(k),
-                link: c,
-                body,
-                parent_placement: placement,
-            });
+            stack.push(Pending { joint: Some(k), link: c, body, parent_placement: placement });
         }
     }
     if let Some(l) = visited.iter().position(|v| !v) {
-        return Err(UrdfError::Loop {
-            at: at(raw.links[l].line),
-            link: raw.links[l].name.clone(),
-        });
+        return Err(UrdfError::Loop { at: at(raw.links[l].line), link: raw.links[l].name.clone() });
     }
 
     // Index bookkeeping (q and v offsets, dof tables, subtrees).
@@ -478,12 +434,7 @@ fn build(raw: RawRobot, file: &str, root: RootJoint) -> Result<Model, UrdfError>
         let mut prev = last_dof[joints[i].parent];
         match joints[i].kind {
             JointKind::Free => {
-                for (k, n) in [
-                    "base.vx", "base.vy", "base.vz", "base.wx", "base.wy", "base.wz",
-                ]
-                .iter()
-                .enumerate()
-                {
+                for (k, n) in ["base.vx", "base.vy", "base.vz", "base.wx", "base.wy", "base.wz"].iter().enumerate() {
                     dof_names.push((*n).to_string());
                     let mut s = Motion::zero();
                     if k < 3 {
@@ -525,8 +476,7 @@ fn build(raw: RawRobot, file: &str, root: RootJoint) -> Result<Model, UrdfError>
     if nv == 0 {
         return Err(UrdfError::Structure {
             file: file.into(),
-            message: "the model has no degree of freedom (no movable joint and a fixed root)"
-                .into(),
+            message: "the model has no degree of freedom (no movable joint and a fixed root)".into(),
         });
     }
 
@@ -537,11 +487,7 @@ fn build(raw: RawRobot, file: &str, root: RootJoint) -> Result<Model, UrdfError>
     for (i, f) in frames.iter().enumerate() {
         frame_index.entry(f.name.clone()).or_insert(i);
     }
-    let joint_index = joints
-        .iter()
-        .enumerate()
-        .map(|(i, j)| (j.name.clone(), i))
-        .collect();
+    let joint_index = joints.iter().enumerate().map(|(i, j)| (j.name.clone(), i)).collect();
     let mut warnings = raw.warnings;
     if root == RootJoint::Floating && joints[root_body].inertia.mass <= 0.0 {
         warnings.push(format!("{file}: the floating base body has zero mass"));

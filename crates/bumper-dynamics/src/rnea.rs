@@ -2,6 +2,7 @@
 //!
 //! `tau = M(q) a + C(q,v) v + g(q)` (Paper 1 Eq. (1) without external forces), computed in
 //! O(n) with body twists and wrenches in each joint's frame (Featherstone, RBDA Table 5.1).
+//! These functions fill `data.li_mi`, `data.v`, `data.a`, `data.f` (not the world placements).
 
 use crate::data::Data;
 use crate::error::DynamicsError;
@@ -44,40 +45,21 @@ pub fn nonlinear_effects<'a>(
 }
 
 /// Generalised gravity `g(q)` (dim nv), result in `data.g`.
-pub fn gravity<'a>(
-    model: &Model,
-    data: &'a mut Data,
-    q: &[f64],
-) -> Result<&'a DVector<f64>, DynamicsError> {
+pub fn gravity<'a>(model: &Model, data: &'a mut Data, q: &[f64]) -> Result<&'a DVector<f64>, DynamicsError> {
     check(model, data, Some(q), None, None)?;
     rnea_impl(model, data, q, None, None, Out::G);
     Ok(&data.g)
 }
 
-fn rnea_impl(
-    model: &Model,
-    data: &mut Data,
-    q: &[f64],
-    v: Option<&[f64]>,
-    a: Option<&[f64]>,
-    out: Out,
-) {
+fn rnea_impl(model: &Model, data: &mut Data, q: &[f64], v: Option<&[f64]>, a: Option<&[f64]>, out: Out) {
     // Gravity enters as an acceleration -g of the world (lin part).
     let a0 = Motion::new(-model.gravity, Vector3::zeros());
     for (i, j) in model.joints.iter().enumerate().skip(1) {
         let li = joint_placement(j, q);
         let vj = v.map_or(Motion::zero(), |v| joint_motion(model, j, v));
         let aj = a.map_or(Motion::zero(), |a| joint_motion(model, j, a));
-        let (vp, ap) = if j.parent == 0 {
-            (Motion::zero(), a0)
-        } else {
-            (data.v[j.parent], data.a[j.parent])
-        };
-        data.o_mi[i] = if j.parent == 0 {
-            li
-        } else {
-            data.o_mi[j.parent].mul(&li)
-        };
+        let (vp, ap) = if j.parent == 0 { (Motion::zero(), a0) } else { (data.v[j.parent], data.a[j.parent]) };
+        data.o_mi[i] = if j.parent == 0 { li } else { data.o_mi[j.parent].mul(&li) };
         let vi = li.act_inv_motion(&vp).add(&vj);
         let ai = li.act_inv_motion(&ap).add(&aj).add(&vi.cross(&vj));
         let y = &j.inertia;

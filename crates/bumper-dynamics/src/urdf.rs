@@ -90,25 +90,16 @@ struct Ctx<'a, 'input> {
 
 impl Ctx<'_, '_> {
     fn at(&self, node: roxmltree::Node) -> Location {
-        Location {
-            file: self.file.to_string(),
-            line: self.doc.text_pos_at(node.range().start).row,
-        }
+        Location { file: self.file.to_string(), line: self.doc.text_pos_at(node.range().start).row }
     }
 
-    fn attr<'n>(
-        &self,
-        node: roxmltree::Node<'n, '_>,
-        attr: &str,
-        name: &str,
-    ) -> Result<&'n str, UrdfError> {
-        node.attribute(attr)
-            .ok_or_else(|| UrdfError::MissingAttribute {
-                at: self.at(node),
-                element: node.tag_name().name().to_string(),
-                name: name.to_string(),
-                attribute: attr.to_string(),
-            })
+    fn attr<'n>(&self, node: roxmltree::Node<'n, '_>, attr: &str, name: &str) -> Result<&'n str, UrdfError> {
+        node.attribute(attr).ok_or_else(|| UrdfError::MissingAttribute {
+            at: self.at(node),
+            element: node.tag_name().name().to_string(),
+            name: name.to_string(),
+            attribute: attr.to_string(),
+        })
     }
 
     fn numbers<const N: usize>(
@@ -124,11 +115,7 @@ impl Ctx<'_, '_> {
             name: name.to_string(),
             attribute: attr.to_string(),
             value: text.to_string(),
-            expected: if N == 1 {
-                "a finite number".into()
-            } else {
-                format!("{N} finite numbers")
-            },
+            expected: if N == 1 { "a finite number".into() } else { format!("{N} finite numbers") },
         };
         let mut out = [0.0; N];
         let mut it = text.split_whitespace();
@@ -150,12 +137,7 @@ impl Ctx<'_, '_> {
         Ok(self.numbers::<1>(node, attr, name, text)?[0])
     }
 
-    fn opt_number(
-        &self,
-        node: roxmltree::Node,
-        attr: &str,
-        name: &str,
-    ) -> Result<Option<f64>, UrdfError> {
+    fn opt_number(&self, node: roxmltree::Node, attr: &str, name: &str) -> Result<Option<f64>, UrdfError> {
         match node.attribute(attr) {
             None => Ok(None),
             Some(t) => Ok(Some(self.numbers::<1>(node, attr, name, t)?[0])),
@@ -175,38 +157,25 @@ impl Ctx<'_, '_> {
             Some(t) => self.numbers::<3>(o, "rpy", name, t)?,
             None => [0.0; 3],
         };
-        Ok(Se3::new(
-            rotation_from_rpy(rpy[0], rpy[1], rpy[2]),
-            Vector3::from(xyz),
-        ))
+        Ok(Se3::new(rotation_from_rpy(rpy[0], rpy[1], rpy[2]), Vector3::from(xyz)))
     }
 }
 
 fn child<'a, 'i>(node: roxmltree::Node<'a, 'i>, tag: &str) -> Option<roxmltree::Node<'a, 'i>> {
-    node.children()
-        .find(|c| c.is_element() && c.tag_name().name() == tag)
+    node.children().find(|c| c.is_element() && c.tag_name().name() == tag)
 }
 
 /// Parses URDF text. `file` names the source in error messages.
 pub fn parse(text: &str, file: &str) -> Result<RawRobot, UrdfError> {
-    let opts = roxmltree::ParsingOptions {
-        allow_dtd: true,
-        ..Default::default()
-    };
+    let opts = roxmltree::ParsingOptions { allow_dtd: true, ..Default::default() };
     let doc = roxmltree::Document::parse_with_options(text, opts).map_err(|e| UrdfError::Xml {
-        at: Location {
-            file: file.to_string(),
-            line: e.pos().row,
-        },
+        at: Location { file: file.to_string(), line: e.pos().row },
         message: e.to_string(),
     })?;
     let ctx = Ctx { doc: &doc, file };
     let root = doc.root_element();
     if root.tag_name().name() != "robot" {
-        return Err(UrdfError::NotARobot {
-            at: ctx.at(root),
-            found: root.tag_name().name().to_string(),
-        });
+        return Err(UrdfError::NotARobot { at: ctx.at(root), found: root.tag_name().name().to_string() });
     }
     let mut robot = RawRobot {
         name: root.attribute("name").unwrap_or("").to_string(),
@@ -230,19 +199,11 @@ pub fn parse(text: &str, file: &str) -> Result<RawRobot, UrdfError> {
     Ok(robot)
 }
 
-fn parse_link(
-    ctx: &Ctx,
-    node: roxmltree::Node,
-    warnings: &mut Vec<String>,
-) -> Result<RawLink, UrdfError> {
+fn parse_link(ctx: &Ctx, node: roxmltree::Node, warnings: &mut Vec<String>) -> Result<RawLink, UrdfError> {
     let name = ctx.attr(node, "name", "")?.to_string();
     let line = ctx.at(node).line;
     let Some(inertial) = child(node, "inertial") else {
-        return Ok(RawLink {
-            name,
-            inertia: Inertia::zero(),
-            line,
-        });
+        return Ok(RawLink { name, inertia: Inertia::zero(), line });
     };
     let origin = ctx.origin(inertial, &name)?;
     let mass_node = child(inertial, "mass").ok_or_else(|| UrdfError::MissingElement {
@@ -259,22 +220,14 @@ fn parse_link(
         child: "inertia".into(),
     })?;
     let mut e = [0.0; 6];
-    for (k, a) in ["ixx", "iyy", "izz", "ixy", "ixz", "iyz"]
-        .iter()
-        .enumerate()
-    {
+    for (k, a) in ["ixx", "iyy", "izz", "ixy", "ixz", "iyz"].iter().enumerate() {
         e[k] = ctx.number(inertia_node, a, &name)?;
     }
     let [ixx, iyy, izz, ixy, ixz, iyz] = e;
     let i_com = Matrix3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz);
     let at = ctx.at(mass_node);
     if mass < 0.0 {
-        return Err(UrdfError::InvalidMass {
-            at,
-            link: name,
-            value: mass,
-            reason: "a mass must not be negative",
-        });
+        return Err(UrdfError::InvalidMass { at, link: name, value: mass, reason: "a mass must not be negative" });
     }
     let scale = i_com.abs().max();
     if mass == 0.0 && scale > 0.0 {
@@ -295,12 +248,7 @@ fn parse_link(
             at: ctx.at(inertia_node),
             link: name,
             min_eigenvalue: min,
-            ixx,
-            iyy,
-            izz,
-            ixy,
-            ixz,
-            iyz,
+            entries: format!("ixx={ixx}, iyy={iyy}, izz={izz}, ixy={ixy}, ixz={ixz}, iyz={iyz}"),
         });
     }
     if mass > 0.0
@@ -318,23 +266,11 @@ fn parse_link(
         ));
     }
     // Express in the link frame: com = origin.t, I rotated by origin.R.
-    let inertia = Inertia {
-        mass,
-        com: origin.trans,
-        rot_inertia: origin.rot * i_com * origin.rot.transpose(),
-    };
-    Ok(RawLink {
-        name,
-        inertia,
-        line,
-    })
+    let inertia = Inertia { mass, com: origin.trans, rot_inertia: origin.rot * i_com * origin.rot.transpose() };
+    Ok(RawLink { name, inertia, line })
 }
 
-fn parse_joint(
-    ctx: &Ctx,
-    node: roxmltree::Node,
-    warnings: &mut Vec<String>,
-) -> Result<RawJoint, UrdfError> {
+fn parse_joint(ctx: &Ctx, node: roxmltree::Node, warnings: &mut Vec<String>) -> Result<RawJoint, UrdfError> {
     let name = ctx.attr(node, "name", "")?.to_string();
     let type_str = ctx.attr(node, "type", &name)?;
     let at = ctx.at(node);
@@ -344,11 +280,7 @@ fn parse_joint(
         "prismatic" => UrdfJointType::Prismatic,
         "fixed" => UrdfJointType::Fixed,
         other => {
-            return Err(UrdfError::UnknownJointType {
-                at,
-                joint: name,
-                found: other.to_string(),
-            });
+            return Err(UrdfError::UnknownJointType { at, joint: name, found: other.to_string() });
         }
     };
     let link_of = |tag: &str| -> Result<String, UrdfError> {
@@ -370,7 +302,9 @@ fn parse_joint(
                 at,
                 joint: name,
                 kind: type_str.into(),
-                problem: "has no <axis>; bumper requires it to be explicit (the URDF default would be <axis xyz=\"1 0 0\"/>)".into(),
+                problem:
+                    "has no <axis>; bumper requires it to be explicit (the URDF default would be <axis xyz=\"1 0 0\"/>)"
+                        .into(),
             });
         };
         let text = ctx.attr(a, "xyz", &name)?;
@@ -385,10 +319,7 @@ fn parse_joint(
             });
         }
         if (n - 1.0).abs() > 1e-9 {
-            warnings.push(format!(
-                "{}: joint '{name}': axis xyz=\"{text}\" has norm {n}; normalised",
-                ctx.at(a)
-            ));
+            warnings.push(format!("{}: joint '{name}': axis xyz=\"{text}\" has norm {n}; normalised", ctx.at(a)));
         }
         axis = v / n;
     }
@@ -410,16 +341,5 @@ fn parse_joint(
             ctx.at(node)
         ));
     }
-    Ok(RawJoint {
-        name,
-        kind,
-        parent,
-        child: child_link,
-        origin,
-        axis,
-        limits,
-        damping,
-        friction,
-        line: at.line,
-    })
+    Ok(RawJoint { name, kind, parent, child: child_link, origin, axis, limits, damping, friction, line: at.line })
 }

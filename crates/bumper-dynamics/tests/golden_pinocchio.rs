@@ -2,8 +2,8 @@
 //! tools/golden/generate.py), to 1e-9 absolute, scaled by the entry's magnitude where it exceeds 1.
 
 use bumper_dynamics::{
-    Data, Matrix6xX, Model, ReferenceFrame, RootJoint, compute_joint_jacobians, coriolis_matrix,
-    crba, frame_jacobian, frame_placement, gravity, nonlinear_effects, point_jacobian, rnea,
+    Data, Matrix6xX, Model, ReferenceFrame, RootJoint, compute_joint_jacobians, coriolis_matrix, crba, frame_jacobian,
+    frame_placement, gravity, nonlinear_effects, point_jacobian, rnea,
 };
 use nalgebra::Vector3;
 use serde::Deserialize;
@@ -47,19 +47,12 @@ struct State {
 }
 
 fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .and_then(Path::parent)
-        .expect("workspace root")
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().and_then(Path::parent).expect("workspace root")
 }
 
 fn close(what: &str, got: f64, want: f64) {
     let tol = TOL * want.abs().max(1.0);
-    assert!(
-        (got - want).abs() <= tol,
-        "{what}: bumper {got:.17e} vs pinocchio {want:.17e} (diff {:.3e})",
-        got - want
-    );
+    assert!((got - want).abs() <= tol, "{what}: bumper {got:.17e} vs pinocchio {want:.17e} (diff {:.3e})", got - want);
 }
 
 struct Case {
@@ -73,22 +66,11 @@ fn load(name: &str) -> Case {
     let path = root().join(format!("crates/bumper-dynamics/tests/fixtures/{name}.json"));
     let text = std::fs::read_to_string(&path).expect("fixture");
     let fx: Fixture = serde_json::from_str(&text).expect("fixture json");
-    let rj = if fx.floating_base {
-        RootJoint::Floating
-    } else {
-        RootJoint::Fixed
-    };
+    let rj = if fx.floating_base { RootJoint::Floating } else { RootJoint::Fixed };
     let model = Model::from_urdf_file(root().join(&fx.urdf), rj).expect("model");
     assert_eq!(model.nv, fx.nv);
-    let perm: Vec<usize> = fx
-        .dof_names
-        .iter()
-        .map(|n| {
-            model
-                .dof_index(n)
-                .unwrap_or_else(|| panic!("dof {n} missing"))
-        })
-        .collect();
+    let perm: Vec<usize> =
+        fx.dof_names.iter().map(|n| model.dof_index(n).unwrap_or_else(|| panic!("dof {n} missing"))).collect();
     Case { model, fx, perm }
 }
 
@@ -121,11 +103,7 @@ impl Case {
     fn check_jacobian(&self, what: &str, got: &Matrix6xX, want: &[Vec<f64>]) {
         for (r, row) in want.iter().enumerate() {
             for (cp, &w) in row.iter().enumerate() {
-                close(
-                    &format!("{what}[{r},{}]", self.fx.dof_names[cp]),
-                    got[(r, self.perm[cp])],
-                    w,
-                );
+                close(&format!("{what}[{r},{}]", self.fx.dof_names[cp]), got[(r, self.perm[cp])], w);
             }
         }
     }
@@ -144,70 +122,33 @@ fn run(name: &str) {
         let a = case.vec(&s.a);
         let p = &case.perm;
         let m = crba(model, &mut data, &q).expect("crba").clone();
-        let c = coriolis_matrix(model, &mut data, &q, &v)
-            .expect("coriolis")
-            .clone();
+        let c = coriolis_matrix(model, &mut data, &q, &v).expect("coriolis").clone();
         for (i, row) in s.mass_matrix.iter().enumerate() {
             for (j, &w) in row.iter().enumerate() {
                 close(&format!("{name} state {si} M[{i},{j}]"), m[(p[i], p[j])], w);
-                close(
-                    &format!("{name} state {si} C[{i},{j}]"),
-                    c[(p[i], p[j])],
-                    s.coriolis[i][j],
-                );
+                close(&format!("{name} state {si} C[{i},{j}]"), c[(p[i], p[j])], s.coriolis[i][j]);
             }
         }
-        let h = nonlinear_effects(model, &mut data, &q, &v)
-            .expect("nle")
-            .clone();
+        let h = nonlinear_effects(model, &mut data, &q, &v).expect("nle").clone();
         let g = gravity(model, &mut data, &q).expect("g").clone();
         let tau = rnea(model, &mut data, &q, &v, &a).expect("rnea").clone();
         for i in 0..model.nv {
-            close(
-                &format!("{name} state {si} h[{i}]"),
-                h[p[i]],
-                s.nonlinear_effects[i],
-            );
+            close(&format!("{name} state {si} h[{i}]"), h[p[i]], s.nonlinear_effects[i]);
             close(&format!("{name} state {si} g[{i}]"), g[p[i]], s.gravity[i]);
-            close(
-                &format!("{name} state {si} rnea[{i}]"),
-                tau[p[i]],
-                s.rnea[i],
-            );
+            close(&format!("{name} state {si} rnea[{i}]"), tau[p[i]], s.rnea[i]);
         }
         compute_joint_jacobians(model, &mut data, &q).expect("jacobians");
         for (fname, fv) in &s.frames {
-            let fid = model
-                .frame_id(fname)
-                .unwrap_or_else(|| panic!("frame {fname}"));
-            let oMf = frame_placement(model, &data, fid);
+            let fid = model.frame_id(fname).unwrap_or_else(|| panic!("frame {fname}"));
+            let o_mf = frame_placement(model, &data, fid);
             for r in 0..3 {
-                close(
-                    &format!("{name} {si} {fname} pos[{r}]"),
-                    oMf.trans[r],
-                    fv.position[r],
-                );
+                close(&format!("{name} {si} {fname} pos[{r}]"), o_mf.trans[r], fv.position[r]);
                 for cc in 0..3 {
-                    close(
-                        &format!("{name} {si} {fname} rot[{r},{cc}]"),
-                        oMf.rot[(r, cc)],
-                        fv.rotation[r][cc],
-                    );
+                    close(&format!("{name} {si} {fname} rot[{r},{cc}]"), o_mf.rot[(r, cc)], fv.rotation[r][cc]);
                 }
             }
-            frame_jacobian(
-                model,
-                &data,
-                fid,
-                ReferenceFrame::LocalWorldAligned,
-                &mut jac,
-            )
-            .expect("jac");
-            case.check_jacobian(
-                &format!("{name} {si} {fname} J_lwa"),
-                &jac,
-                &fv.jacobian_local_world_aligned,
-            );
+            frame_jacobian(model, &data, fid, ReferenceFrame::LocalWorldAligned, &mut jac).expect("jac");
+            case.check_jacobian(&format!("{name} {si} {fname} J_lwa"), &jac, &fv.jacobian_local_world_aligned);
             if let Some(jl) = &fv.jacobian_local {
                 frame_jacobian(model, &data, fid, ReferenceFrame::Local, &mut jac).expect("jac");
                 case.check_jacobian(&format!("{name} {si} {fname} J_local"), &jac, jl);
@@ -218,20 +159,8 @@ fn run(name: &str) {
         let off = pt.offset.as_ref().expect("offset");
         let fid = model.frame_id(link).expect("point frame");
         let off = Vector3::new(off[0], off[1], off[2]);
-        point_jacobian(
-            model,
-            &data,
-            fid,
-            &off,
-            ReferenceFrame::LocalWorldAligned,
-            &mut jac,
-        )
-        .expect("pj");
-        case.check_jacobian(
-            &format!("{name} {si} point on {link} J_lwa"),
-            &jac,
-            &pt.jacobian_local_world_aligned,
-        );
+        point_jacobian(model, &data, fid, &off, ReferenceFrame::LocalWorldAligned, &mut jac).expect("pj");
+        case.check_jacobian(&format!("{name} {si} point on {link} J_lwa"), &jac, &pt.jacobian_local_world_aligned);
         point_jacobian(model, &data, fid, &off, ReferenceFrame::Local, &mut jac).expect("pj");
         case.check_jacobian(
             &format!("{name} {si} point on {link} J_local"),
@@ -240,11 +169,7 @@ fn run(name: &str) {
         );
         let pw = frame_placement(model, &data, fid).act_point(&off);
         for r in 0..3 {
-            close(
-                &format!("{name} {si} point pos[{r}]"),
-                pw[r],
-                pt.position[r],
-            );
+            close(&format!("{name} {si} point pos[{r}]"), pw[r], pt.position[r]);
         }
     }
 }
@@ -272,12 +197,7 @@ fn testbot_fixed_matches_pinocchio() {
 /// Joint order is Pinocchio's (depth-first, children by name): compare the sequence itself.
 #[test]
 fn joint_order_is_pinocchios() {
-    for name in [
-        "anymal_kinova",
-        "panda",
-        "testbot_floating",
-        "testbot_fixed",
-    ] {
+    for name in ["anymal_kinova", "panda", "testbot_floating", "testbot_fixed"] {
         let case = load(name);
         assert_eq!(case.model.dof_names, case.fx.dof_names, "{name}");
     }

@@ -1,0 +1,69 @@
+//! Every algorithm is allocation-free after `Data::new` (checked with a counting global allocator).
+
+// The only unsafe code of the project: a global allocator must implement the unsafe trait
+// GlobalAlloc. It delegates every call to the system allocator unchanged.
+#![allow(unsafe_code)]
+
+use bumper_dynamics::{
+    Data, Matrix6xX, Model, ReferenceFrame, RootJoint, compute_joint_jacobians, coriolis_matrix,
+    coriolis_transpose_times_v, crba, forward_kinematics, forward_kinematics_velocity, frame_jacobian, gravity,
+    integrate, mass_matrix_dot, nonlinear_effects, point_jacobian, rnea, update_frame_placements,
+};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: delegates to the system allocator with the caller's layout; only counts calls.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn algorithms_do_not_allocate() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/anymal_kinova/anymal-kinova.urdf");
+    let model = Model::from_urdf_file(path, RootJoint::Floating).expect("model");
+    let mut data = Data::new(&model);
+    let mut q = model.neutral();
+    let mut q2 = q.clone();
+    let v = vec![0.3; model.nv];
+    let a = vec![-0.2; model.nv];
+    let mut jac = Matrix6xX::zeros(model.nv);
+    let foot = model.frame_id("LF_FOOT").expect("foot");
+    let off = nalgebra::Vector3::new(0.01, 0.0, 0.02);
+    let before = ALLOCS.load(Ordering::SeqCst);
+    for _ in 0..100 {
+        forward_kinematics(&model, &mut data, &q).expect("fk");
+        forward_kinematics_velocity(&model, &mut data, &q, &v).expect("fkv");
+        update_frame_placements(&model, &mut data);
+        crba(&model, &mut data, &q).expect("crba");
+        rnea(&model, &mut data, &q, &v, &a).expect("rnea");
+        nonlinear_effects(&model, &mut data, &q, &v).expect("nle");
+        gravity(&model, &mut data, &q).expect("g");
+        coriolis_matrix(&model, &mut data, &q, &v).expect("c");
+        coriolis_transpose_times_v(&model, &mut data, &q, &v).expect("ctv");
+        mass_matrix_dot(&model, &mut data, &q, &v).expect("mdot");
+        compute_joint_jacobians(&model, &mut data, &q).expect("j");
+        frame_jacobian(&model, &data, foot, ReferenceFrame::LocalWorldAligned, &mut jac).expect("fj");
+        frame_jacobian(&model, &data, foot, ReferenceFrame::Local, &mut jac).expect("fj");
+        point_jacobian(&model, &data, foot, &off, ReferenceFrame::LocalWorldAligned, &mut jac).expect("pj");
+        integrate(&model, &q, &v, 1e-3, &mut q2).expect("int");
+        q.copy_from_slice(&q2);
+    }
+    let after = ALLOCS.load(Ordering::SeqCst);
+    assert_eq!(after - before, 0, "heap allocations during per-tick calls");
+}
