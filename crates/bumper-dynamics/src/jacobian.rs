@@ -37,7 +37,7 @@ pub fn compute_joint_jacobians<'a>(
     for k in 0..model.nv {
         let s = data.o_mi[model.dof_joint[k]].act_motion(&model.dof_subspace[k]);
         data.s_world[k] = s;
-        data.j.fixed_view_mut::<6, 1>(0, k).copy_from(&s.to_vector());
+        write_col(data.j.as_mut_slice(), k, &s);
     }
     Ok(&data.j)
 }
@@ -86,6 +86,7 @@ pub fn jacobian_at(
     if data.j.ncols() != model.nv || joint >= data.o_mi.len() {
         return Err(DynamicsError::DataMismatch { expected: model.nv, found: data.j.ncols() });
     }
+    let out = out.as_mut_slice(); // column-major 6 x nv
     out.fill(0.0);
     let o = data.o_mi[joint].mul(placement);
     let p = o.trans;
@@ -99,8 +100,20 @@ pub fn jacobian_at(
             ReferenceFrame::LocalWorldAligned => (lin, w),
             ReferenceFrame::Local => (mat3_tr_vec(&o.rot, &lin), mat3_tr_vec(&o.rot, &w)),
         };
-        out.fixed_view_mut::<6, 1>(0, c).copy_from(&Motion::new(lin, w).to_vector());
+        write_col(out, c, &Motion::new(lin, w));
         k = model.dof_parent[c];
     }
     Ok(())
+}
+
+/// Writes a twist as column `k` of a column-major 6 x n matrix.
+#[inline(always)]
+fn write_col(m: &mut [f64], k: usize, s: &Motion) {
+    let c = &mut m[6 * k..6 * k + 6];
+    c[0] = s.lin.x;
+    c[1] = s.lin.y;
+    c[2] = s.lin.z;
+    c[3] = s.ang.x;
+    c[4] = s.ang.y;
+    c[5] = s.ang.z;
 }

@@ -1,1 +1,18 @@
-//! placeholder
+//! # bumper-io
+//!
+//! What enters and leaves bumper: the robots bundled in the binary ([`robots`]), robot state files
+//! ([`state`], the `STATE.json` of `bumper model --state`), and machine-readable model reports
+//! ([`report`], the JSON that `bumper model` prints). Later: the CSV log format and evaluation
+//! outputs.
+
+#![forbid(unsafe_code)]
+// Load-time errors carry file, line and value; never on a per-tick path.
+#![allow(clippy::result_large_err)]
+
+pub mod report;
+pub mod robots;
+pub mod state;
+
+pub use report::{ModelReport, ModelSummary, model_report, model_summary};
+pub use robots::{BUNDLED, BundledRobot, RobotSource, load_robot};
+pub use state::{RobotState, StateError, parse_state};

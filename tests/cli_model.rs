@@ -1,0 +1,171 @@
+//! `bumper model` end to end: output shape, agreement with Pinocchio through the CLI, bad input.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bumper(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_bumper"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run bumper")
+}
+
+fn ok_json(args: &[&str]) -> Value {
+    let out = bumper(args);
+    assert!(out.status.success(), "bumper {args:?} failed: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
+}
+
+fn fails(args: &[&str], code: i32, needles: &[&str]) {
+    let out = bumper(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(code), "bumper {args:?}: stderr {err}");
+    for n in needles {
+        assert!(err.contains(n), "bumper {args:?}: stderr lacks '{n}': {err}");
+    }
+}
+
+fn tmp(name: &str, text: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("bumper-cli-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp dir");
+    let p = dir.join(name);
+    std::fs::write(&p, text).expect("write tmp");
+    p
+}
+
+#[test]
+fn summary_of_bundled_and_file_robots() {
+    let s = ok_json(&["model"]);
+    assert_eq!(s["nq"], 25);
+    assert_eq!(s["nv"], 24);
+    assert_eq!(s["dof_names"][0], "base.vx");
+    assert_eq!(s["joint_names"].as_array().map(Vec::len), Some(18));
+    let m = s["total_mass"].as_f64().expect("mass");
+    assert!((m - 35.69).abs() < 0.01, "{m}");
+    let p = ok_json(&["model", "--urdf", "robots/panda/panda.urdf"]);
+    assert_eq!(p["nv"], 9);
+    assert_eq!(p["floating_base"], false);
+    let f = ok_json(&["model", "--urdf", "robots/panda/panda.urdf", "--floating-base"]);
+    assert_eq!(f["nv"], 15);
+}
+
+/// A Pinocchio fixture state written as STATE.json: the CLI's M, h, g, C and Jacobians must match.
+#[test]
+fn state_output_matches_pinocchio() {
+    let fx: Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/bumper-dynamics/tests/fixtures/anymal_kinova.json"),
+        )
+        .expect("fixture"),
+    )
+    .expect("json");
+    let names: Vec<&str> =
+        fx["dof_names"].as_array().expect("names").iter().map(|v| v.as_str().expect("str")).collect();
+    let st = &fx["states"][3];
+    let q: Vec<f64> = st["q"].as_array().expect("q").iter().map(|x| x.as_f64().expect("f")).collect();
+    let v: Vec<f64> = st["v"].as_array().expect("v").iter().map(|x| x.as_f64().expect("f")).collect();
+    let mut joints = serde_json::Map::new();
+    for (k, name) in names.iter().enumerate().skip(6) {
+        joints.insert(name.to_string(), serde_json::json!({"q": q[k + 1], "v": v[k]}));
+    }
+    let state = serde_json::json!({
+        "base": {"position": &q[0..3], "quaternion_xyzw": &q[3..7], "linear_velocity": &v[0..3], "angular_velocity": &v[3..6]},
+        "joints": joints,
+    });
+    let path = tmp("state.json", &state.to_string());
+    let out = ok_json(&["model", "--state", path.to_str().expect("utf8"), "--frames", "LF_FOOT,j2s6s200_end_effector"]);
+    let out_names: Vec<&str> =
+        out["dof_names"].as_array().expect("names").iter().map(|v| v.as_str().expect("s")).collect();
+    assert_eq!(out_names, names, "CLI dof order is Pinocchio's");
+    let close = |a: &Value, b: &Value, what: &str| {
+        let (a, b) = (a.as_f64().expect("a"), b.as_f64().expect("b"));
+        assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0), "{what}: {a} vs {b}");
+    };
+    for i in 0..24 {
+        close(&out["nonlinear_effects"][i], &st["nonlinear_effects"][i], "h");
+        close(&out["gravity"][i], &st["gravity"][i], "g");
+        for j in 0..24 {
+            close(&out["mass_matrix"][i][j], &st["mass_matrix"][i][j], "M");
+            close(&out["coriolis"][i][j], &st["coriolis"][i][j], "C");
+        }
+    }
+    for f in ["LF_FOOT", "j2s6s200_end_effector"] {
+        for r in 0..3 {
+            close(&out["frames"][f]["position"][r], &st["frames"][f]["position"][r], "position");
+            for c in 0..3 {
+                close(&out["frames"][f]["rotation"][r][c], &st["frames"][f]["rotation"][r][c], "rotation");
+            }
+        }
+        for r in 0..6 {
+            for c in 0..24 {
+                close(
+                    &out["frames"][f]["jacobian_local_world_aligned"][r][c],
+                    &st["frames"][f]["jacobian_local_world_aligned"][r][c],
+                    "J",
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn frames_without_state_use_the_neutral_pose() {
+    let out = ok_json(&["model", "--urdf", "builtin:panda", "--frames", "panda_hand_tcp"]);
+    assert_eq!(out["frames"]["panda_hand_tcp"]["jacobian_local_world_aligned"].as_array().map(Vec::len), Some(6));
+    assert!(out["coriolis"][0].as_array().expect("row").iter().all(|x| x.as_f64() == Some(0.0)), "at rest C = 0");
+}
+
+#[test]
+fn bad_input_gets_a_clear_message_and_exit_code() {
+    fails(&["model", "--urdf", "/no/such/robot.urdf"], 1, &["/no/such/robot.urdf"]);
+    fails(&["model", "--urdf", "builtin:nothing"], 1, &["no bundled robot 'nothing'"]);
+    let bad = tmp("bad.urdf", "<robot name=\"x\">\n<link name=\"a\">\n</robot>\n");
+    fails(&["model", "--urdf", bad.to_str().expect("utf8")], 1, &["bad.urdf:", "malformed XML"]);
+    fails(&["model", "--frames", "NOPE"], 1, &["unknown frame 'NOPE'"]);
+    let cases: [(&str, &str, &[&str]); 8] = [
+        ("unknown_joint.json", r#"{"joints":{"LF_XYZ":{"q":0.1}}}"#, &["joints.LF_XYZ", "no joint 'LF_XYZ'"]),
+        ("zero_quat.json", r#"{"base":{"quaternion_xyzw":[0,0,0,0]}}"#, &["quaternion_xyzw", "norm 0"]),
+        ("far_quat.json", r#"{"base":{"quaternion_xyzw":[0,0,0,2]}}"#, &["quaternion_xyzw", "norm 2"]),
+        ("short.json", r#"{"base":{"position":[1,2]}}"#, &["base.position", "expected 3 numbers, found 2"]),
+        ("typo.json", r#"{"base":{"quaternion":[0,0,0,1]}}"#, &["unknown field `quaternion`", "line 1"]),
+        ("huge.json", r#"{"joints":{"LF_HAA":{"q":1e999}}}"#, &["huge.json", "line 1"]),
+        ("nan.json", r#"{"joints":{"LF_HAA":{"q":NaN}}}"#, &["nan.json", "line 1"]),
+        ("notjson.json", "hello", &["notjson.json"]),
+    ];
+    for (name, text, needles) in cases {
+        let p = tmp(name, text);
+        fails(&["model", "--state", p.to_str().expect("utf8")], 1, needles);
+    }
+    let p = tmp("base_on_fixed.json", r#"{"base":{"position":[0,0,1]}}"#);
+    fails(&["model", "--urdf", "builtin:panda", "--state", p.to_str().expect("utf8")], 1, &["fixed base"]);
+    fails(&["model", "--state", "/no/state.json"], 1, &["/no/state.json"]);
+    fails(&["model", "--bogus"], 2, &["--bogus"]);
+    fails(&["frobnicate"], 2, &["frobnicate"]);
+}
+
+#[test]
+fn near_unit_quaternion_is_normalised_with_a_warning() {
+    let p = tmp("near.json", r#"{"base":{"quaternion_xyzw":[0,0,0,1.001]}}"#);
+    let out = bumper(&["model", "--state", p.to_str().expect("utf8")]);
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("normalised"));
+}
+
+#[test]
+fn every_command_has_help_with_an_example() {
+    for cmd in [&["--help"][..], &["model", "--help"], &["demo", "--help"]] {
+        let out = bumper(cmd);
+        assert!(out.status.success());
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(text.contains("Example"), "{cmd:?}: {text}");
+    }
+}
+
+#[test]
+fn demo_runs() {
+    let out = bumper(&["demo"]);
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stdout).contains("nv = 24"));
+}
