@@ -1,0 +1,106 @@
+"""Physics sanity of the world: equilibrium, force balance with an applied collision, conventions."""
+import mujoco
+import numpy as np
+
+from bumper_sim import collisions as col
+from bumper_sim.control import Controller
+from bumper_sim.logformat import row_from_state, state_from_row
+from bumper_sim.world import FEET, JOINTS, Truth, build
+
+
+def stand(w, seconds=3.0, mode="stance"):
+    m, d = w.model, w.data
+    w.settle_pose()
+    ctl = Controller(w, mode)
+    t = 0.0
+    for k in range(int(seconds / 0.0025)):
+        q = {j: d.qpos[w.qadr[j]] for j in JOINTS}
+        v = {j: d.qvel[w.vadr[j]] for j in JOINTS}
+        for j, u in ctl.torques(t, q, v, 0.0025).items():
+            d.ctrl[w.act[j]] = u
+        for _ in range(5):
+            mujoco.mj_step(m, d)
+        t += 0.0025
+    return ctl
+
+
+def test_static_equilibrium_feet_carry_the_weight():
+    w = build(Truth(seed=3))
+    stand(w)
+    m, d = w.model, w.data
+    fz = 0.0
+    for i in range(d.ncon):
+        f = np.zeros(6)
+        mujoco.mj_contactForce(m, d, i, f)
+        fz += f[0] * d.contact[i].frame[2]  # normal force, world z component
+    weight = m.body_subtreemass[w.body["base"]] * -m.opt.gravity[2]
+    assert d.ncon == 4
+    assert abs(fz - weight) < 0.01 * weight, (fz, weight)
+
+
+def test_applied_collision_force_balances_in_mujoco():
+    w = build(Truth(seed=4))
+    stand(w, 1.0)
+    m, d = w.model, w.data
+    c = col.Collision("j2s6s200_link_3", np.array([0.01, 0.02, -0.05]), np.array([0.0, 1.0, 0.0]), 30.0, 0.0, 2.0,
+                      "t", 0.2, 0.2, 0.0)
+    mujoco.mj_forward(m, d)  # kinematics of the current state, which apply() reads
+    f, p = col.apply(m, d, w.body[c.link], c, 1.0)
+    assert abs(np.linalg.norm(f) - 30.0) < 1e-9
+    mujoco.mj_forward(m, d)
+    M = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, M)
+    # M qacc + bias = actuator + passive + constraint + J^T F (xfrc_applied)
+    lhs = M @ d.qacc + d.qfrc_bias - d.qfrc_actuator - d.qfrc_passive - d.qfrc_constraint
+    jt_f = col.body_force_torque_check(m, d, w.body[c.link], f, p)
+    assert np.allclose(lhs, jt_f, atol=1e-8), np.abs(lhs - jt_f).max()
+    assert np.linalg.norm(jt_f) > 1.0
+
+
+def test_log_row_round_trip_reproduces_mujoco_state():
+    w = build(Truth(seed=5))
+    rng = np.random.default_rng(0)
+    m = w.model
+    for _ in range(20):
+        qpos = rng.normal(size=m.nq)
+        qpos[3:7] /= np.linalg.norm(qpos[3:7])
+        qvel = rng.normal(size=m.nv)
+        row = row_from_state(w, qpos, qvel)
+        # what a CSV writer/reader does to the numbers
+        row = {k: float(f"{v:.17g}") for k, v in row.items()}
+        q2, v2 = state_from_row(w, row)
+        assert np.allclose(q2, qpos, atol=1e-14) and np.allclose(v2, qvel, atol=1e-13)
+        # base-frame linear velocity: R^T v_world
+        d = w.data
+        d.qpos[:] = qpos
+        mujoco.mj_kinematics(m, d)
+        R = d.xmat[w.body["base"]].reshape(3, 3)
+        assert np.allclose([row["base.vx"], row["base.vy"], row["base.vz"]], R.T @ qvel[:3], atol=1e-13)
+        assert np.allclose([row["base.qx"], row["base.qy"], row["base.qz"], row["base.qw"]],
+                           [qpos[4], qpos[5], qpos[6], qpos[3]])
+
+
+def test_trot_alternates_diagonal_pairs_and_stays_up():
+    w = build(Truth(seed=6))
+    m, d = w.model, w.data
+    ctl = stand(w, 2.0)
+    ctl.freeze_feedforward()
+    ctl.mode = "trot"
+    ctl.start_motion(0.0)
+    t, two = 0.0, 0
+    pairs = set()
+    for k in range(int(6.0 / 0.0025)):
+        q = {j: d.qpos[w.qadr[j]] for j in JOINTS}
+        v = {j: d.qvel[w.vadr[j]] for j in JOINTS}
+        for j, u in ctl.torques(t, q, v, 0.0025).items():
+            d.ctrl[w.act[j]] = u
+        for _ in range(5):
+            mujoco.mj_step(m, d)
+        t += 0.0025
+        feet = {f for f, g in w.foot_geoms.items() if any(g in (d.contact[i].geom[0], d.contact[i].geom[1]) for i in range(d.ncon))}
+        if len(feet) == 2:
+            two += 1
+            pairs.add(tuple(sorted(feet)))
+    assert two > 0.5 * k, two
+    assert pairs <= {("LF_FOOT", "RH_FOOT"), ("LH_FOOT", "RF_FOOT")}, pairs
+    assert d.qpos[2] > 0.4 and abs(d.qpos[3]) > 0.99
