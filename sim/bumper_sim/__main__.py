@@ -45,6 +45,7 @@ def main(argv=None):
     r.add_argument("--label", default=None)
     r.add_argument("--debug-columns", action="store_true", help="add test-only dbg.* columns")
     r.add_argument("--noise-free", action="store_true")
+    r.add_argument("--max-time", type=float, default=None, help="stop logging at this time (s)")
     s = sub.add_parser("suite", help="a suite of runs (e.g. the 416 collisions of Paper 2 Table I)")
     s.add_argument("suite")
     s.add_argument("--out", required=True)
@@ -53,7 +54,8 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if a.cmd == "run":
         sc = load_scenario(a.scenario)
-        res = run(sc, a.out, a.seed, a.collisions, a.label or f"{sc.name}/s{a.seed}", a.debug_columns, a.noise_free)
+        res = run(sc, a.out, a.seed, a.collisions, a.label or f"{sc.name}/s{a.seed}", a.debug_columns, a.noise_free,
+                  max_time=a.max_time)
         print(json.dumps(res))
         return 0
     i, n = (int(x) for x in a.shard.split("/"))

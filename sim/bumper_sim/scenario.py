@@ -103,7 +103,7 @@ def schedule(sc: Scenario, world, rng, n: int, label_prefix: str):
 
 
 def run(sc: Scenario, out_path, seed: int, n_collisions: int, label: str, debug_columns: bool = False,
-        noise_free: bool = False, extra_time: float = 2.0) -> dict:
+        noise_free: bool = False, extra_time: float = 2.0, max_time: float | None = None) -> dict:
     """Simulates one run and writes its log; returns a summary."""
     rng = np.random.default_rng(seed)
     truth = Truth(seed=seed, mass_error=sc.mass_error, payloads=list(sc.payloads), gripper_load=sc.gripper_load)
@@ -115,6 +115,8 @@ def run(sc: Scenario, out_path, seed: int, n_collisions: int, label: str, debug_
     noise = {k: (0.0 if noise_free else v) for k, v in sc.noise.items()}
     colls, t_end = schedule(sc, w, rng, n_collisions, label)
     t_end += extra_time
+    if max_time is not None:
+        t_end = min(t_end, max_time)
     effort = {j: m.actuator_forcerange[w.act[j], 1] for j in JOINTS}
     ft_bias = np.concatenate([rng.normal(0, 2.0, 3), rng.normal(0, 0.1, 3)]) if w.ft else None
     ft_ids = None
@@ -202,7 +204,11 @@ def run(sc: Scenario, out_path, seed: int, n_collisions: int, label: str, debug_
                 vals += ["0", "0", "0", "", "0", "0", "0", ""]
             if debug_columns:
                 res = np.zeros(6)
-                mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, ee, res, 0)
+                # cvel is from the start of the last substep: recompute it for the logged state.
+                mujoco.mj_kinematics(m, d)
+                mujoco.mj_comPos(m, d)
+                mujoco.mj_comVel(m, d)
+                mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_XBODY, ee, res, 0)  # XBODY: body frame origin (BODY is the COM)
                 vals += [f"{x:.12g}" for x in (*res[3:], *res[:3])]
             fh.write(",".join(vals) + "\n")
             # --- step the physics, re-applying the collision wrench at the moving point ---

@@ -2,17 +2,19 @@
 //!
 //! What enters and leaves bumper: the robots bundled in the binary ([`robots`]), robot state files
 //! ([`state`], the `STATE.json` of `bumper model --state`), and machine-readable model reports
-//! ([`report`], the JSON that `bumper model` prints). Later: the CSV log format and evaluation
-//! outputs.
+//! ([`report`], the JSON that `bumper model` prints), and the CSV logs of docs/log-format.md
+//! ([`log`]).
 
 #![forbid(unsafe_code)]
 // Load-time errors carry file, line and value; never on a per-tick path.
 #![allow(clippy::result_large_err)]
 
+pub mod log;
 pub mod report;
 pub mod robots;
 pub mod state;
 
+pub use log::{GroundTruth, GtCollision, GtIntervals, LogError, LogReader, Mode, ReadOptions, ReadStats, Sample};
 pub use report::{ModelReport, ModelSummary, model_report, model_summary};
 pub use robots::{BUNDLED, BundledRobot, RobotSource, load_robot};
 pub use state::{RobotState, StateError, parse_state};

@@ -1,0 +1,690 @@
+//! The CSV log reader (format: docs/log-format.md).
+//!
+//! [`LogReader`] maps the columns of a log to a [`Model`]'s joints by name once, at open, and then
+//! yields one [`Sample`] per row into a caller-owned buffer ([`LogReader::next_into`]): no
+//! allocation per row after the first rows have sized the string buffers. A `.gz` file is
+//! decompressed on the fly (streaming: a 1-hour log is never loaded whole).
+//!
+//! Sensor dropouts (NaN/Inf or empty data fields) and gaps in `t` are passed on *flagged*
+//! ([`Sample::flags`]) and counted ([`ReadStats`]); with [`ReadOptions::strict`] they are errors.
+
+use bumper_dynamics::{Model, RootJoint};
+use flate2::read::MultiGzDecoder;
+use std::fs::File;
+use std::io::{BufReader, Read};
+use std::path::Path;
+use thiserror::Error;
+
+/// How far from 1 the norm of a logged base quaternion may be and still be normalised.
+pub const QUATERNION_TOLERANCE: f64 = 1e-2;
+/// A tick is a gap when its interval exceeds this many nominal intervals.
+pub const GAP_FACTOR: f64 = 1.5;
+
+/// A log could not be read.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum LogError {
+    /// The file could not be opened or read (a truncated gzip file ends up here too).
+    #[error("{file}: {message}")]
+    Io {
+        /// File.
+        file: String,
+        /// What failed (with the line when known).
+        message: String,
+    },
+    /// The header lacks a required column.
+    #[error("{file}: line 1: missing column '{column}' ({why})")]
+    MissingColumn {
+        /// File.
+        file: String,
+        /// Column name.
+        column: String,
+        /// Why it is required.
+        why: &'static str,
+    },
+    /// A header names a joint or frame the model does not have.
+    #[error("{file}: line 1: column '{column}': {what}")]
+    UnknownColumn {
+        /// File.
+        file: String,
+        /// Column.
+        column: String,
+        /// What is wrong.
+        what: String,
+    },
+    /// A row with more or fewer fields than the header.
+    #[error("{file}: line {line}: {found} fields, the header has {expected}")]
+    Ragged {
+        /// File.
+        file: String,
+        /// Line (1-based, header = 1).
+        line: u64,
+        /// Header width.
+        expected: usize,
+        /// Fields found.
+        found: usize,
+    },
+    /// A field that is not a number (nor a NaN/Inf spelling).
+    #[error("{file}: line {line}, column '{column}': \"{value}\" is not a number")]
+    NotANumber {
+        /// File.
+        file: String,
+        /// Line.
+        line: u64,
+        /// Column.
+        column: String,
+        /// Text found.
+        value: String,
+    },
+    /// `t` does not increase, or is not finite.
+    #[error("{file}: line {line}, column 't': {message}")]
+    Time {
+        /// File.
+        file: String,
+        /// Line.
+        line: u64,
+        /// What is wrong.
+        message: String,
+    },
+    /// A base quaternion far from unit.
+    #[error("{file}: line {line}, columns base.q*: quaternion ({x}, {y}, {z}, {w}) has norm {norm}, expected 1")]
+    Quaternion {
+        /// File.
+        file: String,
+        /// Line.
+        line: u64,
+        /// Components.
+        x: f64,
+        /// Components.
+        y: f64,
+        /// Components.
+        z: f64,
+        /// Components.
+        w: f64,
+        /// Norm.
+        norm: f64,
+    },
+    /// With `strict`: a dropout or gap.
+    #[error("{file}: line {line}, column '{column}': {message} (--strict)")]
+    Strict {
+        /// File.
+        file: String,
+        /// Line.
+        line: u64,
+        /// Column.
+        column: String,
+        /// What.
+        message: String,
+    },
+    /// A file without any data row.
+    #[error("{file}: no data rows")]
+    Empty {
+        /// File.
+        file: String,
+    },
+}
+
+/// Options of the reader.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ReadOptions {
+    /// Refuse dropouts and time gaps instead of flagging them.
+    pub strict: bool,
+}
+
+/// The operating mode of a tick (`mode` column).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Mode {
+    /// No `mode` column, or an empty field.
+    #[default]
+    Unknown,
+    /// Standing still.
+    Stance,
+    /// Standing, the arm moving.
+    ArmMotion,
+    /// Trotting.
+    Trot,
+}
+
+impl Mode {
+    /// The log spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Mode::Unknown => "",
+            Mode::Stance => "stance",
+            Mode::ArmMotion => "arm_motion",
+            Mode::Trot => "trot",
+        }
+    }
+}
+
+/// Per-tick flags.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SampleFlags {
+    /// Some data field was NaN/Inf/empty (a dropout): the pipeline skips this tick.
+    pub nonfinite: bool,
+    /// The interval to the previous tick exceeds [`GAP_FACTOR`] nominal intervals.
+    pub gap: bool,
+    /// The base quaternion was normalised (its norm was off by more than 1e-9).
+    pub quaternion_normalised: bool,
+}
+
+/// Ground truth of one tick (never read by estimators).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct GroundTruth {
+    /// Collision force on the robot, world frame (N); NaN when the log has no `gt.f*`.
+    pub force: [f64; 3],
+    /// Contact point, world (m).
+    pub point: [f64; 3],
+    /// Link hit ("" when none).
+    pub link: String,
+    /// Label ("" when none).
+    pub label: String,
+}
+
+/// One tick of a log, in the model's conventions.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Sample {
+    /// Time (s).
+    pub t: f64,
+    /// Configuration (nq): base position, quaternion (x, y, z, w), joints.
+    pub q: Vec<f64>,
+    /// Velocity (nv): base linear and angular in the base frame, joints.
+    pub v: Vec<f64>,
+    /// Measured joint torques mapped to velocity entries (nv): `Sᵀ τ_m` (zeros on the base).
+    pub tau: Vec<f64>,
+    /// Desired joint velocities (nv, zeros where the log has none); `has_vdes` tells.
+    pub vdes: Vec<f64>,
+    /// True when the log has `vdes.*` columns.
+    pub has_vdes: bool,
+    /// Stance flag per contact frame listed by [`LogReader::contact_frames`] (all true when absent).
+    pub contact: Vec<bool>,
+    /// Mode.
+    pub mode: Mode,
+    /// Raw F/T wrench `[fx, fy, fz, mx, my, mz]` (sensor frame), when the log has it.
+    pub ft: Option<[f64; 6]>,
+    /// Ground truth, when the log has it.
+    pub gt: Option<GroundTruth>,
+    /// Flags.
+    pub flags: SampleFlags,
+    /// 1-based line in the file.
+    pub line: u64,
+}
+
+/// Counts over the rows read so far.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ReadStats {
+    /// Rows read.
+    pub rows: u64,
+    /// Rows with a dropout.
+    pub nonfinite_rows: u64,
+    /// Rows after a time gap.
+    pub gaps: u64,
+    /// Rows whose quaternion was normalised.
+    pub normalised_quaternions: u64,
+}
+
+#[derive(Clone, Debug)]
+struct Columns {
+    t: usize,
+    base: Option<[usize; 13]>,
+    /// (column of q, v, tau, vdes) per joint, with the joint's idx_q / idx_v.
+    joints: Vec<JointCols>,
+    contact: Vec<(usize, String)>,
+    mode: Option<usize>,
+    ft: Option<[usize; 6]>,
+    gt_f: Option<[usize; 3]>,
+    gt_p: Option<[usize; 3]>,
+    gt_link: Option<usize>,
+    gt_label: Option<usize>,
+    names: Vec<String>,
+    /// Columns read as numbers with dropout semantics.
+    data_cols: Vec<usize>,
+}
+
+#[derive(Clone, Debug)]
+struct JointCols {
+    q: usize,
+    v: usize,
+    tau: usize,
+    vdes: Option<usize>,
+    idx_q: usize,
+    idx_v: usize,
+}
+
+const BASE: [&str; 13] = [
+    "base.px", "base.py", "base.pz", "base.qx", "base.qy", "base.qz", "base.qw", "base.vx", "base.vy", "base.vz", "base.wx",
+    "base.wy", "base.wz",
+];
+
+fn map_columns(headers: &csv::StringRecord, model: &Model, file: &str) -> Result<Columns, LogError> {
+    let names: Vec<String> = headers.iter().map(|h| h.trim().to_string()).collect();
+    let find = |n: &str| names.iter().position(|h| h == n);
+    let missing = |c: &str, why: &'static str| LogError::MissingColumn { file: file.into(), column: c.into(), why };
+    let t = find("t").ok_or_else(|| missing("t", "time is required"))?;
+    let base = if model.root == RootJoint::Floating {
+        let mut idx = [0; 13];
+        for (k, n) in BASE.iter().enumerate() {
+            idx[k] = find(n).ok_or_else(|| missing(n, "the model has a floating base"))?;
+        }
+        Some(idx)
+    } else {
+        None
+    };
+    // Every q./v./tau./vdes. column must name an actuated joint of the model.
+    for n in &names {
+        for prefix in ["q.", "v.", "tau.", "vdes."] {
+            if let Some(j) = n.strip_prefix(prefix) {
+                let ok = model.joint_id(j).is_some_and(|i| model.joints[i].nv == 1);
+                if !ok {
+                    return Err(LogError::UnknownColumn {
+                        file: file.into(),
+                        column: n.clone(),
+                        what: format!("the URDF has no actuated joint '{j}'"),
+                    });
+                }
+            }
+        }
+    }
+    let mut joints = Vec::new();
+    for j in model.joints.iter().filter(|j| j.nv == 1) {
+        let col = |p: &str| find(&format!("{p}{}", j.name));
+        let req = |p: &str| col(p).ok_or_else(|| missing(&format!("{p}{}", j.name), "every URDF joint needs q., v., tau."));
+        joints.push(JointCols { q: req("q.")?, v: req("v.")?, tau: req("tau.")?, vdes: col("vdes."), idx_q: j.idx_q, idx_v: j.idx_v });
+    }
+    let mut contact = Vec::new();
+    for (i, n) in names.iter().enumerate() {
+        if let Some(f) = n.strip_prefix("contact.") {
+            if model.frame_id(f).is_none() {
+                return Err(LogError::UnknownColumn {
+                    file: file.into(),
+                    column: n.clone(),
+                    what: format!("the URDF has no frame '{f}'"),
+                });
+            }
+            contact.push((i, f.to_string()));
+        }
+    }
+    let group = |cols: &[&str]| -> Result<Option<Vec<usize>>, LogError> {
+        let found: Vec<Option<usize>> = cols.iter().map(|c| find(c)).collect();
+        if found.iter().all(Option::is_none) {
+            return Ok(None);
+        }
+        for (c, f) in cols.iter().zip(&found) {
+            if f.is_none() {
+                return Err(missing(c, "its group of columns is only partly present"));
+            }
+        }
+        Ok(Some(found.into_iter().flatten().collect()))
+    };
+    let ft = group(&["ft.fx", "ft.fy", "ft.fz", "ft.mx", "ft.my", "ft.mz"])?.map(|v| [v[0], v[1], v[2], v[3], v[4], v[5]]);
+    let gt_f = group(&["gt.fx", "gt.fy", "gt.fz"])?.map(|v| [v[0], v[1], v[2]]);
+    let gt_p = group(&["gt.px", "gt.py", "gt.pz"])?.map(|v| [v[0], v[1], v[2]]);
+    let mut data_cols = vec![t];
+    if let Some(b) = base {
+        data_cols.extend(b);
+    }
+    for j in &joints {
+        data_cols.extend([j.q, j.v, j.tau]);
+        data_cols.extend(j.vdes);
+    }
+    Ok(Columns {
+        t,
+        base,
+        joints,
+        contact,
+        mode: find("mode"),
+        ft,
+        gt_f,
+        gt_p,
+        gt_link: find("gt.link"),
+        gt_label: find("gt.label"),
+        names,
+        data_cols,
+    })
+}
+
+/// Streaming reader of one log for one model.
+pub struct LogReader {
+    rdr: csv::Reader<Box<dyn Read + Send>>,
+    file: String,
+    cols: Columns,
+    record: csv::ByteRecord,
+    opts: ReadOptions,
+    last_t: Option<f64>,
+    nominal_dt: f64,
+    intervals_seen: u32,
+    stats: ReadStats,
+    width: usize,
+}
+
+fn parse_num(field: &[u8]) -> Option<f64> {
+    let s = std::str::from_utf8(field).ok()?.trim();
+    if s.is_empty() {
+        return Some(f64::NAN);
+    }
+    s.parse::<f64>().ok()
+}
+
+impl LogReader {
+    /// Opens a log file (`.csv` or `.csv.gz`, by content: gzip magic bytes) for `model`.
+    pub fn open(path: impl AsRef<Path>, model: &Model, opts: ReadOptions) -> Result<LogReader, LogError> {
+        let path = path.as_ref();
+        let file = path.display().to_string();
+        let io = |e: std::io::Error| LogError::Io { file: file.clone(), message: e.to_string() };
+        let mut f = BufReader::new(File::open(path).map_err(io)?);
+        let mut magic = [0u8; 2];
+        let n = f.read(&mut magic).map_err(io)?;
+        let f = File::open(path).map_err(io)?;
+        let inner: Box<dyn Read + Send> = if n == 2 && magic == [0x1f, 0x8b] {
+            Box::new(MultiGzDecoder::new(BufReader::with_capacity(1 << 16, f)))
+        } else {
+            Box::new(BufReader::with_capacity(1 << 16, f))
+        };
+        Self::from_reader(inner, &file, model, opts)
+    }
+
+    /// Reads a log from any byte stream (`file` names it in messages).
+    pub fn from_reader(inner: Box<dyn Read + Send>, file: &str, model: &Model, opts: ReadOptions) -> Result<LogReader, LogError> {
+        let mut rdr = csv::ReaderBuilder::new().has_headers(true).flexible(true).from_reader(inner);
+        let headers = rdr.headers().map_err(|e| LogError::Io { file: file.into(), message: e.to_string() })?.clone();
+        if headers.is_empty() || (headers.len() == 1 && headers[0].trim().is_empty()) {
+            return Err(LogError::Empty { file: file.into() });
+        }
+        let cols = map_columns(&headers, model, file)?;
+        Ok(LogReader {
+            rdr,
+            file: file.into(),
+            width: headers.len(),
+            cols,
+            record: csv::ByteRecord::new(),
+            opts,
+            last_t: None,
+            nominal_dt: f64::INFINITY,
+            intervals_seen: 0,
+            stats: ReadStats::default(),
+        })
+    }
+
+    /// A sample sized for this reader's model and columns (reuse it for every row).
+    pub fn new_sample(&self, model: &Model) -> Sample {
+        Sample {
+            q: model.neutral(),
+            v: vec![0.0; model.nv],
+            tau: vec![0.0; model.nv],
+            vdes: vec![0.0; model.nv],
+            has_vdes: self.cols.joints.iter().any(|j| j.vdes.is_some()),
+            contact: vec![true; self.cols.contact.len()],
+            ft: self.cols.ft.map(|_| [0.0; 6]),
+            gt: (self.cols.gt_f.is_some() || self.cols.gt_link.is_some()).then(GroundTruth::default),
+            ..Default::default()
+        }
+    }
+
+    /// Contact frames named by `contact.*` columns, in the order of [`Sample::contact`].
+    pub fn contact_frames(&self) -> impl Iterator<Item = &str> {
+        self.cols.contact.iter().map(|(_, f)| f.as_str())
+    }
+
+    /// Column names of the header.
+    pub fn column_names(&self) -> &[String] {
+        &self.cols.names
+    }
+
+    /// True when the log has the F/T columns.
+    pub fn has_ft(&self) -> bool {
+        self.cols.ft.is_some()
+    }
+
+    /// True when the log has ground-truth force columns.
+    pub fn has_ground_truth(&self) -> bool {
+        self.cols.gt_f.is_some()
+    }
+
+    /// True when the log has a `mode` column.
+    pub fn has_mode(&self) -> bool {
+        self.cols.mode.is_some()
+    }
+
+    /// Counts so far.
+    pub fn stats(&self) -> ReadStats {
+        self.stats
+    }
+
+    /// The file name given at open.
+    pub fn file(&self) -> &str {
+        &self.file
+    }
+
+    fn num(&self, line: u64, col: usize) -> Result<f64, LogError> {
+        let field = self.record.get(col).unwrap_or(b"");
+        parse_num(field).ok_or_else(|| LogError::NotANumber {
+            file: self.file.clone(),
+            line,
+            column: self.cols.names[col].clone(),
+            value: String::from_utf8_lossy(field).into_owned(),
+        })
+    }
+
+    fn text(&self, col: Option<usize>, out: &mut String) {
+        out.clear();
+        if let Some(c) = col
+            && let Some(f) = self.record.get(c)
+        {
+            out.push_str(String::from_utf8_lossy(f).trim());
+        }
+    }
+
+    /// Reads the next row into `s` (made by [`LogReader::new_sample`]); `Ok(false)` at the end.
+    pub fn next_into(&mut self, s: &mut Sample) -> Result<bool, LogError> {
+        let more = self.rdr.read_byte_record(&mut self.record).map_err(|e| {
+            let line = e.position().map_or(0, |p| p.line());
+            LogError::Io { file: self.file.clone(), message: format!("line {line}: {e}") }
+        })?;
+        if !more {
+            if self.stats.rows == 0 {
+                return Err(LogError::Empty { file: self.file.clone() });
+            }
+            return Ok(false);
+        }
+        let line = self.record.position().map_or(0, |p| p.line());
+        if self.record.len() != self.width {
+            return Err(LogError::Ragged { file: self.file.clone(), line, expected: self.width, found: self.record.len() });
+        }
+        s.line = line;
+        s.flags = SampleFlags::default();
+        // Data columns: numbers or dropouts.
+        for &c in &self.cols.data_cols {
+            let x = self.num(line, c)?;
+            if !x.is_finite() {
+                if c == self.cols.t {
+                    return Err(LogError::Time { file: self.file.clone(), line, message: format!("{x} is not a finite time") });
+                }
+                if self.opts.strict {
+                    return Err(LogError::Strict {
+                        file: self.file.clone(),
+                        line,
+                        column: self.cols.names[c].clone(),
+                        message: format!("non-finite value {x}"),
+                    });
+                }
+                s.flags.nonfinite = true;
+            }
+        }
+        let t = self.num(line, self.cols.t)?;
+        if let Some(last) = self.last_t {
+            let dt = t - last;
+            if dt <= 0.0 {
+                return Err(LogError::Time {
+                    file: self.file.clone(),
+                    line,
+                    message: format!("t = {t} does not increase (previous {last})"),
+                });
+            }
+            if self.intervals_seen < 100 {
+                self.nominal_dt = self.nominal_dt.min(dt);
+                self.intervals_seen += 1;
+            }
+            if dt > GAP_FACTOR * self.nominal_dt {
+                if self.opts.strict {
+                    return Err(LogError::Strict {
+                        file: self.file.clone(),
+                        line,
+                        column: "t".into(),
+                        message: format!("gap of {dt} s (nominal {} s)", self.nominal_dt),
+                    });
+                }
+                s.flags.gap = true;
+            }
+        }
+        self.last_t = Some(t);
+        s.t = t;
+        if let Some(b) = self.cols.base {
+            let mut x = [0.0; 13];
+            for (k, &c) in b.iter().enumerate() {
+                x[k] = self.num(line, c)?;
+            }
+            let (qx, qy, qz, qw) = (x[3], x[4], x[5], x[6]);
+            let n = (qx * qx + qy * qy + qz * qz + qw * qw).sqrt();
+            let mut quat = [qx, qy, qz, qw];
+            if n.is_finite() {
+                if (n - 1.0).abs() > QUATERNION_TOLERANCE {
+                    return Err(LogError::Quaternion { file: self.file.clone(), line, x: qx, y: qy, z: qz, w: qw, norm: n });
+                }
+                if (n - 1.0).abs() > 1e-9 {
+                    s.flags.quaternion_normalised = true;
+                    self.stats.normalised_quaternions += 1;
+                }
+                for c in &mut quat {
+                    *c /= n;
+                }
+            }
+            s.q[0..3].copy_from_slice(&x[0..3]);
+            s.q[3..7].copy_from_slice(&quat);
+            s.v[0..6].copy_from_slice(&x[7..13]);
+        }
+        for j in &self.cols.joints {
+            s.q[j.idx_q] = self.num(line, j.q)?;
+            s.v[j.idx_v] = self.num(line, j.v)?;
+            s.tau[j.idx_v] = self.num(line, j.tau)?;
+            if let Some(c) = j.vdes {
+                s.vdes[j.idx_v] = self.num(line, c)?;
+            }
+        }
+        for (k, (c, _)) in self.cols.contact.iter().enumerate() {
+            let x = self.num(line, *c)?;
+            s.contact[k] = !(x.is_finite() && x == 0.0);
+        }
+        s.mode = match self.cols.mode.and_then(|c| self.record.get(c)) {
+            None => Mode::Unknown,
+            Some(f) => match f {
+                b"stance" => Mode::Stance,
+                b"arm_motion" => Mode::ArmMotion,
+                b"trot" => Mode::Trot,
+                b"" => Mode::Unknown,
+                other => {
+                    return Err(LogError::NotANumber {
+                        file: self.file.clone(),
+                        line,
+                        column: "mode".into(),
+                        value: format!("{} (expected stance, arm_motion or trot)", String::from_utf8_lossy(other)),
+                    });
+                }
+            },
+        };
+        if let (Some(cols), Some(ft)) = (self.cols.ft, s.ft.as_mut()) {
+            for (o, c) in ft.iter_mut().zip(cols) {
+                *o = parse_num(self.record.get(c).unwrap_or(b"")).ok_or_else(|| LogError::NotANumber {
+                    file: self.file.clone(),
+                    line,
+                    column: self.cols.names[c].clone(),
+                    value: String::from_utf8_lossy(self.record.get(c).unwrap_or(b"")).into_owned(),
+                })?;
+            }
+        }
+        if let Some(mut gt) = s.gt.take() {
+            match self.cols.gt_f {
+                Some(c) => {
+                    for k in 0..3 {
+                        gt.force[k] = self.num(line, c[k])?;
+                    }
+                }
+                None => gt.force = [f64::NAN; 3],
+            }
+            if let Some(c) = self.cols.gt_p {
+                for k in 0..3 {
+                    gt.point[k] = self.num(line, c[k])?;
+                }
+            }
+            self.text(self.cols.gt_link, &mut gt.link);
+            self.text(self.cols.gt_label, &mut gt.label);
+            s.gt = Some(gt);
+        }
+        self.stats.rows += 1;
+        self.stats.nonfinite_rows += u64::from(s.flags.nonfinite);
+        self.stats.gaps += u64::from(s.flags.gap);
+        Ok(true)
+    }
+}
+
+/// Ground-truth collisions: maximal intervals where |gt.f| >= `threshold` N, merged when closer
+/// than `merge` s. Feed ticks in time order with [`GtIntervals::push`].
+#[derive(Clone, Debug)]
+pub struct GtIntervals {
+    threshold: f64,
+    merge: f64,
+    open: Option<GtCollision>,
+    /// Closed collisions.
+    pub done: Vec<GtCollision>,
+}
+
+/// One ground-truth collision.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GtCollision {
+    /// First tick at or above the threshold (s).
+    pub start: f64,
+    /// Last tick at or above the threshold (s).
+    pub end: f64,
+    /// Peak |F| (N).
+    pub peak: f64,
+    /// Link at the peak.
+    pub link: String,
+    /// Label at the first tick.
+    pub label: String,
+}
+
+impl GtIntervals {
+    /// With the evaluation's defaults: 1 N, 0.1 s.
+    pub fn new(threshold: f64, merge: f64) -> Self {
+        GtIntervals { threshold, merge, open: None, done: Vec::new() }
+    }
+
+    /// Adds one tick.
+    pub fn push(&mut self, t: f64, gt: &GroundTruth) {
+        let f = (gt.force[0].powi(2) + gt.force[1].powi(2) + gt.force[2].powi(2)).sqrt();
+        if f.is_finite() && f >= self.threshold {
+            match &mut self.open {
+                Some(c) if t - c.end <= self.merge => {
+                    c.end = t;
+                    if f > c.peak {
+                        c.peak = f;
+                        c.link.clone_from(&gt.link);
+                    }
+                }
+                _ => {
+                    if let Some(c) = self.open.take() {
+                        self.done.push(c);
+                    }
+                    self.open = Some(GtCollision { start: t, end: t, peak: f, link: gt.link.clone(), label: gt.label.clone() });
+                }
+            }
+        }
+    }
+
+    /// Closes the last interval and returns all.
+    pub fn finish(mut self) -> Vec<GtCollision> {
+        if let Some(c) = self.open.take() {
+            self.done.push(c);
+        }
+        self.done
+    }
+}

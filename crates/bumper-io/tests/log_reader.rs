@@ -1,0 +1,287 @@
+//! The log reader: parsing, conventions against MuJoCo, and every kind of bad input.
+
+use bumper_dynamics::{
+    Data, Matrix6xX, Model, ReferenceFrame, RootJoint, compute_joint_jacobians, frame_jacobian,
+};
+use bumper_io::{GtIntervals, LogError, LogReader, Mode, ReadOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().and_then(Path::parent).expect("root")
+}
+
+fn anymal() -> Model {
+    Model::from_urdf_file(root().join("robots/anymal_kinova/anymal-kinova.urdf"), RootJoint::Floating).expect("anymal")
+}
+
+fn panda() -> Model {
+    Model::from_urdf_file(root().join("robots/panda/panda.urdf"), RootJoint::Fixed).expect("panda")
+}
+
+fn tmp(name: &str, bytes: &[u8]) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("bumper-log-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let p = dir.join(name);
+    std::fs::write(&p, bytes).expect("write");
+    p
+}
+
+/// A small fixed-base log for the Panda: header + rows built from closures.
+fn panda_log(rows: &[(f64, f64)], extra_header: &str, extra: &[&str]) -> String {
+    let m = panda();
+    let joints: Vec<&str> = m.actuated_joint_names().collect();
+    let mut h = vec!["t".to_string()];
+    for j in &joints {
+        h.extend([format!("q.{j}"), format!("v.{j}"), format!("tau.{j}")]);
+    }
+    let mut s = h.join(",") + extra_header + "\n";
+    for (k, (t, x)) in rows.iter().enumerate() {
+        let mut r = vec![format!("{t}")];
+        for (i, _) in joints.iter().enumerate() {
+            r.extend([format!("{}", x + i as f64 * 0.01), "0.5".into(), format!("{}", 1.0 + i as f64)]);
+        }
+        s += &(r.join(",") + extra.get(k).copied().unwrap_or("") + "\n");
+    }
+    s
+}
+
+fn read_all(path: &Path, model: &Model, opts: ReadOptions) -> Result<Vec<bumper_io::Sample>, LogError> {
+    let mut r = LogReader::open(path, model, opts)?;
+    let mut s = r.new_sample(model);
+    let mut out = Vec::new();
+    while r.next_into(&mut s)? {
+        out.push(s.clone());
+    }
+    Ok(out)
+}
+
+#[test]
+fn tiny_log_parses_by_name() {
+    let text = panda_log(&[(0.0, 0.1), (0.0025, 0.2), (0.005, 0.3)], ",gt.fx,gt.fy,gt.fz,gt.link,mode,extra", &[
+        ",0,0,0,,stance,9",
+        ",0,3,4,panda_link5,stance,9",
+        ",0,0,0,,arm_motion,9",
+    ]);
+    let m = panda();
+    let p = tmp("tiny.csv", text.as_bytes());
+    let rows = read_all(&p, &m, ReadOptions::default()).expect("reads");
+    assert_eq!(rows.len(), 3);
+    let j1 = &m.joints[m.joint_id("panda_joint1").expect("j1")];
+    let j3 = &m.joints[m.joint_id("panda_joint3").expect("j3")];
+    assert_eq!(rows[1].q[j1.idx_q], 0.2);
+    assert!((rows[1].q[j3.idx_q] - 0.22).abs() < 1e-15);
+    assert_eq!(rows[1].tau[j3.idx_v], 3.0);
+    assert_eq!(rows[1].line, 3);
+    assert_eq!(rows[2].mode, Mode::ArmMotion);
+    let gt = rows[1].gt.as_ref().expect("gt");
+    assert_eq!(gt.force, [0.0, 3.0, 4.0]);
+    assert_eq!(gt.link, "panda_link5");
+    assert!(!rows[0].has_vdes);
+    // Column order is free: the same log with the joint columns reversed reads the same.
+    let mut lines: Vec<Vec<String>> = text.lines().map(|l| l.split(',').map(str::to_string).collect()).collect();
+    for l in &mut lines {
+        l[1..28].reverse();
+    }
+    let rev: String = lines.iter().map(|l| l.join(",") + "\n").collect();
+    let p2 = tmp("tiny_rev.csv", rev.as_bytes());
+    let rows2 = read_all(&p2, &m, ReadOptions::default()).expect("reads");
+    assert_eq!(rows2[1].q, rows[1].q);
+    assert_eq!(rows2[1].tau, rows[1].tau);
+}
+
+#[test]
+fn gzip_logs_and_truncated_gzip() {
+    let text = panda_log(&(0..2000).map(|k| (k as f64 * 0.0025, 0.1)).collect::<Vec<_>>(), "", &[]);
+    let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+    enc.write_all(text.as_bytes()).expect("gz");
+    let gz = enc.finish().expect("gz");
+    let m = panda();
+    let p = tmp("log.csv.gz", &gz);
+    assert_eq!(read_all(&p, &m, ReadOptions::default()).expect("gz reads").len(), 2000);
+    let cut = tmp("cut.csv.gz", &gz[..gz.len() / 2]);
+    let e = read_all(&cut, &m, ReadOptions::default()).expect_err("truncated gzip is an error");
+    assert!(e.to_string().contains("cut.csv.gz"), "{e}");
+}
+
+fn err_of(text: &str, name: &str, opts: ReadOptions) -> String {
+    let p = tmp(name, text.as_bytes());
+    match read_all(&p, &panda(), opts) {
+        Ok(_) => panic!("{name}: expected an error"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn bad_logs_name_file_line_and_column() {
+    let e = err_of(&panda_log(&[(0.0, 0.1), (0.0, 0.2)], "", &[]), "dup_t.csv", ReadOptions::default());
+    assert!(e.contains("dup_t.csv: line 3, column 't'") && e.contains("does not increase"), "{e}");
+    let e = err_of(&panda_log(&[(0.1, 0.1), (0.05, 0.2)], "", &[]), "back_t.csv", ReadOptions::default());
+    assert!(e.contains("line 3") && e.contains("does not increase"), "{e}");
+    let e = err_of(&panda_log(&[(0.0, 0.1), (f64::NAN, 0.2)], "", &[]), "nan_t.csv", ReadOptions::default());
+    assert!(e.contains("line 3") && e.contains("finite time"), "{e}");
+    let e = err_of(&panda_log(&[(0.0, 0.1), (0.1, 0.2)], "", &["", ",7"]), "ragged.csv", ReadOptions::default());
+    assert!(e.contains("ragged.csv: line 3: 29 fields, the header has 28"), "{e}");
+    let mut t = panda_log(&[(0.0, 0.1), (0.1, 0.2)], "", &[]);
+    t = t.replacen("0.5", "fast", 3);
+    let e = err_of(&t, "nan_text.csv", ReadOptions::default());
+    assert!(e.contains("line 2, column 'v.panda_joint1': \"fast\" is not a number"), "{e}");
+    let t = panda_log(&[(0.0, 0.1)], ",q.elbow_x", &[",1"]);
+    let e = err_of(&t, "unknown_joint.csv", ReadOptions::default());
+    assert!(e.contains("column 'q.elbow_x'") && e.contains("no actuated joint 'elbow_x'"), "{e}");
+    let t = panda_log(&[(0.0, 0.1)], "", &[]).replace("tau.panda_joint4", "torque.panda_joint4");
+    let e = err_of(&t, "missing_joint.csv", ReadOptions::default());
+    assert!(e.contains("missing column 'tau.panda_joint4'"), "{e}");
+    let t = panda_log(&[(0.0, 0.1)], ",gt.fx,gt.fy", &[",1,2"]);
+    let e = err_of(&t, "partial_gt.csv", ReadOptions::default());
+    assert!(e.contains("missing column 'gt.fz'"), "{e}");
+    let t = panda_log(&[(0.0, 0.1)], ",contact.NO_FOOT", &[",1"]);
+    let e = err_of(&t, "contact.csv", ReadOptions::default());
+    assert!(e.contains("no frame 'NO_FOOT'"), "{e}");
+    let e = err_of("", "empty.csv", ReadOptions::default());
+    assert!(e.contains("empty.csv"), "{e}");
+    let e = err_of(&panda_log(&[], "", &[]), "header_only.csv", ReadOptions::default());
+    assert!(e.contains("no data rows"), "{e}");
+    let e = err_of("hello world\nthis is not a log\n", "prose.csv", ReadOptions::default());
+    assert!(e.contains("missing column 't'"), "{e}");
+    let e = err_of(&panda_log(&[(0.0, 0.1)], ",mode", &[",walking"]), "mode.csv", ReadOptions::default());
+    assert!(e.contains("column 'mode'") && e.contains("walking"), "{e}");
+    let p = Path::new("/no/such/log.csv");
+    let e = read_all(p, &panda(), ReadOptions::default()).expect_err("missing file");
+    assert!(e.to_string().contains("/no/such/log.csv"), "{e}");
+}
+
+#[test]
+fn dropouts_and_gaps_are_flagged_or_refused_with_strict() {
+    let mut text = panda_log(&[(0.0, 0.1), (0.0025, 0.2), (0.005, 0.3), (0.5, 0.4), (0.5025, 0.5)], "", &[]);
+    // A NaN joint position and an Inf torque on line 3 (the second data row).
+    let lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let mut f: Vec<String> = lines[2].split(',').map(str::to_string).collect();
+    f[1] = "NaN".into();
+    f[3] = "-inf".into();
+    let mut lines = lines.clone();
+    lines[2] = f.join(",");
+    text = lines.join("\n") + "\n";
+    let p = tmp("dropouts.csv", text.as_bytes());
+    let m = panda();
+    let mut r = LogReader::open(&p, &m, ReadOptions::default()).expect("open");
+    let mut s = r.new_sample(&m);
+    let mut flags = Vec::new();
+    while r.next_into(&mut s).expect("flagged, not refused") {
+        flags.push((s.flags.nonfinite, s.flags.gap));
+    }
+    assert_eq!(flags, vec![(false, false), (true, false), (false, false), (false, true), (false, false)]);
+    let st = r.stats();
+    assert_eq!((st.rows, st.nonfinite_rows, st.gaps), (5, 1, 1));
+    let e = err_of(&text, "dropouts_strict.csv", ReadOptions { strict: true });
+    assert!(e.contains("line 3, column 'q.panda_joint1'") && e.contains("--strict"), "{e}");
+    let gap_only = panda_log(&[(0.0, 0.1), (0.0025, 0.2), (1.0, 0.3)], "", &[]);
+    let e = err_of(&gap_only, "gap_strict.csv", ReadOptions { strict: true });
+    assert!(e.contains("line 4, column 't'") && e.contains("gap"), "{e}");
+}
+
+#[test]
+fn quaternions_far_from_unit_are_refused_close_ones_normalised() {
+    let m = anymal();
+    let mut s = LogReader::open(root().join("crates/bumper-io/tests/data/mujoco_trot.csv.gz"), &m, ReadOptions::default())
+        .expect("open");
+    let mut smp = s.new_sample(&m);
+    assert!(s.next_into(&mut smp).expect("row"));
+    // Rewrite the first data rows of the MuJoCo log with scaled quaternions.
+    let text = {
+        let mut d = flate2::read::GzDecoder::new(
+            std::fs::File::open(root().join("crates/bumper-io/tests/data/mujoco_trot.csv.gz")).expect("file"),
+        );
+        let mut t = String::new();
+        std::io::Read::read_to_string(&mut d, &mut t).expect("gz");
+        t
+    };
+    let header: Vec<&str> = text.lines().next().expect("header").split(',').collect();
+    let qw = header.iter().position(|h| *h == "base.qw").expect("qw");
+    let scaled = |scale: f64| {
+        let mut out = String::new();
+        for (k, l) in text.lines().take(4).enumerate() {
+            if k == 0 {
+                out += l;
+            } else {
+                let mut f: Vec<String> = l.split(',').map(str::to_string).collect();
+                for c in qw - 3..=qw {
+                    let x: f64 = f[c].parse().expect("num");
+                    f[c] = format!("{}", x * scale);
+                }
+                out += &f.join(",");
+            }
+            out += "\n";
+        }
+        out
+    };
+    let p = tmp("q_near.csv", scaled(1.005).as_bytes());
+    let rows = read_all(&p, &m, ReadOptions::default()).expect("normalised");
+    let q = &rows[0].q[3..7];
+    assert!(((q.iter().map(|x| x * x).sum::<f64>()).sqrt() - 1.0).abs() < 1e-12);
+    assert!(rows[0].flags.quaternion_normalised);
+    let p = tmp("q_far.csv", scaled(1.2).as_bytes());
+    let e = read_all(&p, &m, ReadOptions::default()).expect_err("far from unit");
+    assert!(e.to_string().contains("line 2, columns base.q*") && e.to_string().contains("norm 1.19"), "{e}");
+}
+
+/// The reader's base conventions match the dynamics crate's: the end-effector twist J(q) v computed
+/// by bumper from a MuJoCo log equals MuJoCo's own body velocity (test-only dbg.* columns).
+#[test]
+fn mujoco_conventions_match_the_dynamics() {
+    let m = anymal();
+    let ee = m.frame_id("j2s6s200_end_effector").expect("ee");
+    let mut data = Data::new(&m);
+    let mut jac = Matrix6xX::zeros(m.nv);
+    for file in ["mujoco_arm_motion.csv.gz", "mujoco_trot.csv.gz"] {
+        let path = root().join("crates/bumper-io/tests/data").join(file);
+        let mut r = LogReader::open(&path, &m, ReadOptions::default()).expect("open");
+        let dbg: Vec<usize> = ["dbg.ee.vx", "dbg.ee.vy", "dbg.ee.vz", "dbg.ee.wx", "dbg.ee.wy", "dbg.ee.wz"]
+            .iter()
+            .map(|c| r.column_names().iter().position(|n| n == c).expect("dbg column"))
+            .collect();
+        // Read the dbg columns separately (the reader ignores them, as it should).
+        let text = {
+            let mut d = flate2::read::GzDecoder::new(std::fs::File::open(&path).expect("file"));
+            let mut t = String::new();
+            std::io::Read::read_to_string(&mut d, &mut t).expect("gz");
+            t
+        };
+        let mut lines = text.lines().skip(1);
+        let mut s = r.new_sample(&m);
+        let mut n = 0;
+        let mut max_speed: f64 = 0.0;
+        while r.next_into(&mut s).expect("row") {
+            let f: Vec<f64> = lines.next().expect("line").split(',').enumerate()
+                .filter(|(i, _)| dbg.contains(i)).map(|(_, x)| x.parse().expect("num")).collect();
+            compute_joint_jacobians(&m, &mut data, &s.q).expect("jac");
+            frame_jacobian(&m, &data, ee, ReferenceFrame::LocalWorldAligned, &mut jac).expect("fj");
+            let tw = &jac * nalgebra::DVector::from_column_slice(&s.v);
+            for k in 0..6 {
+                assert!((tw[k] - f[k]).abs() < 1e-6, "{file} line {}: twist[{k}] bumper {} vs MuJoCo {}", s.line, tw[k], f[k]);
+            }
+            max_speed = max_speed.max(tw.norm());
+            n += 1;
+        }
+        assert!(n >= 300 && max_speed > 0.05, "{file}: {n} rows, max end-effector speed {max_speed}");
+        assert_eq!(s.contact.len(), 4);
+        assert_eq!(r.contact_frames().collect::<Vec<_>>(), ["LF_FOOT", "LH_FOOT", "RF_FOOT", "RH_FOOT"]);
+    }
+}
+
+#[test]
+fn ground_truth_intervals_merge_and_peak() {
+    let mut g = GtIntervals::new(1.0, 0.1);
+    let mut gt = bumper_io::GroundTruth::default();
+    let series = [(0.0, 0.0), (0.1, 2.0), (0.2, 5.0), (0.25, 0.0), (0.3, 3.0), (0.6, 0.0), (0.8, 4.0), (0.9, 0.5)];
+    for (t, f) in series {
+        gt.force = [0.0, 0.0, f];
+        gt.link = format!("l{t}");
+        g.push(t, &gt);
+    }
+    let c = g.finish();
+    assert_eq!(c.len(), 2, "{c:?}");
+    assert_eq!((c[0].start, c[0].end, c[0].peak), (0.1, 0.3, 5.0));
+    assert_eq!(c[0].link, "l0.2");
+    assert_eq!((c[1].start, c[1].end), (0.8, 0.8));
+}
