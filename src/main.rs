@@ -37,10 +37,41 @@ enum Command {
         \"angular_velocity\":[..]},\"joints\":{\"NAME\":{\"q\":..,\"v\":..}}} (base velocities in the base frame;\n\
         missing joints are 0; no state means the neutral configuration at rest).")]
     Model(ModelArgs),
+    /// Inspect logs (docs/log-format.md).
+    #[command(subcommand)]
+    Log(LogCommand),
     /// Run the embedded demo (for now: the bundled robot's model summary; the collision demo comes
     /// with the pipeline).
     #[command(after_help = "Example:\n  bumper demo")]
     Demo,
+}
+
+#[derive(Subcommand)]
+enum LogCommand {
+    /// Duration, rate, columns found/missing, modes, dropouts and ground-truth collisions of logs.
+    #[command(after_help = "Examples:\n  \
+        bumper log info run.csv.gz\n  \
+        bumper log info --urdf robots/panda/panda.urdf arm.csv --json")]
+    Info(LogInfoArgs),
+}
+
+#[derive(clap::Args)]
+struct LogInfoArgs {
+    /// Log files (.csv or .csv.gz).
+    #[arg(required = true, value_name = "LOG")]
+    logs: Vec<String>,
+    /// URDF file, or builtin:NAME (default builtin:anymal-kinova).
+    #[arg(long, value_name = "PATH", default_value = DEFAULT_ROBOT)]
+    urdf: String,
+    /// Attach the URDF root with a free-flyer joint (bundled robots use their own default).
+    #[arg(long)]
+    floating_base: bool,
+    /// Refuse dropouts and time gaps instead of counting them.
+    #[arg(long)]
+    strict: bool,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(clap::Args)]
@@ -80,6 +111,7 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Model(args) => cmd_model(&args),
+        Command::Log(LogCommand::Info(args)) => cmd_log_info(&args),
         Command::Demo => cmd_demo(),
     }
 }
@@ -120,25 +152,50 @@ fn cmd_model(args: &ModelArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+fn cmd_log_info(args: &LogInfoArgs) -> Result<ExitCode> {
+    let (model, _) = load_robot(&args.urdf, args.floating_base)?;
+    let mut failures = 0;
+    let mut reports = Vec::new();
+    for path in &args.logs {
+        match bumper_io::info::log_info(path, &model, bumper_io::ReadOptions { strict: args.strict }) {
+            Ok(info) => {
+                if args.json {
+                    reports.push(serde_json::to_value(&info)?);
+                } else {
+                    print!("{}", info.to_text());
+                }
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                failures += 1;
+            }
+        }
+    }
+    if args.json {
+        print_json(&reports)?;
+    }
+    if failures > 0 {
+        eprintln!("{failures} of {} files failed", args.logs.len());
+        return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 fn cmd_demo() -> Result<ExitCode> {
     let b = &BUNDLED[0];
     let (model, _) = load_robot(&format!("builtin:{}", b.name), false)?;
-    println!("bumper demo — the collision pipeline is not implemented yet; this stub shows the bundled robot.");
+    println!(
+        "bumper demo: the collision pipeline is not implemented yet; this shows the robot and the embedded dataset."
+    );
     println!("robot: {} ({})", b.name, b.description);
     println!(
         "  nq = {}, nv = {}, mass = {:.3} kg, root link '{}'",
         model.nq, model.nv, model.total_mass, model.root_link
     );
-    println!("  degrees of freedom: {}", model.dof_names.join(" "));
-    for w in &model.warnings {
-        println!("  loader note: {w}");
+    println!("embedded demo logs (MuJoCo world, exact ground truth):");
+    for log in &bumper_io::demo::DEMO_LOGS {
+        let info = bumper_io::info::summarize(log.reader(&model)?, &model)?;
+        print!("{}", info.to_text());
     }
-    let mut data = bumper_dynamics::Data::new(&model);
-    let q = model.neutral();
-    let g = bumper_dynamics::gravity(&model, &mut data, &q)?;
-    println!(
-        "  gravity torques at the neutral pose (N m): {:?}",
-        g.iter().skip(6).map(|x| (x * 1e3).round() / 1e3).collect::<Vec<_>>()
-    );
     Ok(ExitCode::SUCCESS)
 }

@@ -169,3 +169,23 @@ fn demo_runs() {
     assert!(out.status.success());
     assert!(String::from_utf8_lossy(&out.stdout).contains("nv = 24"));
 }
+
+#[test]
+fn log_info_reports_and_fails_per_file() {
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/bumper-io/data/demo/gripper_stance__r00.csv.gz");
+    let out = bumper(&["log", "info", demo.to_str().expect("utf8"), "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v[0]["gt_collisions"], 3);
+    assert!((v[0]["rate_hz"].as_f64().expect("rate") - 400.0).abs() < 0.1);
+    assert!(v[0]["found"].as_array().expect("found").iter().any(|x| x == "ft.*"));
+    // A missing file and a non-log: named, exit 1, the good file still reported.
+    let bad = tmp("notalog.csv", "a,b\n1,2\n");
+    let out = bumper(&["log", "info", demo.to_str().expect("utf8"), "/no/such.csv", bad.to_str().expect("utf8")]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("/no/such.csv") && err.contains("notalog.csv") && err.contains("2 of 3 files failed"), "{err}");
+    assert!(String::from_utf8_lossy(&out.stdout).contains("ground truth: 3 collisions"));
+    let help = bumper(&["log", "info", "--help"]);
+    assert!(String::from_utf8_lossy(&help.stdout).contains("Example"));
+}

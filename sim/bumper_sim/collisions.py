@@ -79,7 +79,9 @@ def make_collision(rng, link: str, group: str, t_start: float, label: str, force
     direction = direction / np.linalg.norm(direction)
     rise = min(0.4 * dur, rng.uniform(0.15, 0.6))
     release = min(0.3 * dur, rng.uniform(0.1, 0.5))
-    c = Collision(link, pt, direction, mag, t_start, dur, label, rise, release, rng.uniform(0.0, 0.2),
+    ripple = rng.uniform(0.0, 0.2)
+    mag = mag / (1.0 + ripple)  # so that the peak stays within the range
+    c = Collision(link, pt, direction, mag, t_start, dur, label, rise, release, ripple,
                   rng.uniform(0.3, 1.5), rng.uniform(0, 2 * np.pi), impact)
     c.world_dir = world_dir
     return c

@@ -130,6 +130,10 @@ def run(sc: Scenario, out_path, seed: int, n_collisions: int, label: str, debug_
     out_path.parent.mkdir(parents=True, exist_ok=True)
     opener = gzip.open if out_path.suffix == ".gz" else open
     tau_cmd = {j: 0.0 for j in JOINTS}
+    # Number formats: noisy sensor values need no more digits than their noise; noise-free (test)
+    # logs keep full precision.
+    precise = noise_free or debug_columns
+    fq, fp, fv = ("%.12g", "%.12g", "%.12g") if precise else ("%.8g", "%.7g", "%.6g")
     # Settle: the controller learns its leg feed-forward, no logging.
     t = -SETTLE
     n_settle = int(round(SETTLE / CONTROL_DT))
@@ -182,11 +186,10 @@ def run(sc: Scenario, out_path, seed: int, n_collisions: int, label: str, debug_
                 for gg in (g[0], g[1]):
                     if gg in foot_geom_to_name:
                         contact[foot_geom_to_name[gg]] = 1
-            row = [t, *pos, *quat_xyzw, *v_base, *w_base]
-            vals = [f"{x:.9g}" for x in row]
+            vals = [f"{t:.6f}"] + [fp % x for x in pos] + [fq % x for x in quat_xyzw] + [fv % x for x in (*v_base, *w_base)]
             for j in JOINTS:
-                vals += [f"{qj[j]:.9g}", f"{vj[j]:.9g}", f"{tau_cmd[j] + rng.normal(0, noise['tau']) if noise['tau'] else tau_cmd[j]:.9g}",
-                         f"{ctl.v_des[j]:.9g}"]
+                tau_j = tau_cmd[j] + rng.normal(0, noise["tau"]) if noise["tau"] else tau_cmd[j]
+                vals += [fq % qj[j], fv % vj[j], fv % tau_j, fv % ctl.v_des[j]]
             vals += [str(contact[f_]) for f_ in FEET]
             vals.append(sc.mode)
             if w.ft:
@@ -197,9 +200,9 @@ def run(sc: Scenario, out_path, seed: int, n_collisions: int, label: str, debug_
                 raw = -np.concatenate([d.sensordata[fa:fa + 3], d.sensordata[ta:ta + 3]]) + ft_bias
                 raw[:3] += rng.normal(0, noise["ft_f"], 3) if noise["ft_f"] else 0.0
                 raw[3:] += rng.normal(0, noise["ft_m"], 3) if noise["ft_m"] else 0.0
-                vals += [f"{x:.9g}" for x in raw]
+                vals += [fv % x for x in raw]
             if active:
-                vals += [f"{x:.9g}" for x in f] + [c.link] + [f"{x:.9g}" for x in p] + [c.label]
+                vals += [fv % x for x in f] + [c.link] + [fp % x for x in p] + [c.label]
             else:
                 vals += ["0", "0", "0", "", "0", "0", "0", ""]
             if debug_columns:

@@ -132,7 +132,7 @@ pub struct ReadOptions {
 }
 
 /// The operating mode of a tick (`mode` column).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Mode {
     /// No `mode` column, or an empty field.
     #[default]
@@ -164,7 +164,7 @@ pub struct SampleFlags {
     pub nonfinite: bool,
     /// The interval to the previous tick exceeds [`GAP_FACTOR`] nominal intervals.
     pub gap: bool,
-    /// The base quaternion was normalised (its norm was off by more than 1e-9).
+    /// The base quaternion's norm was off by more than 1e-6 (it is always normalised).
     pub quaternion_normalised: bool,
 }
 
@@ -252,8 +252,8 @@ struct JointCols {
 }
 
 const BASE: [&str; 13] = [
-    "base.px", "base.py", "base.pz", "base.qx", "base.qy", "base.qz", "base.qw", "base.vx", "base.vy", "base.vz", "base.wx",
-    "base.wy", "base.wz",
+    "base.px", "base.py", "base.pz", "base.qx", "base.qy", "base.qz", "base.qw", "base.vx", "base.vy", "base.vz",
+    "base.wx", "base.wy", "base.wz",
 ];
 
 fn map_columns(headers: &csv::StringRecord, model: &Model, file: &str) -> Result<Columns, LogError> {
@@ -288,8 +288,16 @@ fn map_columns(headers: &csv::StringRecord, model: &Model, file: &str) -> Result
     let mut joints = Vec::new();
     for j in model.joints.iter().filter(|j| j.nv == 1) {
         let col = |p: &str| find(&format!("{p}{}", j.name));
-        let req = |p: &str| col(p).ok_or_else(|| missing(&format!("{p}{}", j.name), "every URDF joint needs q., v., tau."));
-        joints.push(JointCols { q: req("q.")?, v: req("v.")?, tau: req("tau.")?, vdes: col("vdes."), idx_q: j.idx_q, idx_v: j.idx_v });
+        let req =
+            |p: &str| col(p).ok_or_else(|| missing(&format!("{p}{}", j.name), "every URDF joint needs q., v., tau."));
+        joints.push(JointCols {
+            q: req("q.")?,
+            v: req("v.")?,
+            tau: req("tau.")?,
+            vdes: col("vdes."),
+            idx_q: j.idx_q,
+            idx_v: j.idx_v,
+        });
     }
     let mut contact = Vec::new();
     for (i, n) in names.iter().enumerate() {
@@ -316,7 +324,8 @@ fn map_columns(headers: &csv::StringRecord, model: &Model, file: &str) -> Result
         }
         Ok(Some(found.into_iter().flatten().collect()))
     };
-    let ft = group(&["ft.fx", "ft.fy", "ft.fz", "ft.mx", "ft.my", "ft.mz"])?.map(|v| [v[0], v[1], v[2], v[3], v[4], v[5]]);
+    let ft =
+        group(&["ft.fx", "ft.fy", "ft.fz", "ft.mx", "ft.my", "ft.mz"])?.map(|v| [v[0], v[1], v[2], v[3], v[4], v[5]]);
     let gt_f = group(&["gt.fx", "gt.fy", "gt.fz"])?.map(|v| [v[0], v[1], v[2]]);
     let gt_p = group(&["gt.px", "gt.py", "gt.pz"])?.map(|v| [v[0], v[1], v[2]]);
     let mut data_cols = vec![t];
@@ -384,7 +393,12 @@ impl LogReader {
     }
 
     /// Reads a log from any byte stream (`file` names it in messages).
-    pub fn from_reader(inner: Box<dyn Read + Send>, file: &str, model: &Model, opts: ReadOptions) -> Result<LogReader, LogError> {
+    pub fn from_reader(
+        inner: Box<dyn Read + Send>,
+        file: &str,
+        model: &Model,
+        opts: ReadOptions,
+    ) -> Result<LogReader, LogError> {
         let mut rdr = csv::ReaderBuilder::new().has_headers(true).flexible(true).from_reader(inner);
         let headers = rdr.headers().map_err(|e| LogError::Io { file: file.into(), message: e.to_string() })?.clone();
         if headers.is_empty() || (headers.len() == 1 && headers[0].trim().is_empty()) {
@@ -476,9 +490,10 @@ impl LogReader {
 
     /// Reads the next row into `s` (made by [`LogReader::new_sample`]); `Ok(false)` at the end.
     pub fn next_into(&mut self, s: &mut Sample) -> Result<bool, LogError> {
+        let last_line = self.stats.rows + 1;
         let more = self.rdr.read_byte_record(&mut self.record).map_err(|e| {
-            let line = e.position().map_or(0, |p| p.line());
-            LogError::Io { file: self.file.clone(), message: format!("line {line}: {e}") }
+            let at = e.position().map_or(format!("after line {last_line}"), |p| format!("line {}", p.line()));
+            LogError::Io { file: self.file.clone(), message: format!("{at}: {e}") }
         })?;
         if !more {
             if self.stats.rows == 0 {
@@ -488,7 +503,12 @@ impl LogReader {
         }
         let line = self.record.position().map_or(0, |p| p.line());
         if self.record.len() != self.width {
-            return Err(LogError::Ragged { file: self.file.clone(), line, expected: self.width, found: self.record.len() });
+            return Err(LogError::Ragged {
+                file: self.file.clone(),
+                line,
+                expected: self.width,
+                found: self.record.len(),
+            });
         }
         s.line = line;
         s.flags = SampleFlags::default();
@@ -497,7 +517,11 @@ impl LogReader {
             let x = self.num(line, c)?;
             if !x.is_finite() {
                 if c == self.cols.t {
-                    return Err(LogError::Time { file: self.file.clone(), line, message: format!("{x} is not a finite time") });
+                    return Err(LogError::Time {
+                        file: self.file.clone(),
+                        line,
+                        message: format!("{x} is not a finite time"),
+                    });
                 }
                 if self.opts.strict {
                     return Err(LogError::Strict {
@@ -548,9 +572,17 @@ impl LogReader {
             let mut quat = [qx, qy, qz, qw];
             if n.is_finite() {
                 if (n - 1.0).abs() > QUATERNION_TOLERANCE {
-                    return Err(LogError::Quaternion { file: self.file.clone(), line, x: qx, y: qy, z: qz, w: qw, norm: n });
+                    return Err(LogError::Quaternion {
+                        file: self.file.clone(),
+                        line,
+                        x: qx,
+                        y: qy,
+                        z: qz,
+                        w: qw,
+                        norm: n,
+                    });
                 }
-                if (n - 1.0).abs() > 1e-9 {
+                if (n - 1.0).abs() > 1e-6 {
                     s.flags.quaternion_normalised = true;
                     self.stats.normalised_quaternions += 1;
                 }
@@ -604,15 +636,15 @@ impl LogReader {
         if let Some(mut gt) = s.gt.take() {
             match self.cols.gt_f {
                 Some(c) => {
-                    for k in 0..3 {
-                        gt.force[k] = self.num(line, c[k])?;
+                    for (o, col) in gt.force.iter_mut().zip(c) {
+                        *o = self.num(line, col)?;
                     }
                 }
                 None => gt.force = [f64::NAN; 3],
             }
             if let Some(c) = self.cols.gt_p {
-                for k in 0..3 {
-                    gt.point[k] = self.num(line, c[k])?;
+                for (o, col) in gt.point.iter_mut().zip(c) {
+                    *o = self.num(line, col)?;
                 }
             }
             self.text(self.cols.gt_link, &mut gt.link);
@@ -674,7 +706,8 @@ impl GtIntervals {
                     if let Some(c) = self.open.take() {
                         self.done.push(c);
                     }
-                    self.open = Some(GtCollision { start: t, end: t, peak: f, link: gt.link.clone(), label: gt.label.clone() });
+                    self.open =
+                        Some(GtCollision { start: t, end: t, peak: f, link: gt.link.clone(), label: gt.label.clone() });
                 }
             }
         }

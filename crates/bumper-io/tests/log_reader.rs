@@ -1,8 +1,6 @@
 //! The log reader: parsing, conventions against MuJoCo, and every kind of bad input.
 
-use bumper_dynamics::{
-    Data, Matrix6xX, Model, ReferenceFrame, RootJoint, compute_joint_jacobians, frame_jacobian,
-};
+use bumper_dynamics::{Data, Matrix6xX, Model, ReferenceFrame, RootJoint, compute_joint_jacobians, frame_jacobian};
 use bumper_io::{GtIntervals, LogError, LogReader, Mode, ReadOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -58,11 +56,11 @@ fn read_all(path: &Path, model: &Model, opts: ReadOptions) -> Result<Vec<bumper_
 
 #[test]
 fn tiny_log_parses_by_name() {
-    let text = panda_log(&[(0.0, 0.1), (0.0025, 0.2), (0.005, 0.3)], ",gt.fx,gt.fy,gt.fz,gt.link,mode,extra", &[
-        ",0,0,0,,stance,9",
-        ",0,3,4,panda_link5,stance,9",
-        ",0,0,0,,arm_motion,9",
-    ]);
+    let text = panda_log(
+        &[(0.0, 0.1), (0.0025, 0.2), (0.005, 0.3)],
+        ",gt.fx,gt.fy,gt.fz,gt.link,mode,extra",
+        &[",0,0,0,,stance,9", ",0,3,4,panda_link5,stance,9", ",0,0,0,,arm_motion,9"],
+    );
     let m = panda();
     let p = tmp("tiny.csv", text.as_bytes());
     let rows = read_all(&p, &m, ReadOptions::default()).expect("reads");
@@ -183,8 +181,9 @@ fn dropouts_and_gaps_are_flagged_or_refused_with_strict() {
 #[test]
 fn quaternions_far_from_unit_are_refused_close_ones_normalised() {
     let m = anymal();
-    let mut s = LogReader::open(root().join("crates/bumper-io/tests/data/mujoco_trot.csv.gz"), &m, ReadOptions::default())
-        .expect("open");
+    let mut s =
+        LogReader::open(root().join("crates/bumper-io/tests/data/mujoco_trot.csv.gz"), &m, ReadOptions::default())
+            .expect("open");
     let mut smp = s.new_sample(&m);
     assert!(s.next_into(&mut smp).expect("row"));
     // Rewrite the first data rows of the MuJoCo log with scaled quaternions.
@@ -205,9 +204,9 @@ fn quaternions_far_from_unit_are_refused_close_ones_normalised() {
                 out += l;
             } else {
                 let mut f: Vec<String> = l.split(',').map(str::to_string).collect();
-                for c in qw - 3..=qw {
-                    let x: f64 = f[c].parse().expect("num");
-                    f[c] = format!("{}", x * scale);
+                for c in &mut f[qw - 3..=qw] {
+                    let x: f64 = c.parse().expect("num");
+                    *c = format!("{}", x * scale);
                 }
                 out += &f.join(",");
             }
@@ -252,13 +251,25 @@ fn mujoco_conventions_match_the_dynamics() {
         let mut n = 0;
         let mut max_speed: f64 = 0.0;
         while r.next_into(&mut s).expect("row") {
-            let f: Vec<f64> = lines.next().expect("line").split(',').enumerate()
-                .filter(|(i, _)| dbg.contains(i)).map(|(_, x)| x.parse().expect("num")).collect();
+            let f: Vec<f64> = lines
+                .next()
+                .expect("line")
+                .split(',')
+                .enumerate()
+                .filter(|(i, _)| dbg.contains(i))
+                .map(|(_, x)| x.parse().expect("num"))
+                .collect();
             compute_joint_jacobians(&m, &mut data, &s.q).expect("jac");
             frame_jacobian(&m, &data, ee, ReferenceFrame::LocalWorldAligned, &mut jac).expect("fj");
             let tw = &jac * nalgebra::DVector::from_column_slice(&s.v);
             for k in 0..6 {
-                assert!((tw[k] - f[k]).abs() < 1e-6, "{file} line {}: twist[{k}] bumper {} vs MuJoCo {}", s.line, tw[k], f[k]);
+                assert!(
+                    (tw[k] - f[k]).abs() < 1e-6,
+                    "{file} line {}: twist[{k}] bumper {} vs MuJoCo {}",
+                    s.line,
+                    tw[k],
+                    f[k]
+                );
             }
             max_speed = max_speed.max(tw.norm());
             n += 1;
