@@ -184,7 +184,10 @@ fn log_info_reports_and_fails_per_file() {
     let out = bumper(&["log", "info", demo.to_str().expect("utf8"), "/no/such.csv", bad.to_str().expect("utf8")]);
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("/no/such.csv") && err.contains("notalog.csv") && err.contains("2 of 3 files failed"), "{err}");
+    assert!(
+        err.contains("/no/such.csv") && err.contains("notalog.csv") && err.contains("2 of 3 files failed"),
+        "{err}"
+    );
     assert!(String::from_utf8_lossy(&out.stdout).contains("ground truth: 3 collisions"));
     let help = bumper(&["log", "info", "--help"]);
     assert!(String::from_utf8_lossy(&help.stdout).contains("Example"));
