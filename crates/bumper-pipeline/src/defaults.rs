@@ -1,0 +1,66 @@
+//! The thesis's parameters (Table D-6) mapped onto a model's DoFs by role (base / leg / arm),
+//! not by index: any robot whose feet and arm tip are named gets the same gains per role.
+
+use crate::error::ConfigError;
+use crate::estimate::{HigherOrderMboConfig, MboConfig, MbkoConfig};
+use crate::terms::{DofRoles, RoleValues};
+use crate::wrench::{HypothesisConfig, WrenchConfig};
+use bumper_dynamics::Model;
+
+/// Feet of the bundled anymal-kinova.
+pub const ANYMAL_FEET: [&str; 4] = ["LF_FOOT", "LH_FOOT", "RF_FOOT", "RH_FOOT"];
+/// Arm tip of the bundled anymal-kinova (the thesis's arm hypothesis is the end effector).
+pub const ANYMAL_ARM_TIP: &str = "j2s6s200_end_effector";
+
+/// Continuous/discrete MBO gains K_O (1/s), Table D-6.
+pub const MBO_GAINS: RoleValues = RoleValues { base: [15.0, 15.0, 3.0, 15.0, 3.0, 15.0], leg: 40.0, arm: 10.0, other: 10.0 };
+/// MBKO Q_p diagonal, Table D-6.
+pub const MBKO_Q_P: RoleValues = RoleValues { base: [10.0; 6], leg: 1.0, arm: 20.0, other: 1.0 };
+/// MBKO Q_τ diagonal, Table D-6.
+pub const MBKO_Q_TAU: RoleValues = RoleValues { base: [5.0e3; 6], leg: 0.5e3, arm: 5.0e3, other: 0.5e3 };
+/// MBKO Q_q̇ (velocity variances). Table D-6's values did not survive in the thesis text; this is
+/// the variance of the velocity noise of bumper's MuJoCo world ((5e-3 rad/s)²).
+pub const MBKO_Q_QDOT: RoleValues = RoleValues { base: [2.5e-5; 6], leg: 2.5e-5, arm: 2.5e-5, other: 2.5e-5 };
+/// Third-order MBO default gains: a triple pole at -15 rad/s, (K_1, K_2, K_3) = (5, 15, 45).
+/// (Table D-6's 15, 0.8, 0.8 make Eq. (B-18)/(B-19) as printed unstable; see [`crate::estimate::HigherOrderMbo`].)
+pub const THIRD_ORDER_GAINS: [f64; 3] = [5.0, 15.0, 45.0];
+
+/// Roles of the bundled robot's DoFs.
+pub fn anymal_roles(model: &Model) -> Result<DofRoles, ConfigError> {
+    DofRoles::from_tree(model, &ANYMAL_FEET, Some(ANYMAL_ARM_TIP))
+}
+
+/// Continuous/discrete MBO configuration with the thesis's gains.
+pub fn mbo(roles: &DofRoles, ts: f64) -> MboConfig {
+    MboConfig { ts, gains: MBO_GAINS.expand(roles) }
+}
+
+/// Third-order MBO configuration.
+pub fn third_order(roles: &DofRoles, ts: f64) -> HigherOrderMboConfig {
+    let n = roles.roles.len();
+    HigherOrderMboConfig { ts, gains: THIRD_ORDER_GAINS.iter().map(|&k| vec![k; n]).collect() }
+}
+
+/// MBKO configuration with the thesis's covariances.
+pub fn mbko(roles: &DofRoles, ts: f64) -> MbkoConfig {
+    MbkoConfig {
+        ts,
+        a_tau: vec![0.0; roles.roles.len()],
+        q_p: MBKO_Q_P.expand(roles),
+        q_tau: MBKO_Q_TAU.expand(roles),
+        q_qdot: MBKO_Q_QDOT.expand(roles),
+    }
+}
+
+/// Wrench estimation with the thesis's two hypotheses: the arm (end effector) and the base.
+pub fn anymal_wrench() -> WrenchConfig {
+    WrenchConfig {
+        feet: ANYMAL_FEET.iter().map(|s| s.to_string()).collect(),
+        hypotheses: vec![
+            HypothesisConfig { name: "arm".into(), frame: ANYMAL_ARM_TIP.into(), offset: [0.0; 3] },
+            HypothesisConfig { name: "base".into(), frame: "base".into(), offset: [0.0; 3] },
+        ],
+        rank_tolerance: 1e-4,
+        damping: 0.0,
+    }
+}

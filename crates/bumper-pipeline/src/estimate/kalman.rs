@@ -1,0 +1,325 @@
+//! Momentum-based Kalman observer (MBKO), Paper 1 Eq. (6), (7) and Appendix B-2-5.
+//!
+//! State `x = [p; τ_ext]` (2N), `ẋ = A x + B u + w` with `A = [[0, I], [0, A_τ]]`, `B = [I; 0]`,
+//! `u = Sᵀτ_m + τ_ft - n`, output `y = p = C x + v_p`, `C = [I, 0]`.
+//! - Discretisation (once, at construction): `[A_d B_d; 0 I] = exp([A B; 0 0] T_s)` (Eq. (B-20)),
+//!   and Van Loan's method for `Q_d` (Eq. (B-23)): `exp([[A, Q], [0, -Aᵀ]] T_s) = [[M11, M12], [0, M22]]`,
+//!   `Q_d = M12 M11ᵀ` — the *matrix* product (the author's MATLAB multiplies element-wise, which is
+//!   wrong). Both use the dense matrix exponential; the results are checked to have the block
+//!   structure that `A` implies (diagonal blocks), which the per-tick code then exploits.
+//! - Per tick: `R = M Q_q̇ Mᵀ` (Eq. (D-5)), `R_d = R / T_s` (Eq. (B-22)); prediction (B-24), (B-25)
+//!   in O(N²) using the diagonal blocks of `A_d`; gain (B-26) by a Cholesky solve; correction
+//!   (B-27); Joseph-form covariance update (B-28) written out in N x N blocks; output (B-29).
+//!   The covariance is re-symmetrised every tick.
+//! - Start: `P(0) = I` (thesis); `x(0) = [p(0); 0]` (the thesis takes `x(0) = 0`, which gives a
+//!   start-up transient for a moving robot).
+
+use super::{EstimatorInput, EstimatorStats, TorqueEstimator};
+use crate::error::{ConfigError, check_len, check_ts};
+use nalgebra::{Cholesky, DMatrix, DVector};
+
+/// Configuration of [`Mbko`] (Table D-6).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MbkoConfig {
+    /// Sampling time T_s (s).
+    pub ts: f64,
+    /// Diagonal of `A_τ` (1/s, <= 0; 0 by default).
+    pub a_tau: Vec<f64>,
+    /// Diagonal of `Q_p` (process noise of the momentum dynamics).
+    pub q_p: Vec<f64>,
+    /// Diagonal of `Q_τ` (process noise of the external torques).
+    pub q_tau: Vec<f64>,
+    /// Diagonal of `Q_q̇` (variances of the measured velocities, (rad/s)² or (m/s)²).
+    pub q_qdot: Vec<f64>,
+}
+
+/// The momentum-based Kalman observer.
+#[derive(Clone, Debug)]
+pub struct Mbko {
+    n: usize,
+    ts: f64,
+    d12: DVector<f64>,
+    d22: DVector<f64>,
+    bd: DVector<f64>,
+    q_pp: DVector<f64>,
+    q_pt: DVector<f64>,
+    q_tt: DVector<f64>,
+    q_qdot: DVector<f64>,
+    xp: DVector<f64>,
+    xt: DVector<f64>,
+    u_prev: DVector<f64>,
+    innov: DVector<f64>,
+    p11: DMatrix<f64>,
+    p12: DMatrix<f64>,
+    p21: DMatrix<f64>,
+    p22: DMatrix<f64>,
+    r: DMatrix<f64>,
+    mq: DMatrix<f64>,
+    chol: DMatrix<f64>,
+    kt: DMatrix<f64>,
+    x11: DMatrix<f64>,
+    x21: DMatrix<f64>,
+    x22: DMatrix<f64>,
+    kr: DMatrix<f64>,
+    started: bool,
+    stats: EstimatorStats,
+}
+
+fn check_diag(what: &str, v: &[f64], n: usize, allow_neg: bool) -> Result<(), ConfigError> {
+    check_len(what, v, n)?;
+    for (i, &x) in v.iter().enumerate() {
+        if !x.is_finite() || (!allow_neg && x < 0.0) || (allow_neg && x > 0.0) {
+            return Err(ConfigError::Covariance {
+                what: format!("{what}[{i}]"),
+                problem: if allow_neg {
+                    format!("{x} must be finite and <= 0 (a stable or integrating disturbance model)")
+                } else {
+                    format!("{x} must be finite and >= 0 (a covariance diagonal)")
+                },
+            });
+        }
+    }
+    Ok(())
+}
+
+impl Mbko {
+    /// Validates `cfg` and discretises the model for `nv` velocity entries.
+    pub fn new(cfg: &MbkoConfig, nv: usize) -> Result<Self, ConfigError> {
+        check_ts(cfg.ts)?;
+        check_diag("MBKO A_τ", &cfg.a_tau, nv, true)?;
+        check_diag("MBKO Q_p", &cfg.q_p, nv, false)?;
+        check_diag("MBKO Q_τ", &cfg.q_tau, nv, false)?;
+        check_diag("MBKO Q_q̇", &cfg.q_qdot, nv, false)?;
+        let n = nv;
+        let ts = cfg.ts;
+        // Eq. (B-20): exp([[A, B], [0, 0]] T_s), A = [[0, I], [0, A_τ]], B = [I; 0].
+        let mut h = DMatrix::zeros(3 * n, 3 * n);
+        for i in 0..n {
+            h[(i, n + i)] = 1.0;
+            h[(n + i, n + i)] = cfg.a_tau[i];
+            h[(i, 2 * n + i)] = 1.0;
+        }
+        let e = (h * ts).exp();
+        let mut d12 = DVector::zeros(n);
+        let mut d22 = DVector::zeros(n);
+        let mut bd = DVector::zeros(n);
+        for i in 0..n {
+            d12[i] = e[(i, n + i)];
+            d22[i] = e[(n + i, n + i)];
+            bd[i] = e[(i, 2 * n + i)];
+        }
+        // Eq. (B-23): Van Loan with Q = diag(Q_p, Q_τ).
+        let mut vl = DMatrix::zeros(4 * n, 4 * n);
+        for i in 0..n {
+            vl[(i, n + i)] = 1.0;
+            vl[(n + i, n + i)] = cfg.a_tau[i];
+            vl[(i, 2 * n + i)] = cfg.q_p[i];
+            vl[(n + i, 3 * n + i)] = cfg.q_tau[i];
+            // -Aᵀ
+            vl[(3 * n + i, 2 * n + i)] = -1.0;
+            vl[(3 * n + i, 3 * n + i)] = -cfg.a_tau[i];
+        }
+        let ev = (vl * ts).exp();
+        let m11 = ev.view((0, 0), (2 * n, 2 * n)).into_owned();
+        let m12 = ev.view((0, 2 * n), (2 * n, 2 * n)).into_owned();
+        let qd = &m12 * m11.transpose(); // matrix product (Eq. (B-23c))
+        let mut q_pp = DVector::zeros(n);
+        let mut q_pt = DVector::zeros(n);
+        let mut q_tt = DVector::zeros(n);
+        for i in 0..n {
+            q_pp[i] = qd[(i, i)];
+            q_pt[i] = qd[(i, n + i)];
+            q_tt[i] = qd[(n + i, n + i)];
+        }
+        // The per-tick code relies on the block-diagonal structure: check it.
+        let scale = qd.abs().max().max(1e-300);
+        for a in 0..2 * n {
+            for b in 0..2 * n {
+                let same = a % n == b % n;
+                if !same && qd[(a, b)].abs() > 1e-12 * scale {
+                    return Err(ConfigError::Covariance {
+                        what: "MBKO Q_d".into(),
+                        problem: format!("unexpected coupling Q_d[{a},{b}] = {}", qd[(a, b)]),
+                    });
+                }
+            }
+        }
+        Ok(Mbko {
+            n,
+            ts,
+            d12,
+            d22,
+            bd,
+            q_pp,
+            q_pt,
+            q_tt,
+            q_qdot: DVector::from_column_slice(&cfg.q_qdot),
+            xp: DVector::zeros(n),
+            xt: DVector::zeros(n),
+            u_prev: DVector::zeros(n),
+            innov: DVector::zeros(n),
+            p11: DMatrix::identity(n, n),
+            p12: DMatrix::zeros(n, n),
+            p21: DMatrix::zeros(n, n),
+            p22: DMatrix::identity(n, n),
+            r: DMatrix::zeros(n, n),
+            mq: DMatrix::zeros(n, n),
+            chol: DMatrix::zeros(n, n),
+            kt: DMatrix::zeros(n, 2 * n),
+            x11: DMatrix::zeros(n, n),
+            x21: DMatrix::zeros(n, n),
+            x22: DMatrix::zeros(n, n),
+            kr: DMatrix::zeros(n, n),
+            started: false,
+            stats: EstimatorStats::default(),
+        })
+    }
+
+    /// The covariance blocks `(P11, P12, P22)` (N x N each).
+    pub fn covariance(&self) -> (&DMatrix<f64>, &DMatrix<f64>, &DMatrix<f64>) {
+        (&self.p11, &self.p12, &self.p22)
+    }
+
+    /// The diagonals of `Q_d` (p-p, p-τ, τ-τ blocks) from Van Loan's method.
+    pub fn discrete_process_noise(&self) -> (&DVector<f64>, &DVector<f64>, &DVector<f64>) {
+        (&self.q_pp, &self.q_pt, &self.q_tt)
+    }
+
+    fn predict(&mut self) {
+        let n = self.n;
+        for i in 0..n {
+            self.xp[i] += self.d12[i] * self.xt[i] + self.bd[i] * self.u_prev[i];
+            self.xt[i] *= self.d22[i];
+        }
+        // P = A_d P A_dᵀ + Q_d with A_d = [[I, D12], [0, D22]], D diagonal.
+        for b in 0..n {
+            for a in 0..n {
+                let (d12a, d12b, d22a, d22b) = (self.d12[a], self.d12[b], self.d22[a], self.d22[b]);
+                let (p11, p12, p21, p22) = (self.p11[(a, b)], self.p12[(a, b)], self.p21[(a, b)], self.p22[(a, b)]);
+                self.p11[(a, b)] = p11 + d12a * p21 + p12 * d12b + d12a * p22 * d12b;
+                self.p12[(a, b)] = (p12 + d12a * p22) * d22b;
+                self.p22[(a, b)] = d22a * p22 * d22b;
+            }
+        }
+        for i in 0..n {
+            self.p11[(i, i)] += self.q_pp[i];
+            self.p12[(i, i)] += self.q_pt[i];
+            self.p22[(i, i)] += self.q_tt[i];
+        }
+        self.p21.tr_copy_from(&self.p12);
+    }
+}
+
+impl TorqueEstimator for Mbko {
+    fn step(&mut self, input: &EstimatorInput) -> &DVector<f64> {
+        self.stats.ticks += 1;
+        let n = self.n;
+        if !input.is_finite() || input.tau.len() != n {
+            self.stats.skipped_nonfinite += 1;
+            return &self.xt;
+        }
+        let t = input.terms;
+        if !self.started || input.gap {
+            if self.started {
+                self.stats.resyncs += 1;
+            }
+            self.xp.copy_from(&t.p);
+            for i in 0..n {
+                self.u_prev[i] = input.tau[i] - t.n[i];
+            }
+            self.started = true;
+            return &self.xt;
+        }
+        self.predict();
+        // R_d = M Q_q̇ Mᵀ / T_s (Eq. (D-5), (B-22)); M is symmetric.
+        for c in 0..n {
+            let s = self.q_qdot[c] / self.ts;
+            for r in 0..n {
+                self.mq[(r, c)] = t.m[(r, c)] * s;
+            }
+        }
+        self.r.gemm(1.0, &self.mq, &t.m, 0.0);
+        // S = P11 + R_d; Kᵀ = S⁻¹ [P11 P12] (Eq. (B-26)).
+        self.chol.copy_from(&self.p11);
+        self.chol += &self.r;
+        self.kt.view_mut((0, 0), (n, n)).copy_from(&self.p11);
+        self.kt.view_mut((0, n), (n, n)).copy_from(&self.p12);
+        let buf = std::mem::replace(&mut self.chol, DMatrix::zeros(0, 0));
+        match Cholesky::new(buf) {
+            Some(ch) => {
+                ch.solve_mut(&mut self.kt);
+                self.chol = ch.unpack();
+            }
+            None => {
+                // Not positive definite (cannot happen with exact arithmetic): skip the correction.
+                self.stats.regularised += 1;
+                self.chol = DMatrix::zeros(n, n);
+                for i in 0..n {
+                    self.u_prev[i] = input.tau[i] - t.n[i];
+                }
+                return &self.xt;
+            }
+        }
+        let kt1 = self.kt.view((0, 0), (n, n));
+        let kt2 = self.kt.view((0, n), (n, n));
+        // Correction (Eq. (B-27)).
+        for i in 0..n {
+            self.innov[i] = t.p[i] - self.xp[i];
+        }
+        self.xp.gemv_tr(1.0, &kt1, &self.innov, 1.0);
+        self.xt.gemv_tr(1.0, &kt2, &self.innov, 1.0);
+        // Joseph form (Eq. (B-28)) with I - K C = [[I - K1, 0], [-K2, I]], K1 = kt1ᵀ, K2 = kt2ᵀ.
+        self.x11.copy_from(&self.p11);
+        self.x11.gemm_tr(-1.0, &kt1, &self.p11, 1.0);
+        self.x21.copy_from(&self.p21);
+        self.x21.gemm_tr(-1.0, &kt2, &self.p11, 1.0);
+        self.x22.copy_from(&self.p22);
+        self.x22.gemm_tr(-1.0, &kt2, &self.p12, 1.0);
+        // P11 = X11 (I - K1)ᵀ + K1 R K1ᵀ
+        self.p11.copy_from(&self.x11);
+        self.p11.gemm(-1.0, &self.x11, &kt1, 1.0);
+        self.kr.gemm_tr(1.0, &kt1, &self.r, 0.0);
+        self.p11.gemm(1.0, &self.kr, &kt1, 1.0);
+        // P21 = X21 (I - K1)ᵀ + K2 R K1ᵀ ; P22 = X22 - X21 K2ᵀ + K2 R K2ᵀ
+        self.p21.copy_from(&self.x21);
+        self.p21.gemm(-1.0, &self.x21, &kt1, 1.0);
+        self.p22.copy_from(&self.x22);
+        self.p22.gemm(-1.0, &self.x21, &kt2, 1.0);
+        self.kr.gemm_tr(1.0, &kt2, &self.r, 0.0);
+        self.p21.gemm(1.0, &self.kr, &kt1, 1.0);
+        self.p22.gemm(1.0, &self.kr, &kt2, 1.0);
+        self.p12.tr_copy_from(&self.p21);
+        for b in 0..n {
+            for a in 0..b {
+                let s = 0.5 * (self.p11[(a, b)] + self.p11[(b, a)]);
+                self.p11[(a, b)] = s;
+                self.p11[(b, a)] = s;
+                let s = 0.5 * (self.p22[(a, b)] + self.p22[(b, a)]);
+                self.p22[(a, b)] = s;
+                self.p22[(b, a)] = s;
+            }
+        }
+        for i in 0..n {
+            self.u_prev[i] = input.tau[i] - t.n[i];
+        }
+        &self.xt
+    }
+
+    fn estimate(&self) -> &DVector<f64> {
+        &self.xt
+    }
+
+    fn reset(&mut self) {
+        self.started = false;
+        self.xt.fill(0.0);
+        self.p11.fill_with_identity();
+        self.p22.fill_with_identity();
+        self.p12.fill(0.0);
+        self.p21.fill(0.0);
+        self.stats = EstimatorStats::default();
+    }
+
+    fn stats(&self) -> EstimatorStats {
+        self.stats
+    }
+}

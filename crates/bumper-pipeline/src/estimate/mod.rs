@@ -1,0 +1,115 @@
+//! Step 1a of the pipeline: estimators of the external joint torques `τ̂_ext` (dim nv).
+//!
+//! Every estimator is a stage: built once from a validated configuration ([`crate::ConfigError`]
+//! on bad input), then stepped once per tick with [`EstimatorInput`] — allocation-free, never
+//! failing. A tick whose inputs are not finite is skipped and counted ([`EstimatorStats`]); the
+//! state continues from the last valid tick, and integrating observers re-anchor their
+//! integrals after a skipped tick or a time gap so that the output continues where it was.
+//!
+//! | type | paper |
+//! |---|---|
+//! | [`DirectEstimator`] | direct estimation, Eq. (B-1), and its static variant `g(q) - Sᵀτ_m` |
+//! | [`ContinuousMbo`] | continuous-time momentum observer, Eq. (4) / (B-7), trapezoidal (B-8) |
+//! | [`DiscreteMbo`] | discrete-time momentum observer, Eq. (5) / (B-16) (Bledt et al.) |
+//! | [`HigherOrderMbo`] | r-th order momentum observer, Eq. (B-17)..(B-19) |
+//! | [`Mbko`] | momentum-based Kalman observer, Eq. (6), (7), (B-20)..(B-29) |
+//!
+//! Sign convention: `τ̂_ext` is the generalised force that the environment applies to the robot,
+//! so that `M v̇ + C v + g = Sᵀ τ_m + τ_ft + τ_ext` (Paper 1 Eq. (1)).
+
+mod direct;
+mod kalman;
+mod mbo;
+
+pub use direct::{DirectConfig, DirectEstimator};
+pub use kalman::{Mbko, MbkoConfig};
+pub use mbo::{ContinuousMbo, DiscreteMbo, HigherOrderMbo, HigherOrderMboConfig, MboConfig, gamma_from_gain};
+
+use crate::terms::Terms;
+use nalgebra::DVector;
+
+/// What an estimator needs at one tick.
+#[derive(Clone, Copy, Debug)]
+pub struct EstimatorInput<'a> {
+    /// Dynamics terms of this tick ([`Terms::update`]).
+    pub terms: &'a Terms,
+    /// Known generalised forces (nv): `Sᵀ τ_m` (measured joint torques, zeros on the base) plus
+    /// `τ_ft = J_ftᵀ F_ft` when an F/T sensor is configured (Paper 1 Eq. (3)).
+    pub tau: &'a [f64],
+    /// True when ticks were lost just before this one (a time gap in the log).
+    pub gap: bool,
+}
+
+impl EstimatorInput<'_> {
+    pub(crate) fn is_finite(&self) -> bool {
+        self.terms.is_finite() && self.tau.iter().all(|x| x.is_finite())
+    }
+}
+
+/// Counters of an estimator.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct EstimatorStats {
+    /// Ticks processed.
+    pub ticks: u64,
+    /// Ticks skipped because an input was NaN/Inf.
+    pub skipped_nonfinite: u64,
+    /// Re-anchorings after a skipped tick or a gap.
+    pub resyncs: u64,
+    /// Kalman covariance updates that needed regularisation.
+    pub regularised: u64,
+}
+
+/// Common interface of the torque estimators.
+pub trait TorqueEstimator {
+    /// One tick: returns `τ̂_ext` (nv). Never fails; see the module docs for non-finite inputs.
+    fn step(&mut self, input: &EstimatorInput) -> &DVector<f64>;
+    /// The last estimate.
+    fn estimate(&self) -> &DVector<f64>;
+    /// Back to the state before the first tick.
+    fn reset(&mut self);
+    /// Counters.
+    fn stats(&self) -> EstimatorStats;
+}
+
+/// Any of the estimators, for static dispatch in the pipeline (no boxing).
+#[derive(Clone, Debug)]
+#[allow(clippy::large_enum_variant)]
+pub enum Estimator {
+    /// Direct or static direct estimation.
+    Direct(DirectEstimator),
+    /// Continuous-time MBO.
+    ContinuousMbo(ContinuousMbo),
+    /// Discrete-time MBO.
+    DiscreteMbo(DiscreteMbo),
+    /// Higher-order MBO.
+    HigherOrderMbo(HigherOrderMbo),
+    /// Momentum-based Kalman observer.
+    Mbko(Mbko),
+}
+
+macro_rules! dispatch {
+    ($self:ident, $e:ident => $body:expr) => {
+        match $self {
+            Estimator::Direct($e) => $body,
+            Estimator::ContinuousMbo($e) => $body,
+            Estimator::DiscreteMbo($e) => $body,
+            Estimator::HigherOrderMbo($e) => $body,
+            Estimator::Mbko($e) => $body,
+        }
+    };
+}
+
+impl TorqueEstimator for Estimator {
+    fn step(&mut self, input: &EstimatorInput) -> &DVector<f64> {
+        dispatch!(self, e => e.step(input))
+    }
+    fn estimate(&self) -> &DVector<f64> {
+        dispatch!(self, e => e.estimate())
+    }
+    fn reset(&mut self) {
+        dispatch!(self, e => e.reset())
+    }
+    fn stats(&self) -> EstimatorStats {
+        dispatch!(self, e => e.stats())
+    }
+}

@@ -1,0 +1,27 @@
+//! # bumper-pipeline
+//!
+//! The collision event pipeline of J. van Dam's thesis (Paper 1 Fig. 2, Paper 2 Fig. 2), as
+//! allocation-free per-tick stages on top of [`bumper_dynamics`]:
+//!
+//! 1. [`estimate`]: external joint torques `τ̂_ext` — direct, static direct, continuous-time,
+//!    discrete-time and r-th order momentum observers, and the momentum-based Kalman observer;
+//!    [`ft`]: the F/T sensor path (Appendix D-2) giving `τ_ft = J_ftᵀ F_ft` (Eq. (3));
+//!    [`wrench`]: the stacked-Jacobian wrench estimate of a hypothesis link (Eq. (8) / Paper 2 Eq. (3)).
+//! 2. detection, 3. isolation, 4. identification: next (issue 5).
+//!
+//! Every stage is built from a validated configuration (`new(&Config, ..) -> Result<Self, ConfigError>`)
+//! and then stepped without allocation; `step` never fails, non-finite inputs are skipped and
+//! counted in the stage's statistics.
+
+#![forbid(unsafe_code)]
+
+pub mod defaults;
+pub mod error;
+pub mod estimate;
+pub mod ft;
+pub mod terms;
+pub mod wrench;
+
+pub use error::ConfigError;
+pub use estimate::{EstimatorInput, EstimatorStats, TorqueEstimator};
+pub use terms::{DofRoles, Role, RoleValues, Terms};

@@ -1,0 +1,164 @@
+//! Per-tick dynamics terms shared by all torque estimators, and DoF roles for mapping gains.
+//!
+//! The observers of Paper 1 Sec. III need, at every tick k: the generalised momentum
+//! `p = M(q) v` (Eq. (4)), the nonlinear terms `n = g - Cᵀ v` (Eq. (B-4)), the mass matrix itself
+//! (MBKO's `R = M Q_q̇ Mᵀ`, Eq. (D-5)) and, for direct estimation, `h = C v + g`. [`Terms::update`]
+//! computes them once per tick from the dynamics crate; every estimator reads them.
+
+use bumper_dynamics::{Data, DynamicsError, Model, coriolis_matrix, crba, gravity};
+use nalgebra::{DMatrix, DVector, DVectorView};
+
+/// The dynamics terms of one tick (all dims nv; frames and units of bumper-dynamics).
+#[derive(Clone, Debug)]
+pub struct Terms {
+    /// Mass matrix `M(q)` (nv x nv).
+    pub m: DMatrix<f64>,
+    /// Generalised momentum `p = M v`.
+    pub p: DVector<f64>,
+    /// `n = g - Cᵀ v` (Eq. (B-4)).
+    pub n: DVector<f64>,
+    /// `h = C v + g` (nonlinear effects, for direct estimation Eq. (B-1)).
+    pub h: DVector<f64>,
+    /// `g(q)`.
+    pub g: DVector<f64>,
+    /// Joint velocity `v` of this tick.
+    pub v: DVector<f64>,
+    data: Data,
+}
+
+impl Terms {
+    /// Buffers for `model`.
+    pub fn new(model: &Model) -> Terms {
+        let nv = model.nv;
+        Terms {
+            m: DMatrix::zeros(nv, nv),
+            p: DVector::zeros(nv),
+            n: DVector::zeros(nv),
+            h: DVector::zeros(nv),
+            g: DVector::zeros(nv),
+            v: DVector::zeros(nv),
+            data: Data::new(model),
+        }
+    }
+
+    /// Computes the terms at `(q, v)` (dims nq, nv); allocation-free.
+    pub fn update(&mut self, model: &Model, q: &[f64], v: &[f64]) -> Result<(), DynamicsError> {
+        self.m.copy_from(crba(model, &mut self.data, q)?);
+        let vv = DVectorView::from_slice(v, v.len());
+        self.v.copy_from(&vv);
+        self.m.mul_to(&vv, &mut self.p);
+        self.g.copy_from(gravity(model, &mut self.data, q)?);
+        let c = coriolis_matrix(model, &mut self.data, q, v)?;
+        c.tr_mul_to(&vv, &mut self.n); // Cᵀ v
+        c.mul_to(&vv, &mut self.h); // C v
+        self.n.neg_mut();
+        self.n += &self.g; // n = g - Cᵀ v
+        self.h += &self.g; // h = C v + g
+        Ok(())
+    }
+
+    /// The dynamics workspace (frame placements and Jacobian columns of the last update).
+    pub fn data(&self) -> &Data {
+        &self.data
+    }
+
+    /// Mutable access to the workspace (for frame Jacobians after an update).
+    pub fn data_mut(&mut self) -> &mut Data {
+        &mut self.data
+    }
+
+    /// True when every entry is finite.
+    pub fn is_finite(&self) -> bool {
+        self.p.iter().chain(self.n.iter()).chain(self.h.iter()).all(|x| x.is_finite())
+    }
+}
+
+/// What a velocity entry belongs to, for per-role gains (Table D-6 lists base, legs, arm).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Role {
+    /// One of the six free-flyer entries; the index 0..6 is (vx, vy, vz, wx, wy, wz).
+    Base(usize),
+    /// A joint of a leg.
+    Leg,
+    /// A joint of the arm.
+    Arm,
+    /// Any other joint.
+    Other,
+}
+
+/// The role of every velocity entry of a model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DofRoles {
+    /// One role per velocity entry (nv).
+    pub roles: Vec<Role>,
+}
+
+/// Per-role values (base: six; legs, arm, other: one each) expanded to per-DoF vectors.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RoleValues {
+    /// Free-flyer entries (vx, vy, vz, wx, wy, wz).
+    pub base: [f64; 6],
+    /// Leg joints.
+    pub leg: f64,
+    /// Arm joints.
+    pub arm: f64,
+    /// Other joints.
+    pub other: f64,
+}
+
+impl RoleValues {
+    /// One value everywhere.
+    pub fn uniform(x: f64) -> Self {
+        RoleValues { base: [x; 6], leg: x, arm: x, other: x }
+    }
+
+    /// Per-DoF vector for `roles`.
+    pub fn expand(&self, roles: &DofRoles) -> Vec<f64> {
+        roles
+            .roles
+            .iter()
+            .map(|r| match r {
+                Role::Base(i) => self.base[*i],
+                Role::Leg => self.leg,
+                Role::Arm => self.arm,
+                Role::Other => self.other,
+            })
+            .collect()
+    }
+}
+
+impl DofRoles {
+    /// Roles from the model's tree: the free-flyer entries are `Base`, joints supporting one of
+    /// `feet` are `Leg`, joints supporting `arm_tip` are `Arm`, the rest `Other`.
+    pub fn from_tree(model: &Model, feet: &[&str], arm_tip: Option<&str>) -> Result<DofRoles, crate::ConfigError> {
+        let mut roles: Vec<Role> = (0..model.nv).map(|_| Role::Other).collect();
+        let mut mark = |frame: &str, role: Role| -> Result<(), crate::ConfigError> {
+            let f = model.frame_id(frame).ok_or_else(|| crate::ConfigError::UnknownName {
+                what: "DoF roles".into(),
+                kind: "frame",
+                name: frame.into(),
+            })?;
+            let mut j = model.frames[f].parent_joint;
+            while j > 0 {
+                let jm = &model.joints[j];
+                if jm.nv == 1 {
+                    roles[jm.idx_v] = role;
+                }
+                j = jm.parent;
+            }
+            Ok(())
+        };
+        for f in feet {
+            mark(f, Role::Leg)?;
+        }
+        if let Some(a) = arm_tip {
+            mark(a, Role::Arm)?;
+        }
+        for (k, name) in model.dof_names.iter().enumerate() {
+            if let Some(i) = ["base.vx", "base.vy", "base.vz", "base.wx", "base.wy", "base.wz"].iter().position(|b| b == name) {
+                roles[k] = Role::Base(i);
+            }
+        }
+        Ok(DofRoles { roles })
+    }
+}
