@@ -49,6 +49,7 @@ pub fn mbko(roles: &DofRoles, ts: f64) -> MbkoConfig {
         q_p: MBKO_Q_P.expand(roles),
         q_tau: MBKO_Q_TAU.expand(roles),
         q_qdot: MBKO_Q_QDOT.expand(roles),
+        trapezoidal_input: true,
     }
 }
 

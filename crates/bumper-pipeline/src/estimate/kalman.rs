@@ -10,6 +10,7 @@
 //! - Per tick: `R = M Q_q̇ Mᵀ` (Eq. (D-5)), `R_d = R / T_s` (Eq. (B-22)); prediction (B-24), (B-25)
 //!   in O(N²) using the diagonal blocks of `A_d`; gain (B-26) by a Cholesky solve; correction
 //!   (B-27); Joseph-form covariance update (B-28) written out in N x N blocks; output (B-29).
+//!   The input over a tick is trapezoidal by default (see [`MbkoConfig::trapezoidal_input`]).
 //!   The covariance is re-symmetrised every tick.
 //! - Start: `P(0) = I` (thesis); `x(0) = [p(0); 0]` (the thesis takes `x(0) = 0`, which gives a
 //!   start-up transient for a moving robot).
@@ -31,12 +32,17 @@ pub struct MbkoConfig {
     pub q_tau: Vec<f64>,
     /// Diagonal of `Q_q̇` (variances of the measured velocities, (rad/s)² or (m/s)²).
     pub q_qdot: Vec<f64>,
+    /// Input over a tick: `false` holds `u(k-1)` as Eq. (B-24) (zero-order hold: an O(T_s)
+    /// error on a moving robot); `true` (default) uses `(u(k-1) + u(k)) / 2`, the trapezoidal
+    /// rule of the other observers (O(T_s²)).
+    pub trapezoidal_input: bool,
 }
 
 /// The momentum-based Kalman observer.
 #[derive(Clone, Debug)]
 pub struct Mbko {
     n: usize,
+    trapezoidal: bool,
     ts: f64,
     d12: DVector<f64>,
     d22: DVector<f64>,
@@ -146,6 +152,7 @@ impl Mbko {
         }
         Ok(Mbko {
             n,
+            trapezoidal: cfg.trapezoidal_input,
             ts,
             d12,
             d22,
@@ -185,10 +192,11 @@ impl Mbko {
         (&self.q_pp, &self.q_pt, &self.q_tt)
     }
 
-    fn predict(&mut self) {
+    fn predict(&mut self, tau: &[f64], nn: &DVector<f64>) {
         let n = self.n;
         for i in 0..n {
-            self.xp[i] += self.d12[i] * self.xt[i] + self.bd[i] * self.u_prev[i];
+            let u = if self.trapezoidal { 0.5 * (self.u_prev[i] + tau[i] - nn[i]) } else { self.u_prev[i] };
+            self.xp[i] += self.d12[i] * self.xt[i] + self.bd[i] * u;
             self.xt[i] *= self.d22[i];
         }
         // P = A_d P A_dᵀ + Q_d with A_d = [[I, D12], [0, D22]], D diagonal.
@@ -230,7 +238,7 @@ impl TorqueEstimator for Mbko {
             self.started = true;
             return &self.xt;
         }
-        self.predict();
+        self.predict(input.tau, &t.n);
         // R_d = M Q_q̇ Mᵀ / T_s (Eq. (D-5), (B-22)); M is symmetric.
         for c in 0..n {
             let s = self.q_qdot[c] / self.ts;

@@ -243,6 +243,8 @@ pub struct HigherOrderMboConfig {
 /// (Hurwitz needs K_3 > K_1 for r = 3); bumper's default is a triple pole at -15 rad/s instead.
 #[derive(Clone, Debug)]
 pub struct HigherOrderMbo {
+    /// r = 1 is the continuous MBO itself (same arithmetic, bit for bit).
+    first: Option<ContinuousMbo>,
     r: usize,
     nv: usize,
     /// Per DoF: Φ (r x r), Γ_e (r), Γ_u (r), output row C (r), feed-through D, K_1.
@@ -311,7 +313,9 @@ impl HigherOrderMbo {
             check_positive(&format!("higher-order MBO gains K_{}", h + 1), g)?;
         }
         let hs = 0.5 * cfg.ts;
+        let first = if r == 1 { Some(ContinuousMbo::new(&MboConfig { ts: cfg.ts, gains: cfg.gains[0].clone() }, nv)?) } else { None };
         let mut s = HigherOrderMbo {
+            first,
             r,
             nv,
             phi: vec![0.0; nv * r * r],
@@ -373,6 +377,9 @@ impl HigherOrderMbo {
 
 impl TorqueEstimator for HigherOrderMbo {
     fn step(&mut self, input: &EstimatorInput) -> &DVector<f64> {
+        if let Some(f) = &mut self.first {
+            return f.step(input);
+        }
         self.stats.ticks += 1;
         if !input.is_finite() || input.tau.len() != self.nv {
             self.stats.skipped_nonfinite += 1;
@@ -433,10 +440,16 @@ impl TorqueEstimator for HigherOrderMbo {
     }
 
     fn estimate(&self) -> &DVector<f64> {
-        &self.out
+        match &self.first {
+            Some(f) => f.estimate(),
+            None => &self.out,
+        }
     }
 
     fn reset(&mut self) {
+        if let Some(f) = &mut self.first {
+            f.reset();
+        }
         self.started = false;
         self.resync = false;
         self.out.fill(0.0);
@@ -444,6 +457,9 @@ impl TorqueEstimator for HigherOrderMbo {
     }
 
     fn stats(&self) -> EstimatorStats {
-        self.stats
+        match &self.first {
+            Some(f) => f.stats(),
+            None => self.stats,
+        }
     }
 }

@@ -1,0 +1,388 @@
+//! Torque estimators against their theoretical responses on perfect-model simulations (RK4 of
+//! `M v̇ + h = τ_m + τ_ext` with the dynamics crate), and their handling of bad input.
+
+mod common;
+
+use bumper_pipeline::estimate::{
+    ContinuousMbo, DirectConfig, DirectEstimator, DiscreteMbo, Estimator, HigherOrderMbo, HigherOrderMboConfig, Mbko,
+    MbkoConfig, MboConfig,
+};
+use bumper_pipeline::{ConfigError, EstimatorInput, Terms, TorqueEstimator};
+use common::{Sim, anymal, anymal_stand, panda};
+use nalgebra::{DMatrix, DVector};
+
+/// A constant external torque step applied at `t0` to a robot moving under constant motor torques
+/// (so that the zero-order hold of the simulation is exact). Returns, per tick, (t, τ̂ of each
+/// estimator) and the step vector.
+fn run_step(
+    model: &bumper_dynamics::Model,
+    q0: Vec<f64>,
+    ts: f64,
+    t0: f64,
+    t_end: f64,
+    tau_ext: &[f64],
+    estimators: &mut [Estimator],
+    amp: f64,
+) -> Vec<(f64, Vec<DVector<f64>>)> {
+    let nv = model.nv;
+    let mut terms = Terms::new(model);
+    terms.update(model, &q0, &vec![0.0; nv]).expect("terms");
+    // Motor torque: gravity compensation at q0 plus a small offset so that the robot moves.
+    let mut tau_m: Vec<f64> = terms.g.iter().enumerate().map(|(i, g)| g + amp * ((i % 3) as f64 - 1.0)).collect();
+    if model.nv > model.n_actuated() {
+        for x in tau_m.iter_mut().take(6) {
+            *x = 0.0; // no actuation on the floating base: it falls freely
+        }
+    }
+    let mut sim = Sim::new(model, q0, vec![0.0; nv]);
+    let n = (t_end / ts).round() as usize;
+    let mut out = Vec::with_capacity(n);
+    for k in 0..=n {
+        let t = k as f64 * ts;
+        terms.update(model, &sim.q, &sim.v).expect("terms");
+        let input = EstimatorInput { terms: &terms, tau: &tau_m, gap: false };
+        let est: Vec<DVector<f64>> = estimators.iter_mut().map(|e| e.step(&input).clone()).collect();
+        out.push((t, est));
+        let on = t >= t0 - 1e-12;
+        let total: Vec<f64> = (0..nv).map(|i| tau_m[i] + if on { tau_ext[i] } else { 0.0 }).collect();
+        sim.step(ts, &total);
+    }
+    out
+}
+
+fn step_vector(nv: usize) -> Vec<f64> {
+    (0..nv).map(|i| 0.5 + 0.1 * (i % 5) as f64).collect()
+}
+
+#[test]
+fn continuous_mbo_is_first_order_on_a_moving_robot() {
+    // The trapezoidal rule makes an O(T_s²) error on fast motion: 1e-4 s suffices for the arm,
+    // the falling, spinning floating base needs 1e-5 s for 1e-6.
+    for (model, ts, amp) in [(panda(), 1e-4, 0.3), (anymal(), 1e-5, 0.1)] {
+        let nv = model.nv;
+        let k = 20.0;
+        let cfg = MboConfig { ts, gains: vec![k; nv] };
+        let mut est = vec![Estimator::ContinuousMbo(ContinuousMbo::new(&cfg, nv).expect("mbo"))];
+        let q0 = if nv == 24 { anymal_stand(&model) } else { model.neutral() };
+        let tau_ext = step_vector(nv);
+        let t0 = 0.02;
+        let res = run_step(&model, q0, ts, t0, 0.25, &tau_ext, &mut est, amp);
+        let mut worst: f64 = 0.0;
+        for (t, e) in &res {
+            for i in 0..nv {
+                let want = if *t >= t0 { tau_ext[i] * (1.0 - (-k * (t - t0)).exp()) } else { 0.0 };
+                worst = worst.max((e[0][i] - want).abs() / tau_ext[i]);
+            }
+        }
+        assert!(worst < 1e-6, "{}: continuous MBO deviates from 1 - exp(-k t) by {worst:e} (relative)", model.name);
+        // It moved: the momentum observer was not tested at rest only.
+        assert!(res.len() > 1000);
+    }
+}
+
+#[test]
+fn discrete_mbo_has_its_z_domain_response() {
+    // Robot held at rest by its motors against a constant external torque from tick k0: then
+    // p = 0, u = -τ_ext and the observer is exactly (1-γ)/(1-γ z⁻¹): τ̂_k = τ_ext (1 - γ^(k-k0+1)).
+    let model = panda();
+    let nv = model.nv;
+    let ts = 0.0025;
+    let cfg = MboConfig { ts, gains: (0..nv).map(|i| 5.0 + 5.0 * i as f64).collect() };
+    let mut mbo = DiscreteMbo::new(&cfg, nv).expect("dmbo");
+    let q = model.neutral();
+    let mut terms = Terms::new(&model);
+    terms.update(&model, &q, &vec![0.0; nv]).expect("terms");
+    let tau_ext = step_vector(nv);
+    let k0 = 10;
+    for k in 0..400 {
+        let tau: Vec<f64> = (0..nv).map(|i| terms.g[i] - if k >= k0 { tau_ext[i] } else { 0.0 }).collect();
+        let out = mbo.step(&EstimatorInput { terms: &terms, tau: &tau, gap: false }).clone();
+        for i in 0..nv {
+            let g = (-cfg.gains[i] * ts).exp();
+            let want = if k >= k0 { tau_ext[i] * (1.0 - g.powi((k - k0 + 1) as i32)) } else { 0.0 };
+            assert!((out[i] - want).abs() < 1e-12, "tick {k} dof {i}: {} vs {want}", out[i]);
+        }
+    }
+    // On a moving robot it follows 1 - exp(-k t) up to its first-order discretisation error
+    // (it differences the momentum: error ~ T_s/2 |du/dt|), which halves with T_s.
+    let mut errs = Vec::new();
+    for ts in [2e-4, 1e-4] {
+        let cfg = MboConfig { ts, gains: vec![20.0; nv] };
+        let mut est = vec![Estimator::DiscreteMbo(DiscreteMbo::new(&cfg, nv).expect("dmbo"))];
+        let res = run_step(&model, model.neutral(), ts, 0.02, 0.3, &tau_ext, &mut est, 0.3);
+        let mut worst: f64 = 0.0;
+        for (t, e) in &res {
+            for i in 0..nv {
+                let want = if *t >= 0.02 { tau_ext[i] * (1.0 - (-20.0 * (t - 0.02)).exp()) } else { 0.0 };
+                worst = worst.max((e[0][i] - want).abs());
+            }
+        }
+        errs.push(worst);
+    }
+    assert!(errs[1] < 2e-3, "discrete MBO error {errs:?}");
+    let ratio = errs[0] / errs[1];
+    assert!((1.6..2.4).contains(&ratio), "first-order discretisation error expected: {errs:?}");
+}
+
+/// Step response of K1⋯Kr/(s^r + K_r s^(r-1) + … + K1⋯Kr) from the matrix exponential of its
+/// companion form (independent of the observer's discretisation).
+fn analytic_step(gains: &[f64], t: f64) -> f64 {
+    let r = gains.len();
+    // Denominator coefficients a_j of s^j: a_r = 1, a_{r-1} = K_r, a_{r-2} = K_{r-1}K_r, …
+    let mut a = vec![0.0; r + 1];
+    a[r] = 1.0;
+    let mut prod = 1.0;
+    for j in (0..r).rev() {
+        prod *= gains[j];
+        a[j] = prod;
+    }
+    let num = prod;
+    // Companion: x' = Ax + B u, y = C x; step response y(t) = C A⁻¹ (e^{At} - I) B.
+    let mut am = DMatrix::zeros(r, r);
+    for i in 0..r - 1 {
+        am[(i, i + 1)] = 1.0;
+    }
+    for j in 0..r {
+        am[(r - 1, j)] = -a[j];
+    }
+    let mut b = DVector::zeros(r);
+    b[r - 1] = 1.0;
+    let mut c = DMatrix::zeros(1, r);
+    c[(0, 0)] = num;
+    let e = (am.clone() * t).exp();
+    let ainv = am.try_inverse().expect("invertible");
+    (c * ainv * (e - DMatrix::identity(r, r)) * b)[0]
+}
+
+#[test]
+fn higher_order_mbo_matches_its_transfer_function_and_r1_is_the_mbo() {
+    let model = panda();
+    let nv = model.nv;
+    let ts = 1e-4;
+    let mut est = vec![
+        Estimator::ContinuousMbo(ContinuousMbo::new(&MboConfig { ts, gains: vec![20.0; nv] }, nv).expect("mbo")),
+        Estimator::HigherOrderMbo(HigherOrderMbo::new(&HigherOrderMboConfig { ts, gains: vec![vec![20.0; nv]] }, nv).expect("r1")),
+        Estimator::HigherOrderMbo(
+            HigherOrderMbo::new(&HigherOrderMboConfig { ts, gains: vec![vec![10.0; nv], vec![30.0; nv]] }, nv).expect("r2"),
+        ),
+        Estimator::HigherOrderMbo(
+            HigherOrderMbo::new(&HigherOrderMboConfig { ts, gains: vec![vec![5.0; nv], vec![15.0; nv], vec![45.0; nv]] }, nv)
+                .expect("r3"),
+        ),
+    ];
+    let tau_ext = step_vector(nv);
+    let t0 = 0.02;
+    let res = run_step(&model, model.neutral(), ts, t0, 0.4, &tau_ext, &mut est, 0.3);
+    let (mut w1, mut w2, mut w3) = (0.0_f64, 0.0_f64, 0.0_f64);
+    for (t, e) in &res {
+        let s2 = if *t >= t0 { analytic_step(&[10.0, 30.0], t - t0) } else { 0.0 };
+        let s3 = if *t >= t0 { analytic_step(&[5.0, 15.0, 45.0], t - t0) } else { 0.0 };
+        for i in 0..nv {
+            w1 = w1.max((e[1][i] - e[0][i]).abs());
+            w2 = w2.max((e[2][i] - tau_ext[i] * s2).abs() / tau_ext[i]);
+            w3 = w3.max((e[3][i] - tau_ext[i] * s3).abs() / tau_ext[i]);
+        }
+    }
+    assert!(w1 == 0.0, "r = 1 differs from the continuous MBO by {w1:e}");
+    assert!(w2 < 1e-5, "r = 2 deviates from its transfer function by {w2:e}");
+    assert!(w3 < 1e-5, "r = 3 deviates from its transfer function by {w3:e}");
+    // Unity DC gain: after ~1 s the estimate is the step.
+    assert!((analytic_step(&[5.0, 15.0, 45.0], 3.0) - 1.0).abs() < 1e-6);
+    // The thesis's Table D-6 gains are unstable for Eq. (B-18)/(B-19) as printed: refused.
+    let bad = HigherOrderMbo::new(&HigherOrderMboConfig { ts, gains: vec![vec![15.0; nv], vec![0.8; nv], vec![0.8; nv]] }, nv);
+    assert!(matches!(bad, Err(ConfigError::Unstable { .. })), "{bad:?}");
+}
+
+#[test]
+fn mbko_converges_to_the_true_torque() {
+    // With the trapezoidal input the discretisation error on a moving robot is O(T_s²) and below
+    // the filter's own tracking error; with Eq. (B-24)'s zero-order hold of u(k-1) it is O(T_s)
+    // (1.6 % / 0.8 % here at 2e-4 / 1e-4 s, measured when this test was written).
+    let model = panda();
+    let nv = model.nv;
+    let tau_ext = step_vector(nv);
+    let mut errs = Vec::new();
+    for ts in [2e-4, 1e-4] {
+        let cfg = MbkoConfig { ts, a_tau: vec![0.0; nv], q_p: vec![1.0; nv], q_tau: vec![5e3; nv], q_qdot: vec![1e-6; nv], trapezoidal_input: true };
+        let mut est = vec![Estimator::Mbko(Mbko::new(&cfg, nv).expect("mbko"))];
+        let res = run_step(&model, model.neutral(), ts, 0.05, 0.4, &tau_ext, &mut est, 0.05);
+        // Near zero before the step, converged after 0.15 s.
+        let before = res.iter().filter(|(t, _)| *t < 0.05).map(|(_, e)| e[0].amax()).fold(0.0, f64::max);
+        assert!(before < 1e-3, "{before}");
+        let after = res
+            .iter()
+            .filter(|(t, _)| *t > 0.2)
+            .flat_map(|(_, e)| (0..nv).map(|i| (e[0][i] - tau_ext[i]).abs() / tau_ext[i]).collect::<Vec<_>>())
+            .fold(0.0, f64::max);
+        errs.push(after);
+    }
+    assert!(errs.iter().all(|&e| e < 1e-4), "MBKO relative error after convergence {errs:?}");
+}
+
+#[test]
+fn mbko_van_loan_matches_the_closed_form() {
+    // For A = [[0, 1], [0, 0]] per DoF, Q_d = [[q_p T + q_τ T³/3, q_τ T²/2], [q_τ T²/2, q_τ T]].
+    let nv = 3;
+    let ts = 0.0025;
+    let cfg = MbkoConfig { ts, a_tau: vec![0.0; nv], q_p: vec![10.0, 1.0, 20.0], q_tau: vec![5e3, 500.0, 5e3], q_qdot: vec![1e-4; nv], trapezoidal_input: false };
+    let m = Mbko::new(&cfg, nv).expect("mbko");
+    let (pp, pt, tt) = m.discrete_process_noise();
+    for i in 0..nv {
+        let (qp, qt) = (cfg.q_p[i], cfg.q_tau[i]);
+        assert!((pp[i] - (qp * ts + qt * ts.powi(3) / 3.0)).abs() < 1e-12 * pp[i]);
+        assert!((pt[i] - qt * ts * ts / 2.0).abs() < 1e-12 * pt[i]);
+        assert!((tt[i] - qt * ts).abs() < 1e-12 * tt[i]);
+    }
+}
+
+#[test]
+fn mbko_covariance_stays_symmetric_positive_definite_over_a_million_ticks() {
+    let model = panda();
+    let nv = model.nv;
+    let mut terms = Terms::new(&model);
+    let q = model.neutral();
+    let cfg = bumper_pipeline::defaults::mbko(
+        &bumper_pipeline::DofRoles { roles: vec![bumper_pipeline::Role::Arm; nv] },
+        0.0025,
+    );
+    let mut mbko = Mbko::new(&cfg, nv).expect("mbko");
+    // A slowly varying configuration and pseudo-random torques.
+    let mut seed = 1u64;
+    let mut rnd = || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    };
+    let mut tau = vec![0.0; nv];
+    let mut qq = q.clone();
+    for k in 0..1_000_000u32 {
+        if k % 1000 == 0 {
+            for (i, x) in qq.iter_mut().enumerate() {
+                *x = q[i] + 0.3 * ((k as f64) * 1e-5 + i as f64).sin();
+            }
+            terms.update(&model, &qq, &vec![0.0; nv]).expect("terms");
+        }
+        for (i, t) in tau.iter_mut().enumerate() {
+            *t = terms.g[i] + rnd();
+        }
+        let out = mbko.step(&EstimatorInput { terms: &terms, tau: &tau, gap: false });
+        assert!(out.iter().all(|x| x.is_finite()));
+        if k % 200_000 == 0 || k == 999_999 {
+            let (p11, p12, p22) = mbko.covariance();
+            let mut p = DMatrix::zeros(2 * nv, 2 * nv);
+            p.view_mut((0, 0), (nv, nv)).copy_from(p11);
+            p.view_mut((0, nv), (nv, nv)).copy_from(p12);
+            p.view_mut((nv, 0), (nv, nv)).copy_from(&p12.transpose());
+            p.view_mut((nv, nv), (nv, nv)).copy_from(p22);
+            assert!((&p - p.transpose()).amax() <= 1e-12 * p.amax(), "tick {k}: P not symmetric");
+            let eig = p.symmetric_eigenvalues();
+            assert!(eig.min() > 0.0, "tick {k}: P not positive definite (min eigenvalue {})", eig.min());
+        }
+    }
+    assert_eq!(mbko.stats().regularised, 0);
+}
+
+#[test]
+fn direct_estimation_is_exact_up_to_the_differentiation_error() {
+    let model = panda();
+    let nv = model.nv;
+    let tau_ext = step_vector(nv);
+    let mut errs = Vec::new();
+    for ts in [2e-4, 1e-4] {
+        let cfg = DirectConfig { ts, static_only: false, accel_cutoff_hz: None };
+        let mut est = vec![Estimator::Direct(DirectEstimator::new(&cfg, nv).expect("direct"))];
+        let res = run_step(&model, model.neutral(), ts, 0.0, 0.2, &tau_ext, &mut est, 0.3);
+        let te = &tau_ext;
+        let worst = res[5..].iter().flat_map(|(_, e)| (0..nv).map(move |i| (e[0][i] - te[i]).abs())).fold(0.0, f64::max);
+        errs.push(worst);
+    }
+    assert!(errs[1] < 1e-2, "direct estimation error {}", errs[1]);
+    let ratio = errs[0] / errs[1];
+    assert!((1.6..2.4).contains(&ratio), "error should halve with T_s (first order): {errs:?}");
+    // Static direct estimation is exact at rest.
+    let mut st = DirectEstimator::new(&DirectConfig { ts: 0.0025, static_only: true, accel_cutoff_hz: None }, nv).expect("static");
+    let mut terms = Terms::new(&model);
+    terms.update(&model, &model.neutral(), &vec![0.0; nv]).expect("terms");
+    let tau: Vec<f64> = (0..nv).map(|i| terms.g[i] - tau_ext[i]).collect();
+    let out = st.step(&EstimatorInput { terms: &terms, tau: &tau, gap: false });
+    for i in 0..nv {
+        assert!((out[i] - tau_ext[i]).abs() < 1e-12);
+    }
+}
+
+fn all_estimators(nv: usize, ts: f64) -> Vec<Estimator> {
+    let roles = bumper_pipeline::DofRoles { roles: vec![bumper_pipeline::Role::Arm; nv] };
+    let mbo = bumper_pipeline::defaults::mbo(&roles, ts);
+    vec![
+        Estimator::Direct(DirectEstimator::new(&DirectConfig { ts, ..Default::default() }, nv).expect("d")),
+        Estimator::Direct(DirectEstimator::new(&DirectConfig { ts, static_only: true, accel_cutoff_hz: None }, nv).expect("s")),
+        Estimator::ContinuousMbo(ContinuousMbo::new(&mbo, nv).expect("c")),
+        Estimator::DiscreteMbo(DiscreteMbo::new(&mbo, nv).expect("d")),
+        Estimator::HigherOrderMbo(HigherOrderMbo::new(&bumper_pipeline::defaults::third_order(&roles, ts), nv).expect("h")),
+        Estimator::Mbko(Mbko::new(&bumper_pipeline::defaults::mbko(&roles, ts), nv).expect("k")),
+    ]
+}
+
+#[test]
+fn non_finite_ticks_are_skipped_and_gaps_resynchronised() {
+    let model = panda();
+    let nv = model.nv;
+    let ts = 0.0025;
+    let mut ests = all_estimators(nv, ts);
+    let mut terms = Terms::new(&model);
+    let q = model.neutral();
+    terms.update(&model, &q, &vec![0.0; nv]).expect("terms");
+    let tau_ext = step_vector(nv);
+    let good: Vec<f64> = (0..nv).map(|i| terms.g[i] - tau_ext[i]).collect();
+    let mut bad = good.clone();
+    bad[2] = f64::NAN;
+    for e in ests.iter_mut() {
+        for _ in 0..2000 {
+            e.step(&EstimatorInput { terms: &terms, tau: &good, gap: false });
+        }
+        let before = e.estimate().clone();
+        for _ in 0..50 {
+            let out = e.step(&EstimatorInput { terms: &terms, tau: &bad, gap: false });
+            assert_eq!(out, &before, "the state must not move during a dropout");
+        }
+        assert_eq!(e.stats().skipped_nonfinite, 50);
+        // A gap in time: the output continues from where it was.
+        let out = e.step(&EstimatorInput { terms: &terms, tau: &good, gap: true }).clone();
+        assert!((&out - &before).amax() < 1e-6 * before.amax().max(1.0), "{out} vs {before}");
+        for _ in 0..200 {
+            let out = e.step(&EstimatorInput { terms: &terms, tau: &good, gap: false });
+            assert!(out.iter().all(|x| x.is_finite()));
+        }
+        // Still tracking the (constant) external torque.
+        let out = e.estimate();
+        for i in 0..nv {
+            assert!((out[i] - tau_ext[i]).abs() < 1e-2, "dof {i}: {} vs {}", out[i], tau_ext[i]);
+        }
+    }
+}
+
+#[test]
+fn bad_configurations_are_refused_at_construction() {
+    let nv = 9;
+    let ok = MboConfig { ts: 0.0025, gains: vec![10.0; nv] };
+    let e = ContinuousMbo::new(&MboConfig { gains: vec![10.0; 8], ..ok.clone() }, nv).expect_err("length");
+    assert!(e.to_string().contains("8 values given") && e.to_string().contains("9"), "{e}");
+    let e = ContinuousMbo::new(&MboConfig { gains: { let mut g = vec![10.0; nv]; g[3] = -1.0; g }, ..ok.clone() }, nv).expect_err("neg");
+    assert!(e.to_string().contains("K_O[3] = -1"), "{e}");
+    let e = DiscreteMbo::new(&MboConfig { ts: 0.0, ..ok.clone() }, nv).expect_err("ts");
+    assert!(e.to_string().contains("T_s"), "{e}");
+    let e = DiscreteMbo::new(&MboConfig { ts: -1.0, ..ok.clone() }, nv).expect_err("ts");
+    assert!(e.to_string().contains("positive"), "{e}");
+    let e = DiscreteMbo::from_gammas(&[0.5, 1.0, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5], 0.0025, nv).expect_err("gamma");
+    assert!(e.to_string().contains("Γ[1] = 1") && e.to_string().contains("(0, 1)"), "{e}");
+    let good = MbkoConfig { ts: 0.0025, a_tau: vec![0.0; nv], q_p: vec![1.0; nv], q_tau: vec![1.0; nv], q_qdot: vec![1e-4; nv], trapezoidal_input: true };
+    let e = Mbko::new(&MbkoConfig { q_p: { let mut v = vec![1.0; nv]; v[0] = f64::NAN; v }, ..good.clone() }, nv).expect_err("nan");
+    assert!(e.to_string().contains("Q_p[0]"), "{e}");
+    let e = Mbko::new(&MbkoConfig { q_tau: { let mut v = vec![1.0; nv]; v[4] = -2.0; v }, ..good.clone() }, nv).expect_err("neg");
+    assert!(e.to_string().contains("Q_τ[4]") && e.to_string().contains(">= 0"), "{e}");
+    let e = Mbko::new(&MbkoConfig { a_tau: vec![1.0; nv], ..good.clone() }, nv).expect_err("a_tau");
+    assert!(e.to_string().contains("A_τ[0]"), "{e}");
+    let e = HigherOrderMbo::new(&HigherOrderMboConfig { ts: 0.0025, gains: vec![] }, nv).expect_err("r0");
+    assert!(e.to_string().contains("r >= 1"), "{e}");
+    let e = DirectEstimator::new(&DirectConfig { ts: 0.0025, static_only: false, accel_cutoff_hz: Some(500.0) }, nv).expect_err("fc");
+    assert!(e.to_string().contains("Nyquist"), "{e}");
+}
