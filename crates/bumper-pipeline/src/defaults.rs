@@ -2,7 +2,7 @@
 //! not by index: any robot whose feet and arm tip are named gets the same gains per role.
 
 use crate::error::ConfigError;
-use crate::estimate::{HigherOrderMboConfig, MboConfig, MbkoConfig};
+use crate::estimate::{HigherOrderMboConfig, MbkoConfig, MboConfig};
 use crate::terms::{DofRoles, RoleValues};
 use crate::wrench::{HypothesisConfig, WrenchConfig};
 use bumper_dynamics::Model;
@@ -13,7 +13,8 @@ pub const ANYMAL_FEET: [&str; 4] = ["LF_FOOT", "LH_FOOT", "RF_FOOT", "RH_FOOT"];
 pub const ANYMAL_ARM_TIP: &str = "j2s6s200_end_effector";
 
 /// Continuous/discrete MBO gains K_O (1/s), Table D-6.
-pub const MBO_GAINS: RoleValues = RoleValues { base: [15.0, 15.0, 3.0, 15.0, 3.0, 15.0], leg: 40.0, arm: 10.0, other: 10.0 };
+pub const MBO_GAINS: RoleValues =
+    RoleValues { base: [15.0, 15.0, 3.0, 15.0, 3.0, 15.0], leg: 40.0, arm: 10.0, other: 10.0 };
 /// MBKO Q_p diagonal, Table D-6.
 pub const MBKO_Q_P: RoleValues = RoleValues { base: [10.0; 6], leg: 1.0, arm: 20.0, other: 1.0 };
 /// MBKO Q_τ diagonal, Table D-6.

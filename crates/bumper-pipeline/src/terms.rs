@@ -155,7 +155,9 @@ impl DofRoles {
             mark(a, Role::Arm)?;
         }
         for (k, name) in model.dof_names.iter().enumerate() {
-            if let Some(i) = ["base.vx", "base.vy", "base.vz", "base.wx", "base.wy", "base.wz"].iter().position(|b| b == name) {
+            if let Some(i) =
+                ["base.vx", "base.vy", "base.vz", "base.wx", "base.wy", "base.wz"].iter().position(|b| b == name)
+            {
                 roles[k] = Role::Base(i);
             }
         }

@@ -14,9 +14,10 @@
 //!   σ²), dropping `σ_i < rank_tolerance · σ_max`;
 //! - with `damping λ > 0`, damped least squares `(G + λ² I)⁻¹ Aᵀ τ̂` instead.
 //!
-//! Diagnostics per tick: σ_min and σ_max of A (inverse and power iteration on G, warm-started
-//! from the previous tick, to 1e-9 relative), condition number, rank (m unless flagged, else the
-//! count of σ_i above the tolerance).
+//! Diagnostics per tick: σ_min and σ_max of A (inverse and power iteration on G: converged on the
+//! first tick, then three iterations per tick warm-started from the previous tick's vectors,
+//! which tracks a robot moving at control rate), condition number, rank (m unless flagged, else
+//! the exact count of σ_i above the tolerance from the eigen-decomposition).
 
 use crate::error::ConfigError;
 use bumper_dynamics::{Data, Matrix6xX, Model, ReferenceFrame, frame_jacobian, point_jacobian};
@@ -90,6 +91,8 @@ pub struct WrenchStats {
 
 #[derive(Clone, Debug)]
 struct Hyp {
+    /// Column count the eigenvector estimates belong to (0: none yet).
+    warm: usize,
     frame: usize,
     offset: Vector3<f64>,
     jac: Matrix6xX,
@@ -124,7 +127,11 @@ impl WrenchEstimator {
     /// Validates `cfg` against `model`.
     pub fn new(cfg: &WrenchConfig, model: &Model) -> Result<Self, ConfigError> {
         let frame = |what: &str, name: &str| {
-            model.frame_id(name).ok_or_else(|| ConfigError::UnknownName { what: what.into(), kind: "frame", name: name.into() })
+            model.frame_id(name).ok_or_else(|| ConfigError::UnknownName {
+                what: what.into(),
+                kind: "frame",
+                name: name.into(),
+            })
         };
         let feet = cfg.feet.iter().map(|f| frame("wrench estimation: foot", f)).collect::<Result<Vec<_>, _>>()?;
         if cfg.hypotheses.is_empty() {
@@ -156,6 +163,7 @@ impl WrenchEstimator {
             let mut v0 = vec![0.0; m_max];
             v0[0] = 1.0;
             hyps.push(Hyp {
+                warm: 0,
                 frame: f,
                 offset: Vector3::from(h.offset),
                 jac: Matrix6xX::zeros(nv),
@@ -207,6 +215,27 @@ impl WrenchEstimator {
                 self.cols.push(j);
             }
         }
+        // The feet columns of A and their block of G = AᵀA are shared by all hypotheses.
+        let nv = self.nv;
+        let c = self.cols.len();
+        let m = 3 * c + 6;
+        for (k, &j) in self.cols.iter().enumerate() {
+            let jac = &self.foot_jac[j];
+            for r in 0..3 {
+                for i in 0..nv {
+                    self.a[(3 * k + r) * nv + i] = jac[(r, i)];
+                }
+            }
+        }
+        for p in 0..3 * c {
+            let ap = &self.a[p * nv..(p + 1) * nv];
+            self.b[p] = dot(ap, tau_hat);
+            for q in 0..=p {
+                let s = dot(ap, &self.a[q * nv..(q + 1) * nv]);
+                self.g[p * m + q] = s;
+                self.g[q * m + p] = s;
+            }
+        }
         for hi in 0..self.hyps.len() {
             let h = &mut self.hyps[hi];
             let _ = point_jacobian(model, data, h.frame, &h.offset, ReferenceFrame::LocalWorldAligned, &mut h.jac);
@@ -229,41 +258,36 @@ impl WrenchEstimator {
         let nv = self.nv;
         let c = self.cols.len();
         let m = 3 * c + 6;
-        // A (nv x m, column-major): foot translational rows transposed, then the link's 6 rows.
-        for (k, &j) in self.cols.iter().enumerate() {
-            let jac = &self.foot_jac[j];
-            for r in 0..3 {
-                for i in 0..nv {
-                    self.a[(3 * k + r) * nv + i] = jac[(r, i)];
-                }
-            }
-        }
+        // A (nv x m, column-major): foot translational rows transposed (filled by `step`), then
+        // the link's 6 rows; G = AᵀA and b = Aᵀτ for the link's columns.
         let hj = &self.hyps[hi].jac;
         for r in 0..6 {
             for i in 0..nv {
                 self.a[(3 * c + r) * nv + i] = hj[(r, i)];
             }
         }
-        // G = AᵀA, b = Aᵀτ.
-        for p in 0..m {
+        for p in 3 * c..m {
             let ap = &self.a[p * nv..(p + 1) * nv];
-            self.b[p] = ap.iter().zip(tau).map(|(x, t)| x * t).sum();
+            self.b[p] = dot(ap, tau);
             for q in 0..=p {
-                let aq = &self.a[q * nv..(q + 1) * nv];
-                let s: f64 = ap.iter().zip(aq).map(|(x, y)| x * y).sum();
+                let s = dot(ap, &self.a[q * nv..(q + 1) * nv]);
                 self.g[p * m + q] = s;
                 self.g[q * m + p] = s;
             }
         }
         // σ_max² by power iteration (warm start).
-        let (lmax, vmax) = power_iteration(&self.g[..m * m], m, &mut self.hyps[hi].v_max[..m], &mut self.y[..m]);
+        // Cold start (first tick, or the column count changed): iterate to convergence; warm
+        // ticks start from the previous vectors and take a few iterations.
+        let iters = if self.hyps[hi].warm == m { WARM_ITERATIONS } else { 500 };
+        self.hyps[hi].warm = m;
+        let (lmax, vmax) = power_iteration(&self.g[..m * m], m, &mut self.hyps[hi].v_max[..m], &mut self.y[..m], iters);
         let _ = vmax;
         let lambda2 = self.damping * self.damping;
         let mut deficient = true;
         let mut lmin = 0.0;
         self.l[..m * m].copy_from_slice(&self.g[..m * m]);
         if cholesky(&mut self.l[..m * m], m) {
-            lmin = inverse_iteration(&self.l[..m * m], m, &mut self.hyps[hi].v_min[..m], &mut self.y[..m]);
+            lmin = inverse_iteration(&self.l[..m * m], m, &mut self.hyps[hi].v_min[..m], &mut self.y[..m], iters);
             deficient = lmin < (self.tol * self.tol) * lmax;
         }
         let est = &mut self.out[hi];
@@ -324,6 +348,14 @@ impl WrenchEstimator {
     }
 }
 
+/// Power/inverse iterations per tick once warm (σ estimates track a slowly moving robot).
+const WARM_ITERATIONS: usize = 3;
+
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
 /// In-place Cholesky (lower, row-major m x m); false if not positive definite.
 fn cholesky(a: &mut [f64], m: usize) -> bool {
     for j in 0..m {
@@ -379,10 +411,10 @@ fn normalize(v: &mut [f64]) -> f64 {
 }
 
 /// Largest eigenvalue of the symmetric G by power iteration from `v` (updated); returns (λ, ()).
-fn power_iteration(g: &[f64], m: usize, v: &mut [f64], y: &mut [f64]) -> (f64, ()) {
+fn power_iteration(g: &[f64], m: usize, v: &mut [f64], y: &mut [f64], iters: usize) -> (f64, ()) {
     normalize(v);
     let mut lam = 0.0;
-    for _ in 0..50 {
+    for _ in 0..iters {
         for i in 0..m {
             y[i] = (0..m).map(|k| g[i * m + k] * v[k]).sum();
         }
@@ -399,10 +431,10 @@ fn power_iteration(g: &[f64], m: usize, v: &mut [f64], y: &mut [f64]) -> (f64, (
 }
 
 /// Smallest eigenvalue of G = L Lᵀ by inverse iteration from `v` (updated).
-fn inverse_iteration(l: &[f64], m: usize, v: &mut [f64], y: &mut [f64]) -> f64 {
+fn inverse_iteration(l: &[f64], m: usize, v: &mut [f64], y: &mut [f64], iters: usize) -> f64 {
     normalize(v);
     let mut lam = f64::INFINITY;
-    for _ in 0..50 {
+    for _ in 0..iters {
         y.copy_from_slice(v);
         chol_solve(l, m, y);
         // Rayleigh quotient of G⁻¹: vᵀ G⁻¹ v.
@@ -426,7 +458,10 @@ fn jacobi_eigen(a: &mut [f64], m: usize, v: &mut [f64], w: &mut [f64]) {
         v[i * m + i] = 1.0;
     }
     for _sweep in 0..60 {
-        let off: f64 = (0..m).flat_map(|i| (0..m).filter(move |&j| j != i).map(move |j| (i, j))).map(|(i, j)| a[i * m + j].powi(2)).sum();
+        let off: f64 = (0..m)
+            .flat_map(|i| (0..m).filter(move |&j| j != i).map(move |j| (i, j)))
+            .map(|(i, j)| a[i * m + j].powi(2))
+            .sum();
         let diag: f64 = (0..m).map(|i| a[i * m + i].powi(2)).sum();
         if off <= 1e-30 * diag.max(1e-300) {
             break;

@@ -161,13 +161,19 @@ fn higher_order_mbo_matches_its_transfer_function_and_r1_is_the_mbo() {
     let ts = 1e-4;
     let mut est = vec![
         Estimator::ContinuousMbo(ContinuousMbo::new(&MboConfig { ts, gains: vec![20.0; nv] }, nv).expect("mbo")),
-        Estimator::HigherOrderMbo(HigherOrderMbo::new(&HigherOrderMboConfig { ts, gains: vec![vec![20.0; nv]] }, nv).expect("r1")),
         Estimator::HigherOrderMbo(
-            HigherOrderMbo::new(&HigherOrderMboConfig { ts, gains: vec![vec![10.0; nv], vec![30.0; nv]] }, nv).expect("r2"),
+            HigherOrderMbo::new(&HigherOrderMboConfig { ts, gains: vec![vec![20.0; nv]] }, nv).expect("r1"),
         ),
         Estimator::HigherOrderMbo(
-            HigherOrderMbo::new(&HigherOrderMboConfig { ts, gains: vec![vec![5.0; nv], vec![15.0; nv], vec![45.0; nv]] }, nv)
-                .expect("r3"),
+            HigherOrderMbo::new(&HigherOrderMboConfig { ts, gains: vec![vec![10.0; nv], vec![30.0; nv]] }, nv)
+                .expect("r2"),
+        ),
+        Estimator::HigherOrderMbo(
+            HigherOrderMbo::new(
+                &HigherOrderMboConfig { ts, gains: vec![vec![5.0; nv], vec![15.0; nv], vec![45.0; nv]] },
+                nv,
+            )
+            .expect("r3"),
         ),
     ];
     let tau_ext = step_vector(nv);
@@ -189,7 +195,10 @@ fn higher_order_mbo_matches_its_transfer_function_and_r1_is_the_mbo() {
     // Unity DC gain: after ~1 s the estimate is the step.
     assert!((analytic_step(&[5.0, 15.0, 45.0], 3.0) - 1.0).abs() < 1e-6);
     // The thesis's Table D-6 gains are unstable for Eq. (B-18)/(B-19) as printed: refused.
-    let bad = HigherOrderMbo::new(&HigherOrderMboConfig { ts, gains: vec![vec![15.0; nv], vec![0.8; nv], vec![0.8; nv]] }, nv);
+    let bad = HigherOrderMbo::new(
+        &HigherOrderMboConfig { ts, gains: vec![vec![15.0; nv], vec![0.8; nv], vec![0.8; nv]] },
+        nv,
+    );
     assert!(matches!(bad, Err(ConfigError::Unstable { .. })), "{bad:?}");
 }
 
@@ -203,7 +212,14 @@ fn mbko_converges_to_the_true_torque() {
     let tau_ext = step_vector(nv);
     let mut errs = Vec::new();
     for ts in [2e-4, 1e-4] {
-        let cfg = MbkoConfig { ts, a_tau: vec![0.0; nv], q_p: vec![1.0; nv], q_tau: vec![5e3; nv], q_qdot: vec![1e-6; nv], trapezoidal_input: true };
+        let cfg = MbkoConfig {
+            ts,
+            a_tau: vec![0.0; nv],
+            q_p: vec![1.0; nv],
+            q_tau: vec![5e3; nv],
+            q_qdot: vec![1e-6; nv],
+            trapezoidal_input: true,
+        };
         let mut est = vec![Estimator::Mbko(Mbko::new(&cfg, nv).expect("mbko"))];
         let res = run_step(&model, model.neutral(), ts, 0.05, 0.4, &tau_ext, &mut est, 0.05);
         // Near zero before the step, converged after 0.15 s.
@@ -224,7 +240,14 @@ fn mbko_van_loan_matches_the_closed_form() {
     // For A = [[0, 1], [0, 0]] per DoF, Q_d = [[q_p T + q_τ T³/3, q_τ T²/2], [q_τ T²/2, q_τ T]].
     let nv = 3;
     let ts = 0.0025;
-    let cfg = MbkoConfig { ts, a_tau: vec![0.0; nv], q_p: vec![10.0, 1.0, 20.0], q_tau: vec![5e3, 500.0, 5e3], q_qdot: vec![1e-4; nv], trapezoidal_input: false };
+    let cfg = MbkoConfig {
+        ts,
+        a_tau: vec![0.0; nv],
+        q_p: vec![10.0, 1.0, 20.0],
+        q_tau: vec![5e3, 500.0, 5e3],
+        q_qdot: vec![1e-4; nv],
+        trapezoidal_input: false,
+    };
     let m = Mbko::new(&cfg, nv).expect("mbko");
     let (pp, pt, tt) = m.discrete_process_noise();
     for i in 0..nv {
@@ -292,14 +315,16 @@ fn direct_estimation_is_exact_up_to_the_differentiation_error() {
         let mut est = vec![Estimator::Direct(DirectEstimator::new(&cfg, nv).expect("direct"))];
         let res = run_step(&model, model.neutral(), ts, 0.0, 0.2, &tau_ext, &mut est, 0.3);
         let te = &tau_ext;
-        let worst = res[5..].iter().flat_map(|(_, e)| (0..nv).map(move |i| (e[0][i] - te[i]).abs())).fold(0.0, f64::max);
+        let worst =
+            res[5..].iter().flat_map(|(_, e)| (0..nv).map(move |i| (e[0][i] - te[i]).abs())).fold(0.0, f64::max);
         errs.push(worst);
     }
     assert!(errs[1] < 1e-2, "direct estimation error {}", errs[1]);
     let ratio = errs[0] / errs[1];
     assert!((1.6..2.4).contains(&ratio), "error should halve with T_s (first order): {errs:?}");
     // Static direct estimation is exact at rest.
-    let mut st = DirectEstimator::new(&DirectConfig { ts: 0.0025, static_only: true, accel_cutoff_hz: None }, nv).expect("static");
+    let mut st = DirectEstimator::new(&DirectConfig { ts: 0.0025, static_only: true, accel_cutoff_hz: None }, nv)
+        .expect("static");
     let mut terms = Terms::new(&model);
     terms.update(&model, &model.neutral(), &vec![0.0; nv]).expect("terms");
     let tau: Vec<f64> = (0..nv).map(|i| terms.g[i] - tau_ext[i]).collect();
@@ -314,10 +339,14 @@ fn all_estimators(nv: usize, ts: f64) -> Vec<Estimator> {
     let mbo = bumper_pipeline::defaults::mbo(&roles, ts);
     vec![
         Estimator::Direct(DirectEstimator::new(&DirectConfig { ts, ..Default::default() }, nv).expect("d")),
-        Estimator::Direct(DirectEstimator::new(&DirectConfig { ts, static_only: true, accel_cutoff_hz: None }, nv).expect("s")),
+        Estimator::Direct(
+            DirectEstimator::new(&DirectConfig { ts, static_only: true, accel_cutoff_hz: None }, nv).expect("s"),
+        ),
         Estimator::ContinuousMbo(ContinuousMbo::new(&mbo, nv).expect("c")),
         Estimator::DiscreteMbo(DiscreteMbo::new(&mbo, nv).expect("d")),
-        Estimator::HigherOrderMbo(HigherOrderMbo::new(&bumper_pipeline::defaults::third_order(&roles, ts), nv).expect("h")),
+        Estimator::HigherOrderMbo(
+            HigherOrderMbo::new(&bumper_pipeline::defaults::third_order(&roles, ts), nv).expect("h"),
+        ),
         Estimator::Mbko(Mbko::new(&bumper_pipeline::defaults::mbko(&roles, ts), nv).expect("k")),
     ]
 }
@@ -366,7 +395,18 @@ fn bad_configurations_are_refused_at_construction() {
     let ok = MboConfig { ts: 0.0025, gains: vec![10.0; nv] };
     let e = ContinuousMbo::new(&MboConfig { gains: vec![10.0; 8], ..ok.clone() }, nv).expect_err("length");
     assert!(e.to_string().contains("8 values given") && e.to_string().contains("9"), "{e}");
-    let e = ContinuousMbo::new(&MboConfig { gains: { let mut g = vec![10.0; nv]; g[3] = -1.0; g }, ..ok.clone() }, nv).expect_err("neg");
+    let e = ContinuousMbo::new(
+        &MboConfig {
+            gains: {
+                let mut g = vec![10.0; nv];
+                g[3] = -1.0;
+                g
+            },
+            ..ok.clone()
+        },
+        nv,
+    )
+    .expect_err("neg");
     assert!(e.to_string().contains("K_O[3] = -1"), "{e}");
     let e = DiscreteMbo::new(&MboConfig { ts: 0.0, ..ok.clone() }, nv).expect_err("ts");
     assert!(e.to_string().contains("T_s"), "{e}");
@@ -374,15 +414,45 @@ fn bad_configurations_are_refused_at_construction() {
     assert!(e.to_string().contains("positive"), "{e}");
     let e = DiscreteMbo::from_gammas(&[0.5, 1.0, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5], 0.0025, nv).expect_err("gamma");
     assert!(e.to_string().contains("Γ[1] = 1") && e.to_string().contains("(0, 1)"), "{e}");
-    let good = MbkoConfig { ts: 0.0025, a_tau: vec![0.0; nv], q_p: vec![1.0; nv], q_tau: vec![1.0; nv], q_qdot: vec![1e-4; nv], trapezoidal_input: true };
-    let e = Mbko::new(&MbkoConfig { q_p: { let mut v = vec![1.0; nv]; v[0] = f64::NAN; v }, ..good.clone() }, nv).expect_err("nan");
+    let good = MbkoConfig {
+        ts: 0.0025,
+        a_tau: vec![0.0; nv],
+        q_p: vec![1.0; nv],
+        q_tau: vec![1.0; nv],
+        q_qdot: vec![1e-4; nv],
+        trapezoidal_input: true,
+    };
+    let e = Mbko::new(
+        &MbkoConfig {
+            q_p: {
+                let mut v = vec![1.0; nv];
+                v[0] = f64::NAN;
+                v
+            },
+            ..good.clone()
+        },
+        nv,
+    )
+    .expect_err("nan");
     assert!(e.to_string().contains("Q_p[0]"), "{e}");
-    let e = Mbko::new(&MbkoConfig { q_tau: { let mut v = vec![1.0; nv]; v[4] = -2.0; v }, ..good.clone() }, nv).expect_err("neg");
+    let e = Mbko::new(
+        &MbkoConfig {
+            q_tau: {
+                let mut v = vec![1.0; nv];
+                v[4] = -2.0;
+                v
+            },
+            ..good.clone()
+        },
+        nv,
+    )
+    .expect_err("neg");
     assert!(e.to_string().contains("Q_τ[4]") && e.to_string().contains(">= 0"), "{e}");
     let e = Mbko::new(&MbkoConfig { a_tau: vec![1.0; nv], ..good.clone() }, nv).expect_err("a_tau");
     assert!(e.to_string().contains("A_τ[0]"), "{e}");
     let e = HigherOrderMbo::new(&HigherOrderMboConfig { ts: 0.0025, gains: vec![] }, nv).expect_err("r0");
     assert!(e.to_string().contains("r >= 1"), "{e}");
-    let e = DirectEstimator::new(&DirectConfig { ts: 0.0025, static_only: false, accel_cutoff_hz: Some(500.0) }, nv).expect_err("fc");
+    let e = DirectEstimator::new(&DirectConfig { ts: 0.0025, static_only: false, accel_cutoff_hz: Some(500.0) }, nv)
+        .expect_err("fc");
     assert!(e.to_string().contains("Nyquist"), "{e}");
 }

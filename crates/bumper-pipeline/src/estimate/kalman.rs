@@ -67,6 +67,8 @@ pub struct Mbko {
     x21: DMatrix<f64>,
     x22: DMatrix<f64>,
     kr: DMatrix<f64>,
+    k1: DMatrix<f64>,
+    k2: DMatrix<f64>,
     started: bool,
     stats: EstimatorStats,
 }
@@ -177,6 +179,8 @@ impl Mbko {
             x21: DMatrix::zeros(n, n),
             x22: DMatrix::zeros(n, n),
             kr: DMatrix::zeros(n, n),
+            k1: DMatrix::zeros(n, n),
+            k2: DMatrix::zeros(n, n),
             started: false,
             stats: EstimatorStats::default(),
         })
@@ -246,7 +250,8 @@ impl TorqueEstimator for Mbko {
                 self.mq[(r, c)] = t.m[(r, c)] * s;
             }
         }
-        self.r.gemm(1.0, &self.mq, &t.m, 0.0);
+        self.r.fill(0.0);
+        gemm_nn(self.r.as_mut_slice(), 1.0, self.mq.as_slice(), t.m.as_slice(), n);
         // S = P11 + R_d; Kᵀ = S⁻¹ [P11 P12] (Eq. (B-26)).
         self.chol.copy_from(&self.p11);
         self.chol += &self.r;
@@ -268,34 +273,49 @@ impl TorqueEstimator for Mbko {
                 return &self.xt;
             }
         }
-        let kt1 = self.kt.view((0, 0), (n, n));
-        let kt2 = self.kt.view((0, n), (n, n));
-        // Correction (Eq. (B-27)).
+        let nn = n * n;
+        let (kt1, kt2) = self.kt.as_slice().split_at(nn);
+        // Correction (Eq. (B-27)): x += K e with K = Ktᵀ.
         for i in 0..n {
             self.innov[i] = t.p[i] - self.xp[i];
         }
-        self.xp.gemv_tr(1.0, &kt1, &self.innov, 1.0);
-        self.xt.gemv_tr(1.0, &kt2, &self.innov, 1.0);
-        // Joseph form (Eq. (B-28)) with I - K C = [[I - K1, 0], [-K2, I]], K1 = kt1ᵀ, K2 = kt2ᵀ.
-        self.x11.copy_from(&self.p11);
-        self.x11.gemm_tr(-1.0, &kt1, &self.p11, 1.0);
-        self.x21.copy_from(&self.p21);
-        self.x21.gemm_tr(-1.0, &kt2, &self.p11, 1.0);
-        self.x22.copy_from(&self.p22);
-        self.x22.gemm_tr(-1.0, &kt2, &self.p12, 1.0);
+        for i in 0..n {
+            let (c1, c2) = (&kt1[i * n..(i + 1) * n], &kt2[i * n..(i + 1) * n]);
+            self.xp[i] += dot(c1, self.innov.as_slice());
+            self.xt[i] += dot(c2, self.innov.as_slice());
+        }
+        // K1 = kt1ᵀ, K2 = kt2ᵀ as explicit buffers so that every product below is a
+        // column-major "A B" product (vectorised axpy form).
+        transpose(self.k1.as_mut_slice(), kt1, n);
+        transpose(self.k2.as_mut_slice(), kt2, n);
+        let (k1, k2) = (self.k1.as_slice(), self.k2.as_slice());
+        // Joseph form (Eq. (B-28)) with I - K C = [[I - K1, 0], [-K2, I]].
+        let (p11, p12, p21, p22) =
+            (self.p11.as_mut_slice(), self.p12.as_slice(), self.p21.as_mut_slice(), self.p22.as_mut_slice());
+        let (x11, x21, x22, kr) =
+            (self.x11.as_mut_slice(), self.x21.as_mut_slice(), self.x22.as_mut_slice(), self.kr.as_mut_slice());
+        let r = self.r.as_slice();
+        x11.copy_from_slice(p11);
+        gemm_nn(x11, -1.0, k1, p11, n);
+        x21.copy_from_slice(p21);
+        gemm_nn(x21, -1.0, k2, p11, n);
+        x22.copy_from_slice(p22);
+        gemm_nn(x22, -1.0, k2, p12, n);
         // P11 = X11 (I - K1)ᵀ + K1 R K1ᵀ
-        self.p11.copy_from(&self.x11);
-        self.p11.gemm(-1.0, &self.x11, &kt1, 1.0);
-        self.kr.gemm_tr(1.0, &kt1, &self.r, 0.0);
-        self.p11.gemm(1.0, &self.kr, &kt1, 1.0);
+        p11.copy_from_slice(x11);
+        gemm_nn(p11, -1.0, x11, kt1, n);
+        kr.fill(0.0);
+        gemm_nn(kr, 1.0, k1, r, n);
+        gemm_nn(p11, 1.0, kr, kt1, n);
         // P21 = X21 (I - K1)ᵀ + K2 R K1ᵀ ; P22 = X22 - X21 K2ᵀ + K2 R K2ᵀ
-        self.p21.copy_from(&self.x21);
-        self.p21.gemm(-1.0, &self.x21, &kt1, 1.0);
-        self.p22.copy_from(&self.x22);
-        self.p22.gemm(-1.0, &self.x21, &kt2, 1.0);
-        self.kr.gemm_tr(1.0, &kt2, &self.r, 0.0);
-        self.p21.gemm(1.0, &self.kr, &kt1, 1.0);
-        self.p22.gemm(1.0, &self.kr, &kt2, 1.0);
+        p21.copy_from_slice(x21);
+        gemm_nn(p21, -1.0, x21, kt1, n);
+        p22.copy_from_slice(x22);
+        gemm_nn(p22, -1.0, x21, kt2, n);
+        kr.fill(0.0);
+        gemm_nn(kr, 1.0, k2, r, n);
+        gemm_nn(p21, 1.0, kr, kt1, n);
+        gemm_nn(p22, 1.0, kr, kt2, n);
         self.p12.tr_copy_from(&self.p21);
         for b in 0..n {
             for a in 0..b {
@@ -329,5 +349,48 @@ impl TorqueEstimator for Mbko {
 
     fn stats(&self) -> EstimatorStats {
         self.stats
+    }
+}
+
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// `c += alpha a b` for n x n column-major matrices (allocation-free; nalgebra's gemm packs
+/// through a heap buffer at these sizes). Four columns of `a` per pass over a column of `c`.
+fn gemm_nn(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64], n: usize) {
+    for j in 0..n {
+        let cj = &mut c[j * n..(j + 1) * n];
+        let bj = &b[j * n..(j + 1) * n];
+        let mut k = 0;
+        while k + 4 <= n {
+            let (s0, s1, s2, s3) = (alpha * bj[k], alpha * bj[k + 1], alpha * bj[k + 2], alpha * bj[k + 3]);
+            let a0 = &a[k * n..(k + 1) * n];
+            let a1 = &a[(k + 1) * n..(k + 2) * n];
+            let a2 = &a[(k + 2) * n..(k + 3) * n];
+            let a3 = &a[(k + 3) * n..(k + 4) * n];
+            for ((((c, x0), x1), x2), x3) in cj.iter_mut().zip(a0).zip(a1).zip(a2).zip(a3) {
+                *c += s0 * x0 + s1 * x1 + s2 * x2 + s3 * x3;
+            }
+            k += 4;
+        }
+        while k < n {
+            let s = alpha * bj[k];
+            let ak = &a[k * n..(k + 1) * n];
+            for (ci, ai) in cj.iter_mut().zip(ak) {
+                *ci += s * ai;
+            }
+            k += 1;
+        }
+    }
+}
+
+/// `out = aᵀ` for n x n column-major matrices.
+fn transpose(out: &mut [f64], a: &[f64], n: usize) {
+    for j in 0..n {
+        for i in 0..n {
+            out[i * n + j] = a[j * n + i];
+        }
     }
 }

@@ -313,7 +313,11 @@ impl HigherOrderMbo {
             check_positive(&format!("higher-order MBO gains K_{}", h + 1), g)?;
         }
         let hs = 0.5 * cfg.ts;
-        let first = if r == 1 { Some(ContinuousMbo::new(&MboConfig { ts: cfg.ts, gains: cfg.gains[0].clone() }, nv)?) } else { None };
+        let first = if r == 1 {
+            Some(ContinuousMbo::new(&MboConfig { ts: cfg.ts, gains: cfg.gains[0].clone() }, nv)?)
+        } else {
+            None
+        };
         let mut s = HigherOrderMbo {
             first,
             r,

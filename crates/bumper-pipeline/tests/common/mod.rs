@@ -31,7 +31,14 @@ pub fn anymal_stand(model: &Model) -> Vec<f64> {
         set(&mut q, &format!("{leg}_HFE"), 0.7 * s);
         set(&mut q, &format!("{leg}_KFE"), -1.0 * s);
     }
-    let arm = [3.0 * std::f64::consts::PI / 2.0, 7.0 * std::f64::consts::PI / 6.0, std::f64::consts::PI / 3.0, 0.0, 2.0 * std::f64::consts::PI / 3.0, 0.0];
+    let arm = [
+        3.0 * std::f64::consts::PI / 2.0,
+        7.0 * std::f64::consts::PI / 6.0,
+        std::f64::consts::PI / 3.0,
+        0.0,
+        2.0 * std::f64::consts::PI / 3.0,
+        0.0,
+    ];
     for (i, x) in arm.iter().enumerate() {
         set(&mut q, &format!("j2s6s200_joint_{}", i + 1), *x);
     }

@@ -1,0 +1,36 @@
+//! Runs the wrench estimate in a loop for profilers: `cargo run --release -p bumper-pipeline --example wrench_loop`.
+use bumper_dynamics::{Model, RootJoint};
+use bumper_pipeline::wrench::WrenchEstimator;
+use bumper_pipeline::{Terms, defaults};
+fn main() {
+    let urdf = include_str!("../../../robots/anymal_kinova/anymal-kinova.urdf");
+    let model = Model::from_urdf_str(urdf, "a.urdf", RootJoint::Floating).expect("model");
+    let mut q = model.neutral();
+    q[2] = 0.5;
+    for (name, x) in [
+        ("LF_HFE", 0.7),
+        ("LF_KFE", -1.0),
+        ("RF_HFE", 0.7),
+        ("RF_KFE", -1.0),
+        ("LH_HFE", -0.7),
+        ("LH_KFE", 1.0),
+        ("RH_HFE", -0.7),
+        ("RH_KFE", 1.0),
+        ("j2s6s200_joint_2", 3.665),
+        ("j2s6s200_joint_3", 1.047),
+        ("j2s6s200_joint_5", 2.094),
+    ] {
+        q[model.joints[model.joint_id(name).expect("j")].idx_q] = x;
+    }
+    let mut terms = Terms::new(&model);
+    terms.update(&model, &q, &vec![0.01; model.nv]).expect("terms");
+    let tau: Vec<f64> = (0..model.nv).map(|k| (k as f64 * 0.37).sin()).collect();
+    let mut w = WrenchEstimator::new(&defaults::anymal_wrench(), &model).expect("w");
+    let n: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(20000);
+    let t = std::time::Instant::now();
+    let mut acc = 0.0;
+    for _ in 0..n {
+        acc += w.step(&model, terms.data(), &tau, &[true; 4])[0].force[0];
+    }
+    println!("{:.2} us/tick ({acc}) {:?}", t.elapsed().as_secs_f64() * 1e6 / n as f64, w.estimates()[0].diag);
+}

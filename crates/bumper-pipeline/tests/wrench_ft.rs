@@ -1,0 +1,276 @@
+//! Wrench estimation and the F/T sensor path against constructed ground truth.
+
+mod common;
+
+use bumper_dynamics::{Matrix6xX, ReferenceFrame, frame_jacobian, frame_placement, point_jacobian};
+use bumper_pipeline::ft::{FtConfig, FtSensor, calibrate};
+use bumper_pipeline::wrench::{HypothesisConfig, WrenchConfig, WrenchEstimator};
+use bumper_pipeline::{Terms, defaults};
+use common::{anymal, anymal_stand};
+use nalgebra::{DVector, Matrix3, Vector3, Vector6};
+
+fn tau_of(
+    model: &bumper_dynamics::Model,
+    terms: &Terms,
+    feet: &[(usize, [f64; 3])],
+    link: usize,
+    point: [f64; 3],
+    f: [f64; 3],
+) -> Vec<f64> {
+    let mut jac = Matrix6xX::zeros(model.nv);
+    let mut tau = DVector::zeros(model.nv);
+    for (fr, ff) in feet {
+        frame_jacobian(model, terms.data(), *fr, ReferenceFrame::LocalWorldAligned, &mut jac).expect("j");
+        tau += jac.transpose() * Vector6::new(ff[0], ff[1], ff[2], 0.0, 0.0, 0.0);
+    }
+    point_jacobian(model, terms.data(), link, &Vector3::from(point), ReferenceFrame::LocalWorldAligned, &mut jac)
+        .expect("pj");
+    tau += jac.transpose() * Vector6::new(f[0], f[1], f[2], 0.0, 0.0, 0.0);
+    tau.as_slice().to_vec()
+}
+
+#[test]
+fn wrench_recovers_a_known_force_with_all_feet_in_contact() {
+    let model = anymal();
+    let q = anymal_stand(&model);
+    let mut terms = Terms::new(&model);
+    terms.update(&model, &q, &vec![0.0; model.nv]).expect("terms");
+    let mut w = WrenchEstimator::new(&defaults::anymal_wrench(), &model).expect("wrench");
+    let feet: Vec<(usize, [f64; 3])> = defaults::ANYMAL_FEET
+        .iter()
+        .enumerate()
+        .map(|(k, f)| (model.frame_id(f).expect("foot"), [1.0 + k as f64, -2.0, 80.0 + 3.0 * k as f64]))
+        .collect();
+    let ee = model.frame_id(defaults::ANYMAL_ARM_TIP).expect("ee");
+    let point = [0.02, -0.01, 0.05];
+    let force = [12.0, -25.0, 7.5];
+    let tau = tau_of(&model, &terms, &feet, ee, point, force);
+    let est = w.step(&model, terms.data(), &tau, &[true; 4]).to_vec();
+    let arm = &est[0];
+    assert!(!arm.diag.rank_deficient && arm.diag.rank == 18, "{:?}", arm.diag);
+    for k in 0..3 {
+        assert!((arm.force[k] - force[k]).abs() < 1e-8, "F[{k}] {} vs {}", arm.force[k], force[k]);
+    }
+    // The moment about the hypothesis point (the frame origin) is that of F at the contact point.
+    let pl = frame_placement(&model, terms.data(), ee);
+    let r = pl.rot * Vector3::from(point);
+    let m = r.cross(&Vector3::from(force));
+    for k in 0..3 {
+        assert!((arm.moment[k] - m[k]).abs() < 1e-8, "m[{k}]");
+    }
+    for (j, (_, ff)) in feet.iter().enumerate() {
+        for k in 0..3 {
+            assert!((arm.foot_forces[j][k] - ff[k]).abs() < 1e-8, "foot {j}");
+        }
+    }
+    assert!(arm.diag.sigma_min > 0.0 && arm.diag.condition.is_finite() && arm.diag.condition >= 1.0);
+    // Diagnostics agree with an SVD of the stacked matrix.
+    let mut a = nalgebra::DMatrix::zeros(model.nv, 18);
+    let mut jac = Matrix6xX::zeros(model.nv);
+    for (k, (fr, _)) in feet.iter().enumerate() {
+        frame_jacobian(&model, terms.data(), *fr, ReferenceFrame::LocalWorldAligned, &mut jac).expect("j");
+        for r in 0..3 {
+            a.column_mut(3 * k + r).copy_from(&jac.row(r).transpose());
+        }
+    }
+    point_jacobian(&model, terms.data(), ee, &Vector3::zeros(), ReferenceFrame::LocalWorldAligned, &mut jac)
+        .expect("pj");
+    for r in 0..6 {
+        a.column_mut(12 + r).copy_from(&jac.row(r).transpose());
+    }
+    let sv = a.svd(false, false).singular_values;
+    assert!((arm.diag.sigma_max - sv.max()).abs() < 1e-9 * sv.max());
+    assert!((arm.diag.sigma_min - sv.min()).abs() < 1e-9 * sv.max(), "{} vs {}", arm.diag.sigma_min, sv.min());
+    // A foot in the air: its columns are dropped, its force reported as zero.
+    let feet3: Vec<(usize, [f64; 3])> = feet.iter().take(3).cloned().collect();
+    let tau = tau_of(&model, &terms, &feet3, ee, point, force);
+    let est = w.step(&model, terms.data(), &tau, &[true, true, true, false]).to_vec();
+    assert_eq!(est[0].diag.columns, 15);
+    assert_eq!(est[0].foot_forces[3], [0.0; 3]);
+    for k in 0..3 {
+        assert!((est[0].force[k] - force[k]).abs() < 1e-8);
+    }
+}
+
+#[test]
+fn rank_flag_trips_in_singular_configurations() {
+    // (a) The arm of anymal-kinova welded to the world (fixed base, as a 6-DoF arm): its wrist
+    // singularity (axes of joints 4 and 6 aligned) makes the end-effector Jacobian lose rank.
+    // With a floating base the base rows always determine the hypothesis wrench (they see it
+    // through an invertible transform), so there the arm's singularity costs accuracy, not rank.
+    let fixed = bumper_dynamics::Model::from_urdf_file(
+        common::root().join("robots/anymal_kinova/anymal-kinova.urdf"),
+        bumper_dynamics::RootJoint::Fixed,
+    )
+    .expect("fixed anymal");
+    let arm_only = WrenchConfig {
+        feet: vec![],
+        hypotheses: vec![HypothesisConfig {
+            name: "arm".into(),
+            frame: defaults::ANYMAL_ARM_TIP.into(),
+            offset: [0.0; 3],
+        }],
+        rank_tolerance: 1e-4,
+        damping: 0.0,
+    };
+    let stand_fixed: Vec<f64> = anymal_stand(&anymal())[7..].to_vec();
+    let mut w = WrenchEstimator::new(&arm_only, &fixed).expect("wrench");
+    let mut terms = Terms::new(&fixed);
+    let zero = vec![0.0; fixed.nv];
+    let j5 = fixed.joints[fixed.joint_id("j2s6s200_joint_5").expect("j5")].idx_q;
+    let mut best = (f64::INFINITY, 0.0);
+    for k in 0..=4000 {
+        let x = 0.5236 + (5.7596 - 0.5236) * k as f64 / 4000.0;
+        let mut q = stand_fixed.clone();
+        q[j5] = x;
+        terms.update(&fixed, &q, &zero).expect("terms");
+        let d = w.step(&fixed, terms.data(), &zero, &[]).to_vec()[0].diag;
+        if d.sigma_min / d.sigma_max < best.0 {
+            best = (d.sigma_min / d.sigma_max, x);
+        }
+    }
+    terms.update(&fixed, &stand_fixed, &zero).expect("terms");
+    let d = w.step(&fixed, terms.data(), &zero, &[]).to_vec()[0].diag;
+    assert!(!d.rank_deficient && d.rank == 6, "standing arm pose: {d:?}");
+    assert!(best.0 < 1e-4, "no wrist singularity found: best σ_min/σ_max {} at joint_5 = {}", best.0, best.1);
+    let mut q = stand_fixed.clone();
+    q[j5] = best.1;
+    terms.update(&fixed, &q, &zero).expect("terms");
+    let est = w.step(&fixed, terms.data(), &vec![1.0; fixed.nv], &[]).to_vec();
+    assert!(est[0].diag.rank_deficient && est[0].diag.rank < 6, "singular wrist: {:?}", est[0].diag);
+    assert!(est[0].force.iter().chain(&est[0].moment).all(|x| x.is_finite()));
+    // The floating-base robot at the same arm pose keeps full rank.
+    let model = anymal();
+    let mut qf = anymal_stand(&model);
+    qf[7..].copy_from_slice(&q);
+    let mut wf = WrenchEstimator::new(&defaults::anymal_wrench(), &model).expect("wrench");
+    let mut tf = Terms::new(&model);
+    tf.update(&model, &qf, &vec![0.0; model.nv]).expect("terms");
+    assert!(!wf.step(&model, tf.data(), &vec![0.0; model.nv], &[]).to_vec()[0].diag.rank_deficient);
+
+    // (b) Fixed-base arm, hypothesis on a proximal link: a force in the null space of its
+    // Jacobian (5 joints for 6 wrench components) — structural lack of rank.
+    let panda = common::panda();
+    let cfg = WrenchConfig {
+        feet: vec![],
+        hypotheses: vec![
+            HypothesisConfig { name: "hand".into(), frame: "panda_hand".into(), offset: [0.0; 3] },
+            HypothesisConfig { name: "link5".into(), frame: "panda_link5".into(), offset: [0.0; 3] },
+        ],
+        rank_tolerance: 1e-4,
+        damping: 0.0,
+    };
+    let mut w = WrenchEstimator::new(&cfg, &panda).expect("wrench");
+    let mut terms = Terms::new(&panda);
+    let mut qp = panda.neutral();
+    qp[1] = 0.3;
+    qp[3] = -1.5;
+    qp[5] = 1.2;
+    terms.update(&panda, &qp, &vec![0.0; panda.nv]).expect("terms");
+    let est = w.step(&panda, terms.data(), &vec![0.5; panda.nv], &[]).to_vec();
+    assert!(!est[0].diag.rank_deficient && est[0].diag.rank == 6, "hand: {:?}", est[0].diag);
+    assert!(est[1].diag.rank_deficient && est[1].diag.rank == 5, "link5: {:?}", est[1].diag);
+
+    // Bad configuration: unknown frames, no hypothesis, bad tolerance or damping.
+    let good = defaults::anymal_wrench();
+    let mut bad = good.clone();
+    bad.feet[0] = "NO_FOOT".into();
+    let e = WrenchEstimator::new(&bad, &model).expect_err("unknown foot");
+    assert!(e.to_string().contains("NO_FOOT"), "{e}");
+    let mut bad = good.clone();
+    bad.hypotheses[0].frame = "nowhere".into();
+    assert!(WrenchEstimator::new(&bad, &model).expect_err("frame").to_string().contains("nowhere"));
+    let mut bad = good.clone();
+    bad.hypotheses.clear();
+    assert!(WrenchEstimator::new(&bad, &model).is_err());
+    let mut bad = good.clone();
+    bad.rank_tolerance = 0.0;
+    assert!(WrenchEstimator::new(&bad, &model).is_err());
+    let mut bad = good.clone();
+    bad.damping = f64::NAN;
+    assert!(WrenchEstimator::new(&bad, &model).is_err());
+}
+
+#[test]
+fn ft_calibration_recovers_offset_mass_and_com() {
+    let offset = [1.5, -0.7, 2.2, 0.05, -0.12, 0.03];
+    let mass = 0.58;
+    let com = Vector3::new(0.01, -0.02, 0.06);
+    let g = Vector3::new(0.0, 0.0, -9.81);
+    let mut samples = Vec::new();
+    for k in 0..8 {
+        let a = k as f64;
+        let r = nalgebra::Rotation3::from_euler_angles(0.7 * a, 0.4 * a - 1.0, 0.3 * a).into_inner();
+        let f = r.transpose() * g * mass;
+        let m = com.cross(&f);
+        samples.push((
+            [f.x + offset[0], f.y + offset[1], f.z + offset[2], m.x + offset[3], m.y + offset[4], m.z + offset[5]],
+            r,
+        ));
+    }
+    let c = calibrate(&samples).expect("calibration");
+    for k in 0..6 {
+        assert!((c.offset[k] - offset[k]).abs() < 1e-9, "offset[{k}]");
+    }
+    assert!((c.mass - mass).abs() < 1e-9);
+    for k in 0..3 {
+        assert!((c.com[k] - com[k]).abs() < 1e-9, "com[{k}]");
+    }
+    assert!(c.rms_residual < 1e-9);
+    // Degenerate pose sets are refused.
+    let same: Vec<_> = (0..5).map(|_| samples[0]).collect();
+    assert!(calibrate(&same).is_err());
+    assert!(calibrate(&samples[..2]).is_err());
+    let _ = Matrix3::<f64>::identity();
+}
+
+#[test]
+fn ft_path_compensates_the_gripper_and_maps_the_rest_to_joint_torques() {
+    let model = anymal();
+    let q = anymal_stand(&model);
+    let mut terms = Terms::new(&model);
+    terms.update(&model, &q, &vec![0.0; model.nv]).expect("terms");
+    let frame = defaults::ANYMAL_ARM_TIP;
+    let fid = model.frame_id(frame).expect("frame");
+    let r = frame_placement(&model, terms.data(), fid).rot;
+    let (mass, com) = (0.58, Vector3::new(0.0, 0.0, 0.06));
+    let offset = [0.3, -0.2, 1.0, 0.01, 0.02, -0.03];
+    let cfg =
+        FtConfig { frame: frame.into(), alpha: 1.0, offset, gripper_mass: mass, gripper_com: [com.x, com.y, com.z] };
+    let mut ft = FtSensor::new(&cfg, &model).expect("ft");
+    // Gripper weight plus an extra wrench W (world) acting at the sensor.
+    let w_ext = Vector6::new(3.0, -4.0, 5.0, 0.1, 0.2, -0.3);
+    let weight = Vector3::new(0.0, 0.0, -9.81 * mass);
+    let f_world = weight + w_ext.fixed_rows::<3>(0);
+    let m_world = (r * com).cross(&weight) + w_ext.fixed_rows::<3>(3);
+    let fl = r.transpose() * f_world;
+    let ml = r.transpose() * m_world;
+    let raw =
+        [fl.x + offset[0], fl.y + offset[1], fl.z + offset[2], ml.x + offset[3], ml.y + offset[4], ml.z + offset[5]];
+    let tau = ft.step(&model, terms.data(), &raw).clone();
+    let got = ft.wrench_world();
+    for k in 0..6 {
+        assert!((got[k] - w_ext[k]).abs() < 1e-12, "wrench[{k}] {} vs {}", got[k], w_ext[k]);
+    }
+    let mut jac = Matrix6xX::zeros(model.nv);
+    frame_jacobian(&model, terms.data(), fid, ReferenceFrame::LocalWorldAligned, &mut jac).expect("j");
+    let want = jac.transpose() * w_ext;
+    assert!((&tau - &want).amax() < 1e-12);
+    // The low-pass of Eq. (D-2): a step in the reading approaches with (1 - (1 - α)^k).
+    let mut ft = FtSensor::new(&FtConfig::at(frame), &model).expect("ft");
+    ft.step(&model, terms.data(), &[0.0; 6]);
+    for k in 1..5 {
+        ft.step(&model, terms.data(), &[0.0, 0.0, 10.0, 0.0, 0.0, 0.0]);
+        let w = ft.wrench_world();
+        let f = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+        assert!((f - 10.0 * (1.0 - (1.0f64 - 0.4398).powi(k))).abs() < 1e-12);
+    }
+    // Non-finite readings are skipped and counted.
+    ft.step(&model, terms.data(), &[f64::NAN; 6]);
+    assert_eq!(ft.skipped(), 1);
+    assert!(ft.wrench_world().iter().all(|x| x.is_finite()));
+    // Bad configuration.
+    assert!(FtSensor::new(&FtConfig::at("no_such_frame"), &model).is_err());
+    assert!(FtSensor::new(&FtConfig { alpha: 0.0, ..FtConfig::at(frame) }, &model).is_err());
+    assert!(FtSensor::new(&FtConfig { gripper_mass: -1.0, ..FtConfig::at(frame) }, &model).is_err());
+}
