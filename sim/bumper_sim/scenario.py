@@ -52,6 +52,9 @@ class Scenario:
     mass_error: float = 0.05
     noise: dict = dataclasses.field(default_factory=lambda: dict(DEFAULT_NOISE))
     timestep: float = 0.0005
+    # Explicit collisions instead of random ones: [{link, t_start, duration, magnitude,
+    # direction (world, unit), point (link frame), rise, release}] (for tests).
+    explicit: tuple = ()
 
 
 def load_scenario(path) -> Scenario:
@@ -67,6 +70,7 @@ def load_scenario(path) -> Scenario:
     noise.update(raw.pop("noise", {}))
     sc = Scenario(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in raw.items()}, noise=noise)
     sc.payloads = tuple(dict(p) for p in sc.payloads)
+    sc.explicit = tuple(dict(e) for e in sc.explicit)
     return sc
 
 
@@ -89,6 +93,16 @@ def columns(ft: bool, debug: bool):
 def schedule(sc: Scenario, world, rng, n: int, label_prefix: str):
     """n collisions on the scenario's body groups, separated by collision-free gaps."""
     m = world.model
+    if sc.explicit:
+        out = []
+        for k, e in enumerate(sc.explicit):
+            c = col.Collision(e["link"], np.array(e.get("point", [0.0, 0.0, 0.0]), dtype=float),
+                              np.array(e["direction"], dtype=float) / np.linalg.norm(e["direction"]),
+                              float(e["magnitude"]), float(e["t_start"]), float(e["duration"]),
+                              f"{label_prefix}-c{k}", float(e.get("rise", 0.3)), float(e.get("release", 0.3)), 0.0)
+            c.world_dir = True
+            out.append(c)
+        return out, max(c.t_start + c.duration for c in out) + 3.0
     out, t = [], QUIET
     for k in range(n):
         group = sc.body_groups[k % len(sc.body_groups)]

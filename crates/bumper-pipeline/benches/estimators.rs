@@ -67,7 +67,6 @@ fn bench(c: &mut Criterion) {
     let mut ft = FtSensor::new(&FtConfig::at(defaults::ANYMAL_ARM_TIP), &model).expect("ft");
     let raw = [0.1, 0.2, -5.0, 0.0, 0.01, 0.0];
     g.bench_function("ft_sensor", |b| b.iter(|| black_box(ft.step(&model, terms.data(), black_box(&raw)))[0]));
-    drop(input);
     g.bench_function("terms_update", |b| b.iter(|| terms.update(&model, black_box(&q), &v).map(|_| terms.p[0])));
     g.finish();
 }

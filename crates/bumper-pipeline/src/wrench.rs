@@ -280,8 +280,7 @@ impl WrenchEstimator {
         // ticks start from the previous vectors and take a few iterations.
         let iters = if self.hyps[hi].warm == m { WARM_ITERATIONS } else { 500 };
         self.hyps[hi].warm = m;
-        let (lmax, vmax) = power_iteration(&self.g[..m * m], m, &mut self.hyps[hi].v_max[..m], &mut self.y[..m], iters);
-        let _ = vmax;
+        let lmax = power_iteration(&self.g[..m * m], m, &mut self.hyps[hi].v_max[..m], &mut self.y[..m], iters);
         let lambda2 = self.damping * self.damping;
         let mut deficient = true;
         let mut lmin = 0.0;
@@ -363,7 +362,7 @@ fn cholesky(a: &mut [f64], m: usize) -> bool {
         for k in 0..j {
             d -= a[j * m + k] * a[j * m + k];
         }
-        if !(d > 0.0) || !d.is_finite() {
+        if d.is_nan() || d <= 0.0 || !d.is_finite() {
             return false;
         }
         let d = d.sqrt();
@@ -410,8 +409,8 @@ fn normalize(v: &mut [f64]) -> f64 {
     n
 }
 
-/// Largest eigenvalue of the symmetric G by power iteration from `v` (updated); returns (λ, ()).
-fn power_iteration(g: &[f64], m: usize, v: &mut [f64], y: &mut [f64], iters: usize) -> (f64, ()) {
+/// Largest eigenvalue of the symmetric G by power iteration from `v` (updated).
+fn power_iteration(g: &[f64], m: usize, v: &mut [f64], y: &mut [f64], iters: usize) -> f64 {
     normalize(v);
     let mut lam = 0.0;
     for _ in 0..iters {
@@ -427,7 +426,7 @@ fn power_iteration(g: &[f64], m: usize, v: &mut [f64], y: &mut [f64], iters: usi
         }
         lam = new;
     }
-    (lam, ())
+    lam
 }
 
 /// Smallest eigenvalue of G = L Lᵀ by inverse iteration from `v` (updated).

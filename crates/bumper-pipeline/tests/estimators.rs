@@ -11,6 +11,7 @@ use bumper_pipeline::{ConfigError, EstimatorInput, Terms, TorqueEstimator};
 use common::{Sim, anymal, anymal_stand, panda};
 use nalgebra::{DMatrix, DVector};
 
+#[allow(clippy::too_many_arguments)]
 /// A constant external torque step applied at `t0` to a robot moving under constant motor torques
 /// (so that the zero-order hold of the simulation is exact). Returns, per tick, (t, τ̂ of each
 /// estimator) and the step vector.
@@ -99,7 +100,7 @@ fn discrete_mbo_has_its_z_domain_response() {
         let out = mbo.step(&EstimatorInput { terms: &terms, tau: &tau, gap: false }).clone();
         for i in 0..nv {
             let g = (-cfg.gains[i] * ts).exp();
-            let want = if k >= k0 { tau_ext[i] * (1.0 - g.powi((k - k0 + 1) as i32)) } else { 0.0 };
+            let want = if k >= k0 { tau_ext[i] * (1.0 - g.powi(k - k0 + 1)) } else { 0.0 };
             assert!((out[i] - want).abs() < 1e-12, "tick {k} dof {i}: {} vs {want}", out[i]);
         }
     }

@@ -43,7 +43,7 @@ fn step_one_stages_do_not_allocate() {
     let ts = 0.0025;
     let roles = defaults::anymal_roles(&model).expect("roles");
     let mbo = defaults::mbo(&roles, ts);
-    let mut ests = vec![
+    let mut ests = [
         Estimator::Direct(DirectEstimator::new(&DirectConfig::default(), nv).expect("d")),
         Estimator::Direct(
             DirectEstimator::new(&DirectConfig { static_only: true, ..Default::default() }, nv).expect("s"),

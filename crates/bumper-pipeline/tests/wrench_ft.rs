@@ -1,4 +1,5 @@
 //! Wrench estimation and the F/T sensor path against constructed ground truth.
+#![allow(clippy::needless_range_loop)]
 
 mod common;
 
@@ -120,7 +121,8 @@ fn rank_flag_trips_in_singular_configurations() {
     let j5 = fixed.joints[fixed.joint_id("j2s6s200_joint_5").expect("j5")].idx_q;
     let mut best = (f64::INFINITY, 0.0);
     for k in 0..=4000 {
-        let x = 0.5236 + (5.7596 - 0.5236) * k as f64 / 4000.0;
+        let (lo, hi) = (std::f64::consts::FRAC_PI_6, 11.0 * std::f64::consts::FRAC_PI_6);
+        let x = lo + (hi - lo) * k as f64 / 4000.0;
         let mut q = stand_fixed.clone();
         q[j5] = x;
         terms.update(&fixed, &q, &zero).expect("terms");

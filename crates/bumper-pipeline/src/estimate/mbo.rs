@@ -433,8 +433,8 @@ impl TorqueEstimator for HigherOrderMbo {
             let x = &mut self.x[i * r..(i + 1) * r];
             x.copy_from_slice(&self.xn);
             let mut t = self.d[i] * e;
-            for a in 0..r {
-                t += self.c[i * r + a] * x[a];
+            for (c, xa) in self.c[i * r..(i + 1) * r].iter().zip(x.iter()) {
+                t += c * xa;
             }
             self.out[i] = t;
             self.e_prev[i] = e;

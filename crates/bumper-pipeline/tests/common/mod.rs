@@ -29,7 +29,7 @@ pub fn anymal_stand(model: &Model) -> Vec<f64> {
     for (leg, s) in [("LF", 1.0), ("RF", 1.0), ("LH", -1.0), ("RH", -1.0)] {
         set(&mut q, &format!("{leg}_HAA"), if leg.starts_with('L') { -0.1 } else { 0.1 });
         set(&mut q, &format!("{leg}_HFE"), 0.7 * s);
-        set(&mut q, &format!("{leg}_KFE"), -1.0 * s);
+        set(&mut q, &format!("{leg}_KFE"), -s);
     }
     let arm = [
         3.0 * std::f64::consts::PI / 2.0,
