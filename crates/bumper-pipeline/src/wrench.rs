@@ -15,7 +15,7 @@
 //! - with `damping λ > 0`, damped least squares `(G + λ² I)⁻¹ Aᵀ τ̂` instead.
 //!
 //! Diagnostics per tick: σ_min and σ_max of A (inverse and power iteration on G: converged on the
-//! first tick, then three iterations per tick warm-started from the previous tick's vectors,
+//! first tick, then two iterations per tick warm-started from the previous tick's vectors,
 //! which tracks a robot moving at control rate), condition number, rank (m unless flagged, else
 //! the exact count of σ_i above the tolerance from the eigen-decomposition).
 
@@ -113,6 +113,8 @@ pub struct WrenchEstimator {
     a: Vec<f64>,
     g: Vec<f64>,
     l: Vec<f64>,
+    l_feet: Vec<f64>,
+    feet_ok: bool,
     b: Vec<f64>,
     x: Vec<f64>,
     y: Vec<f64>,
@@ -186,6 +188,8 @@ impl WrenchEstimator {
             a: vec![0.0; nv * m_max],
             g: vec![0.0; m_max * m_max],
             l: vec![0.0; m_max * m_max],
+            l_feet: vec![0.0; m_max * m_max],
+            feet_ok: true,
             b: vec![0.0; m_max],
             x: vec![0.0; m_max],
             y: vec![0.0; m_max],
@@ -236,6 +240,13 @@ impl WrenchEstimator {
                 self.g[q * m + p] = s;
             }
         }
+        // Factor the feet block once (rows 0..3c of L); each hypothesis continues from there.
+        let f = 3 * c;
+        self.l_feet[..m * m].fill(0.0);
+        for p in 0..f {
+            self.l_feet[p * m..p * m + f].copy_from_slice(&self.g[p * m..p * m + f]);
+        }
+        self.feet_ok = cholesky_rows(&mut self.l_feet[..m * m], m, 0, f);
         for hi in 0..self.hyps.len() {
             let h = &mut self.hyps[hi];
             let _ = point_jacobian(model, data, h.frame, &h.offset, ReferenceFrame::LocalWorldAligned, &mut h.jac);
@@ -284,8 +295,12 @@ impl WrenchEstimator {
         let lambda2 = self.damping * self.damping;
         let mut deficient = true;
         let mut lmin = 0.0;
+        let f = 3 * c;
         self.l[..m * m].copy_from_slice(&self.g[..m * m]);
-        if cholesky(&mut self.l[..m * m], m) {
+        for p in 0..f {
+            self.l[p * m..p * m + f].copy_from_slice(&self.l_feet[p * m..p * m + f]);
+        }
+        if self.feet_ok && cholesky_rows(&mut self.l[..m * m], m, f, m) {
             lmin = inverse_iteration(&self.l[..m * m], m, &mut self.hyps[hi].v_min[..m], &mut self.y[..m], iters);
             deficient = lmin < (self.tol * self.tol) * lmax;
         }
@@ -348,31 +363,50 @@ impl WrenchEstimator {
 }
 
 /// Power/inverse iterations per tick once warm (σ estimates track a slowly moving robot).
-const WARM_ITERATIONS: usize = 3;
+const WARM_ITERATIONS: usize = 2;
 
+/// Dot product with four independent accumulators (a plain fold is bound by the latency of
+/// dependent floating-point additions).
 #[inline]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        acc[0] += x[0] * y[0];
+        acc[1] += x[1] * y[1];
+        acc[2] += x[2] * y[2];
+        acc[3] += x[3] * y[3];
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    s
 }
 
 /// In-place Cholesky (lower, row-major m x m); false if not positive definite.
 fn cholesky(a: &mut [f64], m: usize) -> bool {
-    for j in 0..m {
-        let mut d = a[j * m + j];
-        for k in 0..j {
-            d -= a[j * m + k] * a[j * m + k];
-        }
-        if d.is_nan() || d <= 0.0 || !d.is_finite() {
-            return false;
-        }
-        let d = d.sqrt();
-        a[j * m + j] = d;
-        for i in j + 1..m {
-            let mut s = a[i * m + j];
-            for k in 0..j {
-                s -= a[i * m + k] * a[j * m + k];
+    cholesky_rows(a, m, 0, m)
+}
+
+/// Row-oriented Cholesky–Banachiewicz (row stride m) that assumes rows `0..from` already hold
+/// their factor (the feet block, shared by the hypotheses) and factors rows `from..to` in place.
+fn cholesky_rows(a: &mut [f64], m: usize, from: usize, to: usize) -> bool {
+    for i in from..to {
+        for j in 0..=i {
+            let (ri, rj) = (&a[i * m..i * m + j], &a[j * m..j * m + j]);
+            let s = a[i * m + j] - dot(ri, rj);
+            if i == j {
+                if s.is_nan() || s <= 0.0 || !s.is_finite() {
+                    return false;
+                }
+                a[i * m + i] = s.sqrt();
+            } else {
+                a[i * m + j] = s / a[j * m + j];
             }
-            a[i * m + j] = s / d;
         }
     }
     true
@@ -381,10 +415,7 @@ fn cholesky(a: &mut [f64], m: usize) -> bool {
 /// Solves `L Lᵀ x = b` in place.
 fn chol_solve(l: &[f64], m: usize, x: &mut [f64]) {
     for i in 0..m {
-        let mut s = x[i];
-        for k in 0..i {
-            s -= l[i * m + k] * x[k];
-        }
+        let s = x[i] - dot(&l[i * m..i * m + i], &x[..i]);
         x[i] = s / l[i * m + i];
     }
     for i in (0..m).rev() {
@@ -415,9 +446,9 @@ fn power_iteration(g: &[f64], m: usize, v: &mut [f64], y: &mut [f64], iters: usi
     let mut lam = 0.0;
     for _ in 0..iters {
         for i in 0..m {
-            y[i] = (0..m).map(|k| g[i * m + k] * v[k]).sum();
+            y[i] = dot(&g[i * m..(i + 1) * m], v);
         }
-        let new = v.iter().zip(y.iter()).map(|(a, b)| a * b).sum::<f64>();
+        let new = dot(v, y);
         v.copy_from_slice(y);
         normalize(v);
         if (new - lam).abs() <= 1e-12 * new.abs() {
@@ -437,7 +468,7 @@ fn inverse_iteration(l: &[f64], m: usize, v: &mut [f64], y: &mut [f64], iters: u
         y.copy_from_slice(v);
         chol_solve(l, m, y);
         // Rayleigh quotient of G⁻¹: vᵀ G⁻¹ v.
-        let r = v.iter().zip(y.iter()).map(|(a, b)| a * b).sum::<f64>();
+        let r = dot(v, y);
         let new = if r > 0.0 { 1.0 / r } else { 0.0 };
         v.copy_from_slice(y);
         normalize(v);
