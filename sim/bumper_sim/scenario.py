@@ -51,7 +51,8 @@ class Scenario:
     gripper_load: float = 0.0
     mass_error: float = 0.05
     noise: dict = dataclasses.field(default_factory=lambda: dict(DEFAULT_NOISE))
-    timestep: float = 0.0005
+    timestep: float = 0.0005         # s, physics step
+    control_dt: float = CONTROL_DT   # s, control and logging period (T_s of the estimators)
     # Explicit collisions instead of random ones: [{link, t_start, duration, magnitude,
     # direction (world, unit), point (link frame), rise, release}] (for tests).
     explicit: tuple = ()
@@ -125,7 +126,10 @@ def run(sc: Scenario, out_path, seed: int, n_collisions: int, label: str, debug_
     m, d = w.model, w.data
     w.settle_pose()
     ctl = Controller(w, sc.mode, seed=seed)
-    sub = int(round(CONTROL_DT / m.opt.timestep))
+    dt = sc.control_dt
+    sub = int(round(dt / m.opt.timestep))
+    if sub < 1 or abs(sub * m.opt.timestep - dt) > 1e-12:
+        raise ValueError(f"{sc.name}: control_dt {dt} must be a multiple of the physics timestep {m.opt.timestep}")
     noise = {k: (0.0 if noise_free else v) for k, v in sc.noise.items()}
     colls, t_end = schedule(sc, w, rng, n_collisions, label)
     t_end += extra_time
@@ -150,24 +154,24 @@ def run(sc: Scenario, out_path, seed: int, n_collisions: int, label: str, debug_
     fq, fp, fv = ("%.12g", "%.12g", "%.12g") if precise else ("%.8g", "%.7g", "%.6g")
     # Settle: the controller learns its leg feed-forward, no logging.
     t = -SETTLE
-    n_settle = int(round(SETTLE / CONTROL_DT))
+    n_settle = int(round(SETTLE / dt))
     for _ in range(n_settle):
         q = {j: d.qpos[w.qadr[j]] for j in JOINTS}
         v = {j: d.qvel[w.vadr[j]] for j in JOINTS}
-        for j, u in ctl.torques(t, q, v, CONTROL_DT).items():
+        for j, u in ctl.torques(t, q, v, dt).items():
             d.ctrl[w.act[j]] = u
         for _ in range(sub):
             mujoco.mj_step(m, d)
-        t += CONTROL_DT
+        t += dt
     ctl.freeze_feedforward()
     ctl.start_motion(0.0)
-    n_ticks = int(round(t_end / CONTROL_DT))
+    n_ticks = int(round(t_end / dt))
     ci = 0
     n_gt_ticks = 0
     with opener(out_path, "wt", newline="") as fh:
         fh.write(",".join(cols) + "\n")
         for k in range(n_ticks):
-            t = k * CONTROL_DT
+            t = k * dt
             # --- measure (with noise) ---
             qj = {j: d.qpos[w.qadr[j]] + rng.normal(0, noise["q"]) if noise["q"] else d.qpos[w.qadr[j]] for j in JOINTS}
             vj = {j: d.qvel[w.vadr[j]] + rng.normal(0, noise["v"]) if noise["v"] else d.qvel[w.vadr[j]] for j in JOINTS}
@@ -182,7 +186,7 @@ def run(sc: Scenario, out_path, seed: int, n_collisions: int, label: str, debug_
             v_base = v_base + rng.normal(0, noise["base_v"], 3)
             w_base = w_base + rng.normal(0, noise["base_w"], 3)
             # --- control (from the measured state, as on a robot) ---
-            tau = ctl.torques(t, qj, vj, CONTROL_DT)
+            tau = ctl.torques(t, qj, vj, dt)
             for j, u in tau.items():
                 u = float(np.clip(u, -effort[j], effort[j]))
                 tau_cmd[j] = u

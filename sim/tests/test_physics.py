@@ -104,3 +104,20 @@ def test_trot_alternates_diagonal_pairs_and_stays_up():
     assert two > 0.5 * k, two
     assert pairs <= {("LF_FOOT", "RH_FOOT"), ("LH_FOOT", "RF_FOOT")}, pairs
     assert d.qpos[2] > 0.4 and abs(d.qpos[3]) > 0.99
+
+
+def test_runs_are_deterministic_for_a_seed_and_follow_the_control_rate(tmp_path):
+    import gzip
+
+    from bumper_sim.scenario import load_scenario, run
+
+    sc = load_scenario(__import__("pathlib").Path(__file__).parent.parent / "scenarios/gripper_stance.toml")
+    a, b = tmp_path / "a.csv.gz", tmp_path / "b.csv.gz"
+    run(sc, a, 7, 1, "det/a", max_time=0.5)
+    run(sc, b, 7, 1, "det/a", max_time=0.5)
+    ta, tb = gzip.open(a, "rt").read(), gzip.open(b, "rt").read()
+    assert ta == tb
+    sc.control_dt = 0.005
+    run(sc, b, 7, 1, "det/a", max_time=0.5)
+    rows = gzip.open(b, "rt").read().splitlines()
+    assert len(rows) == 1 + 100 and rows[2].startswith("0.005000,")
