@@ -1,37 +1,13 @@
 //! Every algorithm is allocation-free after `Data::new` (checked with a counting global allocator).
 
-// The only unsafe code of the project: a global allocator must implement the unsafe trait
-// GlobalAlloc. It delegates every call to the system allocator unchanged.
-#![allow(unsafe_code)]
-
 use bumper_dynamics::{
     Data, Matrix6xX, Model, ReferenceFrame, RootJoint, compute_joint_jacobians, coriolis_matrix,
     coriolis_transpose_times_v, crba, forward_kinematics, forward_kinematics_velocity, frame_jacobian, gravity,
     integrate, mass_matrix_dot, nonlinear_effects, point_jacobian, rnea, update_frame_placements,
 };
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: delegates to the system allocator with the caller's layout; only counts calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.realloc(p, l, n) }
-    }
-}
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: bumper_alloc_counter::Counting = bumper_alloc_counter::Counting;
 
 #[test]
 fn algorithms_do_not_allocate() {
@@ -45,7 +21,7 @@ fn algorithms_do_not_allocate() {
     let mut jac = Matrix6xX::zeros(model.nv);
     let foot = model.frame_id("LF_FOOT").expect("foot");
     let off = nalgebra::Vector3::new(0.01, 0.0, 0.02);
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = bumper_alloc_counter::allocations();
     for _ in 0..100 {
         forward_kinematics(&model, &mut data, &q).expect("fk");
         forward_kinematics_velocity(&model, &mut data, &q, &v).expect("fkv");
@@ -64,6 +40,6 @@ fn algorithms_do_not_allocate() {
         integrate(&model, &q, &v, 1e-3, &mut q2).expect("int");
         q.copy_from_slice(&q2);
     }
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = bumper_alloc_counter::allocations();
     assert_eq!(after - before, 0, "heap allocations during per-tick calls");
 }

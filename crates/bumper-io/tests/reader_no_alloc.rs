@@ -1,34 +1,10 @@
 //! The log reader allocates nothing per row after warm-up (counting global allocator).
 
-// The only unsafe code of the project: a global allocator must implement the unsafe trait
-// GlobalAlloc. It delegates every call to the system allocator unchanged.
-#![allow(unsafe_code)]
-
 use bumper_dynamics::{Model, RootJoint};
 use bumper_io::demo::DEMO_LOGS;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: delegates to the system allocator with the caller's layout; only counts calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.realloc(p, l, n) }
-    }
-}
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: bumper_alloc_counter::Counting = bumper_alloc_counter::Counting;
 
 #[test]
 fn reading_rows_does_not_allocate_after_warm_up() {
@@ -42,12 +18,12 @@ fn reading_rows_does_not_allocate_after_warm_up() {
         while rows < 3000 && r.next_into(&mut s).expect("row") {
             rows += 1;
         }
-        let before = ALLOCS.load(Ordering::SeqCst);
+        let before = bumper_alloc_counter::allocations();
         let mut n = 0;
         while r.next_into(&mut s).expect("row") {
             n += 1;
         }
-        let allocs = ALLOCS.load(Ordering::SeqCst) - before;
+        let allocs = bumper_alloc_counter::allocations() - before;
         assert!(n > 4000, "{}: {n} rows", log.name);
         assert_eq!(allocs, 0, "{}: {allocs} allocations over {n} rows", log.name);
     }

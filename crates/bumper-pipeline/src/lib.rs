@@ -19,6 +19,7 @@ pub mod defaults;
 pub mod error;
 pub mod estimate;
 pub mod ft;
+mod linalg;
 pub mod terms;
 pub mod wrench;
 

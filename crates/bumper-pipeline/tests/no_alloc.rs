@@ -1,9 +1,5 @@
 //! Every stage of step 1 is allocation-free per tick (counting global allocator).
 
-// The only unsafe code of the project: a global allocator must implement the unsafe trait
-// GlobalAlloc. It delegates every call to the system allocator unchanged.
-#![allow(unsafe_code)]
-
 mod common;
 
 use bumper_pipeline::estimate::{
@@ -12,29 +8,9 @@ use bumper_pipeline::estimate::{
 use bumper_pipeline::ft::{FtConfig, FtSensor};
 use bumper_pipeline::wrench::WrenchEstimator;
 use bumper_pipeline::{EstimatorInput, Terms, TorqueEstimator, defaults};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: delegates to the system allocator with the caller's layout; only counts calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.realloc(p, l, n) }
-    }
-}
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: bumper_alloc_counter::Counting = bumper_alloc_counter::Counting;
 
 #[test]
 fn step_one_stages_do_not_allocate() {
@@ -68,7 +44,7 @@ fn step_one_stages_do_not_allocate() {
             e.step(&EstimatorInput { terms: &terms, tau: &tau, gap: false });
         }
     }
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = bumper_alloc_counter::allocations();
     for k in 0..200 {
         q[7] += 1e-4;
         terms.update(&model, &q, &v).expect("terms");
@@ -86,5 +62,5 @@ fn step_one_stages_do_not_allocate() {
             assert!(w[0].force[0].is_finite());
         }
     }
-    assert_eq!(ALLOCS.load(Ordering::SeqCst) - before, 0, "heap allocations in per-tick calls");
+    assert_eq!(bumper_alloc_counter::allocations() - before, 0, "heap allocations in per-tick calls");
 }

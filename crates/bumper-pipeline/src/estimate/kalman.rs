@@ -17,6 +17,7 @@
 
 use super::{EstimatorInput, EstimatorStats, TorqueEstimator};
 use crate::error::{ConfigError, check_len, check_ts};
+use crate::linalg::dot;
 use nalgebra::{Cholesky, DMatrix, DVector};
 
 /// Configuration of [`Mbko`] (Table D-6).
@@ -350,28 +351,6 @@ impl TorqueEstimator for Mbko {
     fn stats(&self) -> EstimatorStats {
         self.stats
     }
-}
-
-/// Dot product with four independent accumulators (a plain fold is bound by the latency of
-/// dependent floating-point additions).
-#[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().min(b.len());
-    let (a, b) = (&a[..n], &b[..n]);
-    let mut acc = [0.0; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        acc[0] += x[0] * y[0];
-        acc[1] += x[1] * y[1];
-        acc[2] += x[2] * y[2];
-        acc[3] += x[3] * y[3];
-    }
-    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-    for (x, y) in ra.iter().zip(rb) {
-        s += x * y;
-    }
-    s
 }
 
 /// `c += alpha a b` for n x n column-major matrices (allocation-free; nalgebra's gemm packs

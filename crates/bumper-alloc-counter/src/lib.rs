@@ -1,0 +1,43 @@
+//! A counting global allocator for bumper's no-allocation tests. A test binary installs it with
+//!
+//! ```ignore
+//! #[global_allocator]
+//! static GLOBAL: bumper_alloc_counter::Counting = bumper_alloc_counter::Counting;
+//! ```
+//!
+//! and compares [`allocations`] before and after the per-tick calls.
+//!
+//! This crate holds the project's only `unsafe` code: `GlobalAlloc` is an unsafe trait. Every
+//! call is delegated unchanged to the system allocator; the wrapper only counts.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+/// The counting allocator (install it as `#[global_allocator]`).
+pub struct Counting;
+
+// SAFETY: every method forwards the caller's pointer and layout to the system allocator, which
+// upholds GlobalAlloc's contract; the counter has no effect on memory.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: forwarded contract.
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        // SAFETY: forwarded contract.
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: forwarded contract.
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+/// Allocations (and reallocations) so far in this process.
+pub fn allocations() -> usize {
+    ALLOCS.load(Ordering::SeqCst)
+}
