@@ -206,34 +206,35 @@ fn higher_order_mbo_matches_its_transfer_function_and_r1_is_the_mbo() {
 #[test]
 fn mbko_converges_to_the_true_torque() {
     // With the trapezoidal input the discretisation error on a moving robot is O(T_s²) and below
-    // the filter's own tracking error; with Eq. (B-24)'s zero-order hold of u(k-1) it is O(T_s)
-    // (1.6 % / 0.8 % here at 2e-4 / 1e-4 s, measured when this test was written).
+    // the filter's own tracking error; with Eq. (B-24)'s zero-order hold of u(k-1) it is O(T_s).
     let model = panda();
     let nv = model.nv;
     let tau_ext = step_vector(nv);
-    let mut errs = Vec::new();
-    for ts in [2e-4, 1e-4] {
+    let run = |ts: f64, trapezoidal: bool| {
         let cfg = MbkoConfig {
             ts,
             a_tau: vec![0.0; nv],
             q_p: vec![1.0; nv],
             q_tau: vec![5e3; nv],
             q_qdot: vec![1e-6; nv],
-            trapezoidal_input: true,
+            trapezoidal_input: trapezoidal,
         };
         let mut est = vec![Estimator::Mbko(Mbko::new(&cfg, nv).expect("mbko"))];
         let res = run_step(&model, model.neutral(), ts, 0.05, 0.4, &tau_ext, &mut est, 0.05);
         // Near zero before the step, converged after 0.15 s.
         let before = res.iter().filter(|(t, _)| *t < 0.05).map(|(_, e)| e[0].amax()).fold(0.0, f64::max);
         assert!(before < 1e-3, "{before}");
-        let after = res
-            .iter()
+        res.iter()
             .filter(|(t, _)| *t > 0.2)
             .flat_map(|(_, e)| (0..nv).map(|i| (e[0][i] - tau_ext[i]).abs() / tau_ext[i]).collect::<Vec<_>>())
-            .fold(0.0, f64::max);
-        errs.push(after);
-    }
-    assert!(errs.iter().all(|&e| e < 1e-4), "MBKO relative error after convergence {errs:?}");
+            .fold(0.0, f64::max)
+    };
+    let trap = [run(2e-4, true), run(1e-4, true)];
+    let zoh = [run(2e-4, false), run(1e-4, false)];
+    println!("MBKO relative error, T_s = 2e-4 / 1e-4 s: trapezoidal input {trap:?}, zero-order hold {zoh:?}");
+    assert!(trap.iter().all(|&e| e < 1e-4), "MBKO relative error after convergence {trap:?}");
+    assert!((1.6..2.4).contains(&(zoh[0] / zoh[1])), "zero-order hold is first order in T_s: {zoh:?}");
+    assert!(zoh[1] > 10.0 * trap[1]);
 }
 
 #[test]
