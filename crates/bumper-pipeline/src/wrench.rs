@@ -94,6 +94,8 @@ pub struct WrenchStats {
 struct Hyp {
     /// Column count the eigenvector estimates belong to (0: none yet).
     warm: usize,
+    /// Velocity entries on which the link's Jacobian can be non-zero (its supporting joints).
+    support: Vec<usize>,
     frame: usize,
     offset: Vector3<f64>,
     jac: Matrix6xX,
@@ -116,6 +118,10 @@ pub struct WrenchEstimator {
     l: Vec<f64>,
     l_feet: Vec<f64>,
     feet_ok: bool,
+    /// Supporting velocity entries per column group (feet, then hypotheses).
+    groups: Vec<Vec<usize>>,
+    /// `inter[g1][g2]`: entries both groups depend on.
+    inter: Vec<Vec<Vec<usize>>>,
     b: Vec<f64>,
     x: Vec<f64>,
     y: Vec<f64>,
@@ -160,6 +166,17 @@ impl WrenchEstimator {
         }
         let m_max = 3 * feet.len() + 6;
         let nv = model.nv;
+        let support = |frame: usize| -> Vec<usize> {
+            let mut out = Vec::new();
+            let mut j = model.frames[frame].parent_joint;
+            while j > 0 {
+                let jm = &model.joints[j];
+                out.extend(jm.idx_v..jm.idx_v + jm.nv);
+                j = jm.parent;
+            }
+            out.sort_unstable();
+            out
+        };
         let mut hyps = Vec::new();
         for h in &cfg.hypotheses {
             let f = frame(&format!("wrench hypothesis '{}'", h.name), &h.frame)?;
@@ -167,6 +184,7 @@ impl WrenchEstimator {
             v0[0] = 1.0;
             hyps.push(Hyp {
                 warm: 0,
+                support: support(f),
                 frame: f,
                 offset: Vector3::from(h.offset),
                 jac: Matrix6xX::zeros(nv),
@@ -174,6 +192,14 @@ impl WrenchEstimator {
                 v_max: v0,
             });
         }
+        // Sparsity of the stacked Jacobian: column groups (feet, then hypotheses) and, per pair of
+        // groups, the velocity entries both depend on (common ancestors in the tree).
+        let mut groups: Vec<Vec<usize>> = feet.iter().map(|&f| support(f)).collect();
+        groups.extend(hyps.iter().map(|h| h.support.clone()));
+        let inter: Vec<Vec<Vec<usize>>> = groups
+            .iter()
+            .map(|g1| groups.iter().map(|g2| g1.iter().copied().filter(|k| g2.contains(k)).collect()).collect())
+            .collect();
         let out = cfg
             .hypotheses
             .iter()
@@ -191,6 +217,8 @@ impl WrenchEstimator {
             l: vec![0.0; m_max * m_max],
             l_feet: vec![0.0; m_max * m_max],
             feet_ok: true,
+            groups,
+            inter,
             b: vec![0.0; m_max],
             x: vec![0.0; m_max],
             y: vec![0.0; m_max],
@@ -233,10 +261,11 @@ impl WrenchEstimator {
             }
         }
         for p in 0..3 * c {
+            let gp = self.cols[p / 3];
             let ap = &self.a[p * nv..(p + 1) * nv];
-            self.b[p] = dot(ap, tau_hat);
+            self.b[p] = dot_on(ap, tau_hat, &self.groups[gp]);
             for q in 0..=p {
-                let s = dot(ap, &self.a[q * nv..(q + 1) * nv]);
+                let s = dot_on(ap, &self.a[q * nv..(q + 1) * nv], &self.inter[gp][self.cols[q / 3]]);
                 self.g[p * m + q] = s;
                 self.g[q * m + p] = s;
             }
@@ -278,11 +307,13 @@ impl WrenchEstimator {
                 self.a[(3 * c + r) * nv + i] = hj[(r, i)];
             }
         }
+        let gh = self.feet.len() + hi;
         for p in 3 * c..m {
             let ap = &self.a[p * nv..(p + 1) * nv];
-            self.b[p] = dot(ap, tau);
+            self.b[p] = dot_on(ap, tau, &self.groups[gh]);
             for q in 0..=p {
-                let s = dot(ap, &self.a[q * nv..(q + 1) * nv]);
+                let gq = if q < 3 * c { self.cols[q / 3] } else { gh };
+                let s = dot_on(ap, &self.a[q * nv..(q + 1) * nv], &self.inter[gh][gq]);
                 self.g[p * m + q] = s;
                 self.g[q * m + p] = s;
             }
@@ -361,6 +392,22 @@ impl WrenchEstimator {
             rank_deficient: deficient,
         };
     }
+}
+
+/// `Σ_k a[k] b[k]` over the listed entries (the others are structurally zero in `a`).
+#[inline]
+fn dot_on(a: &[f64], b: &[f64], idx: &[usize]) -> f64 {
+    let mut acc = [0.0; 2];
+    let mut it = idx.chunks_exact(2);
+    for k in &mut it {
+        acc[0] += a[k[0]] * b[k[0]];
+        acc[1] += a[k[1]] * b[k[1]];
+    }
+    let mut s = acc[0] + acc[1];
+    for &k in it.remainder() {
+        s += a[k] * b[k];
+    }
+    s
 }
 
 /// Power/inverse iterations per tick once warm (σ estimates track a slowly moving robot).
