@@ -80,16 +80,16 @@ def test_log_row_round_trip_reproduces_mujoco_state():
                            [qpos[4], qpos[5], qpos[6], qpos[3]])
 
 
-def test_trot_alternates_diagonal_pairs_and_stays_up():
+def test_trot_alternates_diagonal_pairs_and_stays_up_for_a_minute():
     w = build(Truth(seed=6))
     m, d = w.model, w.data
     ctl = stand(w, 2.0)
     ctl.freeze_feedforward()
     ctl.mode = "trot"
     ctl.start_motion(0.0)
-    t, two = 0.0, 0
+    t, two, checked = 0.0, 0, 0
     pairs = set()
-    for k in range(int(6.0 / 0.0025)):
+    for k in range(int(60.0 / 0.0025)):
         q = {j: d.qpos[w.qadr[j]] for j in JOINTS}
         v = {j: d.qvel[w.vadr[j]] for j in JOINTS}
         for j, u in ctl.torques(t, q, v, 0.0025).items():
@@ -97,11 +97,15 @@ def test_trot_alternates_diagonal_pairs_and_stays_up():
         for _ in range(5):
             mujoco.mj_step(m, d)
         t += 0.0025
+        if k % 8:
+            continue
+        checked += 1
         feet = {f for f, g in w.foot_geoms.items() if any(g in (d.contact[i].geom[0], d.contact[i].geom[1]) for i in range(d.ncon))}
         if len(feet) == 2:
             two += 1
             pairs.add(tuple(sorted(feet)))
-    assert two > 0.5 * k, two
+        assert d.qpos[2] > 0.4 and abs(d.qpos[3]) > 0.99, f"fell at t = {t:.2f} s"
+    assert two > 0.5 * checked, (two, checked)
     assert pairs <= {("LF_FOOT", "RH_FOOT"), ("LH_FOOT", "RF_FOOT")}, pairs
     assert d.qpos[2] > 0.4 and abs(d.qpos[3]) > 0.99
 
