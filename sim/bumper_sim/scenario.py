@@ -180,7 +180,8 @@ def run(sc: Scenario, out_path, seed: int, n_collisions: int, label: str, debug_
             if noise["base_rot"]:
                 qw = np.array([quat_xyzw[3], *quat_xyzw[:3]])
                 dq = np.zeros(4)
-                mujoco.mju_axisAngle2Quat(dq, rng.normal(0, 1, 3) / 1.7320508, rng.normal(0, noise["base_rot"]))
+                axis = rng.normal(0, 1, 3)
+                mujoco.mju_axisAngle2Quat(dq, axis / np.linalg.norm(axis), rng.normal(0, noise["base_rot"]))
                 mujoco.mju_mulQuat(qw, qw.copy(), dq)
                 quat_xyzw = np.array([qw[1], qw[2], qw[3], qw[0]])
             v_base = v_base + rng.normal(0, noise["base_v"], 3)
