@@ -7,7 +7,8 @@
 //!    discrete-time and r-th order momentum observers, and the momentum-based Kalman observer;
 //!    [`ft`]: the F/T sensor path (Appendix D-2) giving `τ_ft = J_ftᵀ F_ft` (Eq. (3));
 //!    [`wrench`]: the stacked-Jacobian wrench estimate of a hypothesis link (Eq. (8) / Paper 2 Eq. (3)).
-//! 2. detection, 3. isolation, 4. identification: next (issue 5).
+//! 2. [`detect`]: detection — so far the band-pass of Eq. (9) and the low-pass; the rest of
+//!    detection, 3. isolation and 4. identification are next (issue 5).
 //!
 //! Every stage is built from a validated configuration (`new(&Config, ..) -> Result<Self, ConfigError>`)
 //! and then stepped without allocation; `step` never fails, non-finite inputs are skipped and
@@ -16,6 +17,7 @@
 #![forbid(unsafe_code)]
 
 pub mod defaults;
+pub mod detect;
 pub mod error;
 pub mod estimate;
 pub mod ft;
