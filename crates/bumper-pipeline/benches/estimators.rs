@@ -2,6 +2,7 @@
 //! loop (they are timed separately as `terms_update`): `cargo bench -p bumper-pipeline`.
 
 use bumper_dynamics::{Model, RootJoint};
+use bumper_pipeline::detect::{BandPass, BandPassConfig, SpectralConfig, SpectralFilter};
 use bumper_pipeline::estimate::{ContinuousMbo, DirectConfig, DirectEstimator, DiscreteMbo, HigherOrderMbo, Mbko};
 use bumper_pipeline::ft::{FtConfig, FtSensor};
 use bumper_pipeline::wrench::WrenchEstimator;
@@ -67,6 +68,24 @@ fn bench(c: &mut Criterion) {
     let mut ft = FtSensor::new(&FtConfig::at(defaults::ANYMAL_ARM_TIP), &model).expect("ft");
     let raw = [0.1, 0.2, -5.0, 0.0, 0.01, 0.0];
     g.bench_function("ft_sensor", |b| b.iter(|| black_box(ft.step(&model, terms.data(), black_box(&raw)))[0]));
+    let mut bpf = BandPass::<3>::new(&BandPassConfig::stance(ts)).expect("bpf");
+    let mut x = [1.0, 2.0, 3.0];
+    g.bench_function("band_pass_3", |b| {
+        b.iter(|| {
+            x[0] += 1e-3;
+            black_box(bpf.step(black_box(&x)))[0]
+        })
+    });
+    for (label, res) in [("spectral_3_nw512", 0.78), ("spectral_3_nw2048", 0.195)] {
+        let mut sf =
+            SpectralFilter::<3>::new(&SpectralConfig { resolution_hz: res, ..SpectralConfig::thesis(ts) }).expect("sf");
+        g.bench_function(label, |b| {
+            b.iter(|| {
+                x[1] += 1e-3;
+                black_box(sf.step(black_box(&x)))[0]
+            })
+        });
+    }
     g.bench_function("terms_update", |b| b.iter(|| terms.update(&model, black_box(&q), &v).map(|_| terms.p[0])));
     g.finish();
 }
