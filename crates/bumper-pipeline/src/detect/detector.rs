@@ -1,0 +1,189 @@
+//! Collision detectors on band-pass filtered forces (Paper 1 Eq. (14); Paper 2 Sec. III-A,
+//! flowchart Fig. C-3).
+//!
+//! [`ConventionalDetector`]: collision while `ε = max_j |F'_j| / b_j > 1`.
+//!
+//! [`TimeSpanDetector`], the thesis's two-peak detector. A push seen through the band-pass gives
+//! a first peak of one sign when it starts and a second peak of the opposite sign when it ends:
+//! - phase 0: a collision starts when a component crosses `+b` or `-b` (checked x, y, z for `+b`,
+//!   then x, y, z for `-b`, as the author's code); that axis and sign are remembered;
+//! - phase 1: in collision until the same axis crosses the *opposite* threshold (the second peak)
+//!   → phase 2; or, when all components have stayed inside their thresholds for longer than
+//!   `T_no2peaks` without a second peak, the collision ends → phase 0;
+//! - phase 2: not in collision, and no new collision may start until all components have stayed
+//!   inside for longer than `T_rippling` → phase 0.
+//!
+//! Nothing is detected during a warm-up after start (the author's code: 1000 samples).
+
+use crate::error::{ConfigError, check_ts};
+
+/// Configuration of [`TimeSpanDetector`] (Table D-9 and the author's code).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TimeSpanConfig {
+    /// Sampling time (s).
+    pub ts: f64,
+    /// `T_no2peaks` (s), 2.5 in the thesis.
+    pub t_no2peaks: f64,
+    /// `T_rippling` (s), 0.6 in the thesis.
+    pub t_rippling: f64,
+    /// Warm-up after start (s); 1000 samples at 400 Hz in the author's code.
+    pub warmup: f64,
+}
+
+impl TimeSpanConfig {
+    /// The thesis's values at sampling time `ts`.
+    pub fn thesis(ts: f64) -> Self {
+        TimeSpanConfig { ts, t_no2peaks: 2.5, t_rippling: 0.6, warmup: 1000.0 * ts }
+    }
+}
+
+/// A start or end of a detected collision.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Edge {
+    /// The collision starts at this tick.
+    Start,
+    /// The collision ended at this tick (the tick is no longer in collision).
+    End,
+}
+
+/// One tick of a detector.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Detection {
+    /// In collision at this tick.
+    pub collision: bool,
+    /// Phase of the time-span detector (0, 1, 2); the conventional detector reports 1/0.
+    pub phase: u8,
+    /// `ε` of Eq. (14).
+    pub epsilon: f64,
+    /// A start or end at this tick.
+    pub edge: Option<Edge>,
+}
+
+/// Collision while `ε > 1` (after the warm-up).
+#[derive(Clone, Debug)]
+pub struct ConventionalDetector {
+    warmup_ticks: u64,
+    ticks: u64,
+    active: bool,
+}
+
+impl ConventionalDetector {
+    /// Warm-up in seconds at sampling time `ts`.
+    pub fn new(ts: f64, warmup: f64) -> Result<Self, ConfigError> {
+        check_ts(ts)?;
+        if !(warmup.is_finite() && warmup >= 0.0) {
+            return Err(ConfigError::OutOfRange {
+                what: "detector warm-up (s)".into(),
+                value: warmup,
+                requirement: "must be finite and >= 0".into(),
+            });
+        }
+        Ok(ConventionalDetector { warmup_ticks: (warmup / ts).round() as u64, ticks: 0, active: false })
+    }
+
+    /// One tick with the filtered force and the threshold.
+    pub fn step(&mut self, f: &[f64; 3], b: &[f64; 3]) -> Detection {
+        self.ticks += 1;
+        let eps = crate::detect::threshold::epsilon(f, b);
+        let now = self.ticks > self.warmup_ticks && eps > 1.0;
+        let edge = match (self.active, now) {
+            (false, true) => Some(Edge::Start),
+            (true, false) => Some(Edge::End),
+            _ => None,
+        };
+        self.active = now;
+        Detection { collision: now, phase: u8::from(now), epsilon: if eps.is_finite() { eps } else { 0.0 }, edge }
+    }
+}
+
+/// The thesis's time-span detector (see the module docs).
+#[derive(Clone, Debug)]
+pub struct TimeSpanDetector {
+    no2peaks_ticks: u64,
+    rippling_ticks: u64,
+    warmup_ticks: u64,
+    ticks: u64,
+    phase: u8,
+    axis: usize,
+    sign: f64,
+    inside: u64,
+}
+
+impl TimeSpanDetector {
+    /// Validates the durations.
+    pub fn new(cfg: &TimeSpanConfig) -> Result<Self, ConfigError> {
+        check_ts(cfg.ts)?;
+        for (what, v) in [("T_no2peaks", cfg.t_no2peaks), ("T_rippling", cfg.t_rippling), ("warm-up", cfg.warmup)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ConfigError::OutOfRange {
+                    what: format!("time-span detector {what} (s)"),
+                    value: v,
+                    requirement: "must be finite and >= 0".into(),
+                });
+            }
+        }
+        Ok(TimeSpanDetector {
+            no2peaks_ticks: (cfg.t_no2peaks / cfg.ts).round() as u64,
+            rippling_ticks: (cfg.t_rippling / cfg.ts).round() as u64,
+            warmup_ticks: (cfg.warmup / cfg.ts).round() as u64,
+            ticks: 0,
+            phase: 0,
+            axis: 0,
+            sign: 1.0,
+            inside: 0,
+        })
+    }
+
+    /// The current phase (0, 1, 2).
+    pub fn phase(&self) -> u8 {
+        self.phase
+    }
+
+    /// One tick with the filtered force `f` and the threshold `b` (N). A non-finite force keeps
+    /// the state and reports the current phase.
+    pub fn step(&mut self, f: &[f64; 3], b: &[f64; 3]) -> Detection {
+        self.ticks += 1;
+        let eps = crate::detect::threshold::epsilon(f, b);
+        if !eps.is_finite() {
+            return Detection { collision: self.phase == 1, phase: self.phase, epsilon: 0.0, edge: None };
+        }
+        let all_inside = (0..3).all(|j| f[j].abs() <= b[j]);
+        self.inside = if all_inside { self.inside + 1 } else { 0 };
+        let mut edge = None;
+        match self.phase {
+            0 => {
+                if self.ticks > self.warmup_ticks {
+                    let hit = (0..3)
+                        .find(|&j| f[j] > b[j])
+                        .map(|j| (j, 1.0))
+                        .or_else(|| (0..3).find(|&j| f[j] < -b[j]).map(|j| (j, -1.0)));
+                    if let Some((j, s)) = hit {
+                        self.phase = 1;
+                        self.axis = j;
+                        self.sign = s;
+                        self.inside = 0;
+                        edge = Some(Edge::Start);
+                    }
+                }
+            }
+            1 => {
+                let j = self.axis;
+                if self.sign * f[j] < -b[j] {
+                    // The second peak: the contact ended.
+                    self.phase = 2;
+                    self.inside = 0;
+                    edge = Some(Edge::End);
+                } else if self.inside > self.no2peaks_ticks {
+                    self.phase = 0;
+                    edge = Some(Edge::End);
+                }
+            }
+            _ => {
+                if self.inside > self.rippling_ticks {
+                    self.phase = 0;
+                }
+            }
+        }
+        Detection { collision: self.phase == 1, phase: self.phase, epsilon: eps, edge }
+    }
+}
