@@ -7,8 +7,12 @@
 //!    discrete-time and r-th order momentum observers, and the momentum-based Kalman observer;
 //!    [`ft`]: the F/T sensor path (Appendix D-2) giving `τ_ft = J_ftᵀ F_ft` (Eq. (3));
 //!    [`wrench`]: the stacked-Jacobian wrench estimate of a hypothesis link (Eq. (8) / Paper 2 Eq. (3)).
-//! 2. [`detect`]: detection — so far the band-pass of Eq. (9) and the low-pass; the rest of
-//!    detection, 3. isolation and 4. identification are next (issue 5).
+//! 2. [`detect`]: detection — band-pass (Eq. (9)), frequency-domain filter (Eq. (11)–(13)),
+//!    thresholds (Eq. (14)–(16)), the conventional and the time-span detector;
+//! 3. [`isolate`]: isolation by the chain rule over body groups;
+//! 4. [`identify`]: identification with the disturbance low-pass of Eq. (6).
+//!
+//! The composed per-tick `Pipeline` and its TOML configuration are next (issue 5).
 //!
 //! Every stage is built from a validated configuration (`new(&Config, ..) -> Result<Self, ConfigError>`)
 //! and then stepped without allocation; `step` never fails, non-finite inputs are skipped and
@@ -21,6 +25,8 @@ pub mod detect;
 pub mod error;
 pub mod estimate;
 pub mod ft;
+pub mod identify;
+pub mod isolate;
 mod linalg;
 pub mod terms;
 pub mod wrench;

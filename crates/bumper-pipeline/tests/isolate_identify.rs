@@ -1,0 +1,107 @@
+//! Isolation (chain rule over body groups) and identification (Eq. (6)) on synthetic signals.
+
+mod common;
+
+use bumper_pipeline::detect::BandPassConfig;
+use bumper_pipeline::identify::Identifier;
+use bumper_pipeline::isolate::{BodyGroup, IsolationConfig, Isolator};
+use std::f64::consts::PI;
+
+const TS: f64 = 0.0025;
+
+fn push(t: f64, t0: f64, mag: f64) -> f64 {
+    let s = t - t0;
+    if !(0.0..=2.6).contains(&s) {
+        0.0
+    } else if s < 0.3 {
+        mag * (0.5 - 0.5 * (PI * s / 0.3).cos())
+    } else if s < 2.3 {
+        mag
+    } else {
+        mag * (0.5 + 0.5 * (PI * (s - 2.3) / 0.3).cos())
+    }
+}
+
+#[test]
+fn identification_removes_the_disturbance_and_freezes_it_during_a_collision() {
+    let mut id = Identifier::new(TS, 0.5).expect("id");
+    let offset = [3.0, -2.0, 1.0];
+    let mut peak: f64 = 0.0;
+    for k in 0..4000 {
+        let t = k as f64 * TS;
+        let f = [offset[0], offset[1] + push(t, 5.0, 20.0), offset[2]];
+        let in_collision = (5.0..7.6).contains(&t);
+        let r = id.step(&f, in_collision);
+        if in_collision {
+            peak = peak.max(r.magnitude);
+            for (d, o) in r.f_dis.iter().zip(&offset) {
+                assert!((d - o).abs() < 1e-6, "frozen disturbance {:?}", r.f_dis);
+            }
+        }
+        if (2.0..4.9).contains(&t) {
+            assert!(r.magnitude < 1e-2, "before the collision F_c ~ 0: {}", r.magnitude);
+        }
+    }
+    assert!((peak - 20.0).abs() < 1e-6, "peak |F_c| {peak}");
+    // The low-pass constant is the author's a = exp(-2π f_c T_s) on the previous value.
+    let mut id = Identifier::new(TS, 0.5).expect("id");
+    id.step(&[0.0; 3], false);
+    let r = id.step(&[1.0, 0.0, 0.0], false);
+    let a = (-2.0 * PI * 0.5 * TS).exp();
+    assert!((r.f_dis[0] - (1.0 - a)).abs() < 1e-15);
+    assert!(Identifier::new(TS, 0.0).is_err());
+}
+
+#[test]
+fn isolation_bounds_the_hit_body_by_the_most_distal_responding_joint() {
+    let model = common::anymal();
+    let cfg = IsolationConfig {
+        band: BandPassConfig::stance(TS),
+        groups: vec![
+            BodyGroup { name: "upperarm".into(), joints: vec!["j2s6s200_joint_1".into(), "j2s6s200_joint_2".into()] },
+            BodyGroup { name: "forearm".into(), joints: vec!["j2s6s200_joint_3".into(), "j2s6s200_joint_4".into()] },
+        ],
+        thresholds: vec![1.30, 3.50, 1.70, 0.075],
+        default_group: "base".into(),
+    };
+    let idx = |n: &str| model.joints[model.joint_id(n).expect("joint")].idx_v;
+    let cases: [(&str, &[(&str, f64)]); 3] = [
+        (
+            "forearm",
+            &[
+                ("j2s6s200_joint_1", 4.0),
+                ("j2s6s200_joint_2", 8.0),
+                ("j2s6s200_joint_3", 5.0),
+                ("j2s6s200_joint_4", 0.5),
+            ],
+        ),
+        ("upperarm", &[("j2s6s200_joint_1", 4.0), ("j2s6s200_joint_2", 9.0)]),
+        ("base", &[("LF_HAA", 10.0)]),
+    ];
+    for (want, torques) in cases {
+        let mut iso = Isolator::new(&cfg, &model).expect("iso");
+        let mut got = None;
+        for k in 0..3600 {
+            let t = k as f64 * TS;
+            let mut tau = vec![0.0; model.nv];
+            for (j, a) in torques {
+                tau[idx(j)] = push(t, 4.0, *a);
+            }
+            tau[0] = push(t, 4.0, 20.0); // the base always feels the collision
+            let in_collision = (4.1..6.8).contains(&t);
+            if let Some(g) = iso.step(&tau, in_collision) {
+                got = Some(iso.group_names()[g].clone());
+            }
+        }
+        assert_eq!(got.as_deref(), Some(want), "torques {torques:?}");
+    }
+    let mut bad = cfg.clone();
+    bad.groups[0].joints[0] = "no_joint".into();
+    assert!(Isolator::new(&bad, &model).expect_err("unknown").to_string().contains("no_joint"));
+    let mut bad = cfg.clone();
+    bad.thresholds.pop();
+    assert!(Isolator::new(&bad, &model).is_err());
+    let mut bad = cfg.clone();
+    bad.thresholds[1] = 0.0;
+    assert!(Isolator::new(&bad, &model).is_err());
+}
