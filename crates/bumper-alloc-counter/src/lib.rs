@@ -11,9 +11,17 @@
 //! call is delegated unchanged to the system allocator; the wrapper only counts.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    // Per thread, so that tests running in parallel do not count each other's allocations.
+    // A const-initialised Cell has no destructor and needs no allocation itself.
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn bump() {
+    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+}
 
 /// The counting allocator (install it as `#[global_allocator]`).
 pub struct Counting;
@@ -22,7 +30,7 @@ pub struct Counting;
 // upholds GlobalAlloc's contract; the counter has no effect on memory.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        bump();
         // SAFETY: forwarded contract.
         unsafe { System.alloc(l) }
     }
@@ -31,13 +39,13 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        bump();
         // SAFETY: forwarded contract.
         unsafe { System.realloc(p, l, n) }
     }
 }
 
-/// Allocations (and reallocations) so far in this process.
+/// Allocations (and reallocations) made so far by the calling thread.
 pub fn allocations() -> usize {
-    ALLOCS.load(Ordering::SeqCst)
+    ALLOCS.with(|c| c.get())
 }

@@ -64,3 +64,69 @@ fn step_one_stages_do_not_allocate() {
     }
     assert_eq!(bumper_alloc_counter::allocations() - before, 0, "heap allocations in per-tick calls");
 }
+
+#[test]
+fn detection_isolation_identification_do_not_allocate() {
+    use bumper_pipeline::detect::*;
+    use bumper_pipeline::identify::Identifier;
+    use bumper_pipeline::isolate::{BodyGroup, IsolationConfig, Isolator};
+    let model = common::anymal();
+    let ts = 0.0025;
+    let mut bpf = BandPass::<3>::new(&BandPassConfig::stance(ts)).expect("bpf");
+    let mut spec =
+        SpectralFilter::<3>::new(&SpectralConfig { resync_period: 300, ..SpectralConfig::thesis(ts) }).expect("sf");
+    let mut lp = LowPass::<3>::new(ts, 1.0).expect("lp");
+    let mut vt = VelocityThreshold::new(&VelocityThresholdConfig {
+        ts,
+        b_stat: [4.0, 3.0, 6.5],
+        gains: vec![[2.0; 3]; 18],
+        qdot_max: vec![2.0; 18],
+        lowpass_hz: 5.0,
+    })
+    .expect("vt");
+    let mut st = SigmaThreshold::new(&SigmaThresholdConfig {
+        ts,
+        b_stat: [1.0; 3],
+        c: [1.0; 3],
+        sigma_max: [1.0; 3],
+        f_sigma: [2.0; 3],
+        window: 400,
+        lowpass_hz: 5.0,
+    })
+    .expect("st");
+    let mut conv = ConventionalDetector::new(ts, 0.0).expect("conv");
+    let mut tsd = TimeSpanDetector::new(&TimeSpanConfig { warmup: 0.0, ..TimeSpanConfig::thesis(ts) }).expect("tsd");
+    let mut id = Identifier::new(ts, 0.5).expect("id");
+    let mut iso = Isolator::new(
+        &IsolationConfig {
+            band: BandPassConfig::stance(ts),
+            groups: vec![BodyGroup {
+                name: "arm".into(),
+                joints: (1..=4).map(|i| format!("j2s6s200_joint_{i}")).collect(),
+            }],
+            thresholds: vec![1.3, 3.5, 1.7, 0.075],
+            default_group: "base".into(),
+        },
+        &model,
+    )
+    .expect("iso");
+    let vdes = vec![0.3; 18];
+    let mut tau = vec![0.0; model.nv];
+    let before = bumper_alloc_counter::allocations();
+    for k in 0..3000 {
+        let t = k as f64 * ts;
+        let f = [2.0 + (t * 3.0).sin() * 10.0, 1.0, if k == 1500 { f64::NAN } else { -1.0 }];
+        let fb = bpf.step(&f);
+        let fs = spec.step(&f);
+        let _ = lp.step(&f);
+        let b1 = vt.step(&vdes);
+        let b2 = st.step(&f);
+        let d1 = conv.step(&fb, &b1);
+        let d2 = tsd.step(&fs, &b2);
+        let r = id.step(&f, d1.collision || d2.collision);
+        tau[18] = f[0];
+        let g = iso.step(&tau, d1.collision);
+        assert!(r.magnitude.is_finite() && g.is_none_or(|g| g < 2));
+    }
+    assert_eq!(bumper_alloc_counter::allocations() - before, 0, "heap allocations in per-tick calls");
+}
