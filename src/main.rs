@@ -40,8 +40,7 @@ enum Command {
     /// Inspect logs (docs/log-format.md).
     #[command(subcommand)]
     Log(LogCommand),
-    /// Run the embedded demo (for now: the bundled robot's model summary; the collision demo comes
-    /// with the pipeline).
+    /// Run the collision pipeline on the embedded demo logs and compare with their ground truth.
     #[command(after_help = "Example:\n  bumper demo")]
     Demo,
 }
@@ -182,20 +181,93 @@ fn cmd_log_info(args: &LogInfoArgs) -> Result<ExitCode> {
 }
 
 fn cmd_demo() -> Result<ExitCode> {
+    use bumper_pipeline::pipeline::{Mode as PMode, Pipeline, PipelineConfig, TickInput};
     let b = &BUNDLED[0];
     let (model, _) = load_robot(&format!("builtin:{}", b.name), false)?;
-    println!(
-        "bumper demo: the collision pipeline is not implemented yet; this shows the robot and the embedded dataset."
-    );
+    println!("bumper demo: the thesis's pipeline (continuous MBO, arm/base wrench, 0.4-3 Hz band-pass, constant");
+    println!("thresholds per mode, time-span detector, isolation, identification) on the embedded MuJoCo logs.");
+    println!("(Evaluation, tuning and plots are not implemented yet; this prints the raw comparison.)");
     println!("robot: {} ({})", b.name, b.description);
-    println!(
-        "  nq = {}, nv = {}, mass = {:.3} kg, root link '{}'",
-        model.nq, model.nv, model.total_mass, model.root_link
-    );
-    println!("embedded demo logs (MuJoCo world, exact ground truth):");
+    let cfg = PipelineConfig::anymal_kinova(&model, 0.0025)?;
+    let (mut n_gt, mut n_tp, mut n_fp) = (0usize, 0usize, 0usize);
     for log in &bumper_io::demo::DEMO_LOGS {
-        let info = bumper_io::info::summarize(log.reader(&model)?, &model)?;
-        print!("{}", info.to_text());
+        let mut reader = log.reader(&model)?;
+        let mut s = reader.new_sample(&model);
+        let mut pipe = Pipeline::new(&cfg, &model)?;
+        let mut gt = bumper_io::GtIntervals::new(1.0, 0.1);
+        let mut events = Vec::new();
+        while reader.next_into(&mut s)? {
+            let mode = match s.mode {
+                bumper_io::Mode::ArmMotion => PMode::ArmMotion,
+                bumper_io::Mode::Trot => PMode::Trot,
+                _ => PMode::Stance,
+            };
+            pipe.step(&TickInput {
+                t: s.t,
+                q: &s.q,
+                v: &s.v,
+                tau: &s.tau,
+                contact: &s.contact,
+                mode,
+                ft: s.ft.as_ref(),
+                gap: s.flags.gap,
+            });
+            if let Some(e) = pipe.take_event() {
+                events.push(e);
+            }
+            if let Some(g) = &s.gt {
+                gt.push(s.t, g);
+            }
+        }
+        if let Some(e) = pipe.ongoing() {
+            events.push(e);
+        }
+        let gts = gt.finish();
+        println!("\n{} ({} ticks)", log.name, reader.stats().rows);
+        let mut matched = vec![false; events.len()];
+        for g in &gts {
+            let hit = events.iter().position(|e| e.start <= g.end && e.end >= g.start);
+            match hit {
+                Some(i) => {
+                    matched[i] = true;
+                    let e = &events[i];
+                    println!(
+                        "  collision {:5.2}-{:5.2} s on {:16} peak {:6.1} N | detected {:5.2}-{:5.2} s on {:5} peak {:6.1} N (delay {:4.0} ms)",
+                        g.start,
+                        g.end,
+                        g.link,
+                        g.peak,
+                        e.start,
+                        e.end,
+                        pipe.body_names()[e.body],
+                        e.peak_force,
+                        (e.start - g.start) * 1e3
+                    );
+                }
+                None => println!(
+                    "  collision {:5.2}-{:5.2} s on {:16} peak {:6.1} N | MISSED",
+                    g.start, g.end, g.link, g.peak
+                ),
+            }
+        }
+        for (e, m) in events.iter().zip(&matched) {
+            if !m {
+                println!(
+                    "  false positive {:5.2}-{:5.2} s on {}, peak {:.1} N",
+                    e.start,
+                    e.end,
+                    pipe.body_names()[e.body],
+                    e.peak_force
+                );
+            }
+        }
+        n_gt += gts.len();
+        n_tp += matched.iter().filter(|m| **m).count();
+        n_fp += matched.iter().filter(|m| !**m).count();
     }
+    println!(
+        "\noverall: {n_tp} of {n_gt} collisions detected ({:.0} %), {n_fp} false positives",
+        100.0 * n_tp as f64 / n_gt.max(1) as f64
+    );
     Ok(ExitCode::SUCCESS)
 }

@@ -163,11 +163,19 @@ fn every_command_has_help_with_an_example() {
     }
 }
 
+/// The main job: the composed pipeline on the embedded logs finds their collisions (MuJoCo
+/// ground truth). At the time of writing: 8 of 8, 1 false positive.
 #[test]
-fn demo_runs() {
+fn demo_detects_the_embedded_collisions() {
     let out = bumper(&["demo"]);
     assert!(out.status.success());
-    assert!(String::from_utf8_lossy(&out.stdout).contains("nv = 24"));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text.lines().find(|l| l.starts_with("overall:")).expect("summary line");
+    let nums: Vec<usize> = line.split(|c: char| !c.is_ascii_digit()).filter_map(|w| w.parse().ok()).collect();
+    let (tp, n, fp) = (nums[0], nums[1], nums[3]);
+    assert_eq!(n, 8, "{line}");
+    assert!(tp >= 7, "{line}");
+    assert!(fp <= 2, "{line}");
 }
 
 #[test]

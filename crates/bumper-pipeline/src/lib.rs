@@ -12,7 +12,8 @@
 //! 3. [`isolate`]: isolation by the chain rule over body groups;
 //! 4. [`identify`]: identification with the disturbance low-pass of Eq. (6).
 //!
-//! The composed per-tick `Pipeline` and its TOML configuration are next (issue 5).
+//!
+//! [`pipeline::Pipeline`] composes them: one `step` per tick (its TOML configuration is next).
 //!
 //! Every stage is built from a validated configuration (`new(&Config, ..) -> Result<Self, ConfigError>`)
 //! and then stepped without allocation; `step` never fails, non-finite inputs are skipped and
@@ -28,9 +29,11 @@ pub mod ft;
 pub mod identify;
 pub mod isolate;
 mod linalg;
+pub mod pipeline;
 pub mod terms;
 pub mod wrench;
 
 pub use error::ConfigError;
 pub use estimate::{EstimatorInput, EstimatorStats, TorqueEstimator};
+pub use pipeline::{CollisionEvent, Pipeline, PipelineConfig, TickInput};
 pub use terms::{DofRoles, Role, RoleValues, Terms};

@@ -130,3 +130,49 @@ fn detection_isolation_identification_do_not_allocate() {
     }
     assert_eq!(bumper_alloc_counter::allocations() - before, 0, "heap allocations in per-tick calls");
 }
+
+#[test]
+fn the_composed_pipeline_does_not_allocate() {
+    use bumper_pipeline::pipeline::{Mode, Pipeline, PipelineConfig, TickInput};
+    let model = common::anymal();
+    let cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
+    let mut pipe = Pipeline::new(&cfg, &model).expect("pipeline");
+    let mut q = common::anymal_stand(&model);
+    let v = vec![0.01; model.nv];
+    let mut tau = vec![0.0; model.nv];
+    for (t, x) in tau.iter_mut().enumerate().skip(6) {
+        *x = (t as f64 * 0.3).sin();
+    }
+    let contact = [true; 4];
+    for k in 0..50 {
+        pipe.step(&TickInput {
+            t: k as f64 * 0.0025,
+            q: &q,
+            v: &v,
+            tau: &tau,
+            contact: &contact,
+            mode: Mode::Stance,
+            ft: None,
+            gap: false,
+        });
+    }
+    let before = bumper_alloc_counter::allocations();
+    for k in 50..3000 {
+        q[7] += 1e-5;
+        tau[20] = if (1200..1800).contains(&k) { 30.0 } else { 0.0 };
+        let mode = if k > 2500 { Mode::Trot } else { Mode::Stance };
+        let out = pipe.step(&TickInput {
+            t: k as f64 * 0.0025,
+            q: &q,
+            v: &v,
+            tau: &tau,
+            contact: &contact,
+            mode,
+            ft: None,
+            gap: k == 2000,
+        });
+        assert!(out[0].force.iter().all(|x| x.is_finite()));
+        let _ = pipe.take_event();
+    }
+    assert_eq!(bumper_alloc_counter::allocations() - before, 0, "heap allocations in Pipeline::step");
+}

@@ -13,7 +13,11 @@
 //! - phase 2: not in collision, and no new collision may start until all components have stayed
 //!   inside for longer than `T_rippling` → phase 0.
 //!
-//! Nothing is detected during a warm-up after start (the author's code: 1000 samples).
+//! Nothing is detected during a warm-up after start (the author's code: 1000 samples). The
+//! detector starts in phase 2, so that after the warm-up a collision can only start once all
+//! components have been inside their thresholds for `T_rippling` (a start-up transient of the
+//! observer that outlasts the warm-up is not taken for a collision that would then last until a
+//! second peak).
 
 use crate::error::{ConfigError, check_ts};
 
@@ -127,7 +131,7 @@ impl TimeSpanDetector {
             rippling_ticks: (cfg.t_rippling / cfg.ts).round() as u64,
             warmup_ticks: (cfg.warmup / cfg.ts).round() as u64,
             ticks: 0,
-            phase: 0,
+            phase: 2,
             axis: 0,
             sign: 1.0,
             inside: 0,
@@ -179,7 +183,7 @@ impl TimeSpanDetector {
                 }
             }
             _ => {
-                if self.inside > self.rippling_ticks {
+                if self.inside > self.rippling_ticks && self.ticks > self.warmup_ticks {
                     self.phase = 0;
                 }
             }
