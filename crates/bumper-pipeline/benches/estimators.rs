@@ -86,6 +86,20 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
+    {
+        use bumper_pipeline::pipeline::{Mode, Pipeline, PipelineConfig, TickInput};
+        let cfg = PipelineConfig::anymal_kinova(&model, ts).expect("cfg");
+        let mut pipe = Pipeline::new(&cfg, &model).expect("pipeline");
+        let contact = [true; 4];
+        let mut k = 0u64;
+        g.bench_function("pipeline_tick", |b| {
+            b.iter(|| {
+                k += 1;
+                let input = TickInput { t: k as f64 * ts, q: &q, v: &v, tau: &tau, contact: &contact, mode: Mode::Stance, ft: None, gap: false };
+                black_box(pipe.step(black_box(&input)))[0].force[0]
+            })
+        });
+    }
     g.bench_function("terms_update", |b| b.iter(|| terms.update(&model, black_box(&q), &v).map(|_| terms.p[0])));
     g.finish();
 }
