@@ -181,7 +181,7 @@ fn cmd_log_info(args: &LogInfoArgs) -> Result<ExitCode> {
 }
 
 fn cmd_demo() -> Result<ExitCode> {
-    use bumper_pipeline::pipeline::{Mode as PMode, Pipeline, PipelineConfig, TickInput};
+    use bumper_pipeline::pipeline::{Mode as PMode, ModeRule, Pipeline, PipelineConfig, TickInput};
     let b = &BUNDLED[0];
     let (model, _) = load_robot(&format!("builtin:{}", b.name), false)?;
     println!("bumper demo: the thesis's pipeline (continuous MBO, arm/base wrench, 0.4-3 Hz band-pass, constant");
@@ -194,13 +194,18 @@ fn cmd_demo() -> Result<ExitCode> {
         let mut reader = log.reader(&model)?;
         let mut s = reader.new_sample(&model);
         let mut pipe = Pipeline::new(&cfg, &model)?;
+        let mut rule = ModeRule::anymal_kinova(&model, cfg.ts)?;
+        let has_mode = reader.has_mode();
         let mut gt = bumper_io::GtIntervals::new(1.0, 0.1);
         let mut events = Vec::new();
         while reader.next_into(&mut s)? {
+            // The log's mode column, or the documented rule (contacts, arm commands) without one.
             let mode = match s.mode {
                 bumper_io::Mode::ArmMotion => PMode::ArmMotion,
                 bumper_io::Mode::Trot => PMode::Trot,
-                _ => PMode::Stance,
+                bumper_io::Mode::Stance => PMode::Stance,
+                bumper_io::Mode::Unknown if has_mode => PMode::Stance,
+                bumper_io::Mode::Unknown => rule.step(&s.contact, if s.has_vdes { &s.vdes } else { &[] }),
             };
             pipe.step(&TickInput {
                 t: s.t,

@@ -95,7 +95,16 @@ fn bench(c: &mut Criterion) {
         g.bench_function("pipeline_tick", |b| {
             b.iter(|| {
                 k += 1;
-                let input = TickInput { t: k as f64 * ts, q: &q, v: &v, tau: &tau, contact: &contact, mode: Mode::Stance, ft: None, gap: false };
+                let input = TickInput {
+                    t: k as f64 * ts,
+                    q: &q,
+                    v: &v,
+                    tau: &tau,
+                    contact: &contact,
+                    mode: Mode::Stance,
+                    ft: None,
+                    gap: false,
+                };
                 black_box(pipe.step(black_box(&input)))[0].force[0]
             })
         });

@@ -382,3 +382,76 @@ impl Pipeline {
         self.out.iter().map(|o| o.detection.edge)
     }
 }
+
+/// The documented rule for the mode when a log has no `mode` column (Paper 2 Sec. IV-B):
+/// trotting while any foot has left the ground within the last `trot_hold` seconds; otherwise arm
+/// motion while any arm joint's desired speed |q̇_des| exceeds `vdes_bound` (rad/s), held for
+/// `arm_hold` seconds after the arm stops; otherwise stance.
+#[derive(Clone, Debug)]
+pub struct ModeRule {
+    arm_dofs: Vec<usize>,
+    vdes_bound: f64,
+    trot_hold: u64,
+    arm_hold: u64,
+    since_swing: u64,
+    since_arm: u64,
+}
+
+impl ModeRule {
+    /// `arm_dofs`: velocity indices of the arm joints; durations in seconds at sampling time `ts`.
+    pub fn new(
+        arm_dofs: Vec<usize>,
+        vdes_bound: f64,
+        trot_hold: f64,
+        arm_hold: f64,
+        ts: f64,
+    ) -> Result<Self, ConfigError> {
+        crate::error::check_ts(ts)?;
+        for (what, x) in [("arm |q̇_des| bound", vdes_bound), ("trot hold", trot_hold), ("arm hold", arm_hold)] {
+            if !(x.is_finite() && x >= 0.0) {
+                return Err(ConfigError::OutOfRange {
+                    what: format!("mode rule: {what}"),
+                    value: x,
+                    requirement: "must be finite and >= 0".into(),
+                });
+            }
+        }
+        Ok(ModeRule {
+            arm_dofs,
+            vdes_bound,
+            trot_hold: (trot_hold / ts).round() as u64,
+            arm_hold: (arm_hold / ts).round() as u64,
+            since_swing: u64::MAX / 2,
+            since_arm: u64::MAX / 2,
+        })
+    }
+
+    /// The anymal-kinova defaults: arm joints `j2s6s200_joint_*`, 0.05 rad/s, 0.5 s, 0.5 s.
+    pub fn anymal_kinova(model: &Model, ts: f64) -> Result<Self, ConfigError> {
+        let arm = (1..=6)
+            .map(|i| {
+                let n = format!("j2s6s200_joint_{i}");
+                model.joint_id(&n).map(|j| model.joints[j].idx_v).ok_or(ConfigError::UnknownName {
+                    what: "mode rule".into(),
+                    kind: "joint",
+                    name: n,
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Self::new(arm, 0.05, 0.5, 0.5, ts)
+    }
+
+    /// One tick: contact flags of the feet and desired velocities (nv; empty when unknown).
+    pub fn step(&mut self, contact: &[bool], vdes: &[f64]) -> Mode {
+        self.since_swing = if contact.iter().any(|c| !c) { 0 } else { self.since_swing.saturating_add(1) };
+        let arm_moving = self.arm_dofs.iter().any(|&k| vdes.get(k).is_some_and(|v| v.abs() > self.vdes_bound));
+        self.since_arm = if arm_moving { 0 } else { self.since_arm.saturating_add(1) };
+        if self.since_swing <= self.trot_hold {
+            Mode::Trot
+        } else if self.since_arm <= self.arm_hold {
+            Mode::ArmMotion
+        } else {
+            Mode::Stance
+        }
+    }
+}

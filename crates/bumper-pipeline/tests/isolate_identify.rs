@@ -105,3 +105,26 @@ fn isolation_bounds_the_hit_body_by_the_most_distal_responding_joint() {
     bad.thresholds[1] = 0.0;
     assert!(Isolator::new(&bad, &model).is_err());
 }
+
+#[test]
+fn mode_rule_follows_contacts_and_arm_commands() {
+    use bumper_pipeline::pipeline::{Mode, ModeRule};
+    let model = common::anymal();
+    let mut r = ModeRule::anymal_kinova(&model, TS).expect("rule");
+    let mut vdes = vec![0.0; model.nv];
+    let all = [true; 4];
+    assert_eq!(r.step(&all, &vdes), Mode::Stance);
+    vdes[20] = 0.2;
+    assert_eq!(r.step(&all, &vdes), Mode::ArmMotion);
+    vdes[20] = 0.0;
+    for _ in 0..100 {
+        assert_eq!(r.step(&all, &vdes), Mode::ArmMotion, "held 0.5 s");
+    }
+    for _ in 0..200 {
+        r.step(&all, &vdes);
+    }
+    assert_eq!(r.step(&all, &vdes), Mode::Stance);
+    assert_eq!(r.step(&[true, false, false, true], &vdes), Mode::Trot);
+    assert_eq!(r.step(&all, &vdes), Mode::Trot, "held between swing phases");
+    assert!(ModeRule::new(vec![], -1.0, 0.5, 0.5, TS).is_err());
+}
