@@ -366,12 +366,14 @@ pub struct LogReader {
     width: usize,
 }
 
+/// A data field: a decimal number, a NaN/Inf spelling, or empty (a dropout, NaN). Parsed with
+/// fast-float2 (the Eisel–Lemire algorithm, exact like `str::parse`, several times faster).
 fn parse_num(field: &[u8]) -> Option<f64> {
-    let s = std::str::from_utf8(field).ok()?.trim();
+    let s = field.trim_ascii();
     if s.is_empty() {
         return Some(f64::NAN);
     }
-    s.parse::<f64>().ok()
+    fast_float2::parse::<f64, _>(s).ok()
 }
 
 impl LogReader {
