@@ -110,3 +110,24 @@ fn bad_filter_configurations_are_refused() {
     assert!(LowPass::<3>::new(ts, 300.0).is_err());
     assert!(LowPass::<3>::new(ts, f64::NAN).is_err());
 }
+
+/// Why not the bilinear transform: its frequency warping puts the band-pass of Eq. (9) 7.5 % off
+/// the analytic magnitude at 0.3 × Nyquist (60 Hz at 400 Hz). Printed for the README's figure.
+#[test]
+fn the_bilinear_transform_would_miss_one_percent_at_0_3_nyquist() {
+    let ts: f64 = 0.0025;
+    let (fmin, fmax) = (0.4, 3.0);
+    let bilinear = |f: f64| {
+        // s = (2/T)(1 - z⁻¹)/(1 + z⁻¹) at z = e^{jωT} is j (2/T) tan(ωT/2): a pure imaginary.
+        let w = 2.0 / ts * (PI * f * ts).tan();
+        analytic_bpf(w / (2.0 * PI), fmin, fmax)
+    };
+    let mut errs = Vec::new();
+    for f in [20.0, 30.0, 60.0] {
+        let e = (bilinear(f) / analytic_bpf(f, fmin, fmax) - 1.0).abs();
+        errs.push((f, e));
+    }
+    println!("bilinear transform magnitude error: {errs:?}");
+    assert!(errs[2].1 > 0.05, "{errs:?}");
+    assert!(errs[1].1 > 0.01, "{errs:?}");
+}
