@@ -40,6 +40,9 @@ enum Command {
     /// Inspect logs (docs/log-format.md).
     #[command(subcommand)]
     Log(LogCommand),
+    /// The pipeline's TOML configuration.
+    #[command(subcommand)]
+    Config(ConfigCommand),
     /// Run the collision pipeline on the embedded demo logs and compare with their ground truth.
     #[command(after_help = "Example:\n  bumper demo")]
     Demo,
@@ -52,6 +55,25 @@ enum LogCommand {
         bumper log info run.csv.gz\n  \
         bumper log info --urdf robots/panda/panda.urdf arm.csv --json")]
     Info(LogInfoArgs),
+}
+
+#[derive(Subcommand)]
+enum ConfigCommand {
+    /// Print the commented default configuration (the thesis's parameters, bundled anymal-kinova).
+    #[command(after_help = "Example:\n  bumper config default > bumper.toml")]
+    Default,
+    /// Check a configuration file against a robot: parse it and build every pipeline stage.
+    #[command(after_help = "Example:\n  bumper config check bumper.toml --urdf builtin:anymal-kinova")]
+    Check {
+        /// The TOML file.
+        file: String,
+        /// URDF file, or builtin:NAME (default builtin:anymal-kinova).
+        #[arg(long, value_name = "PATH", default_value = DEFAULT_ROBOT)]
+        urdf: String,
+        /// Attach the URDF root with a free-flyer joint (bundled robots use their own default).
+        #[arg(long)]
+        floating_base: bool,
+    },
 }
 
 #[derive(clap::Args)]
@@ -111,6 +133,18 @@ fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Model(args) => cmd_model(&args),
         Command::Log(LogCommand::Info(args)) => cmd_log_info(&args),
+        Command::Config(ConfigCommand::Default) => {
+            print!("{}", bumper_io::config::ConfigFile::anymal_kinova().to_commented_toml());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Config(ConfigCommand::Check { file, urdf, floating_base }) => {
+            let (model, _) = load_robot(&urdf, floating_base)?;
+            let text = std::fs::read_to_string(&file).with_context(|| format!("{file}: cannot read configuration"))?;
+            let cfg = bumper_io::config::ConfigFile::from_toml(&text, &file)?;
+            cfg.to_pipeline(&model, &file)?;
+            println!("{file}: valid for {} (nv = {})", model.name, model.nv);
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Demo => cmd_demo(),
     }
 }
@@ -188,7 +222,8 @@ fn cmd_demo() -> Result<ExitCode> {
     println!("thresholds per mode, time-span detector, isolation, identification) on the embedded MuJoCo logs.");
     println!("(Evaluation, tuning and plots are not implemented yet; this prints the raw comparison.)");
     println!("robot: {} ({})", b.name, b.description);
-    let cfg = PipelineConfig::anymal_kinova(&model, 0.0025)?;
+    let cfg: PipelineConfig =
+        bumper_io::config::ConfigFile::anymal_kinova().to_pipeline(&model, "(default configuration)")?;
     let (mut n_gt, mut n_tp, mut n_fp) = (0usize, 0usize, 0usize);
     for log in &bumper_io::demo::DEMO_LOGS {
         let mut reader = log.reader(&model)?;

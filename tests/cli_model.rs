@@ -200,3 +200,20 @@ fn log_info_reports_and_fails_per_file() {
     let help = bumper(&["log", "info", "--help"]);
     assert!(String::from_utf8_lossy(&help.stdout).contains("Example"));
 }
+
+#[test]
+fn config_default_and_check() {
+    let out = bumper(&["config", "default"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(text.contains("[thresholds]") && text.contains("# Time-span detector"));
+    let good = tmp("bumper.toml", &text);
+    let out = bumper(&["config", "check", good.to_str().expect("utf8")]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let bad = tmp("bad_bumper.toml", &text.replace("t_no2peaks", "t_no_2peaks"));
+    fails(&["config", "check", bad.to_str().expect("utf8")], 1, &["bad_bumper.toml", "t_no_2peaks"]);
+    fails(&["config", "check", "/no/bumper.toml"], 1, &["/no/bumper.toml"]);
+    for cmd in [&["config", "default", "--help"][..], &["config", "check", "--help"]] {
+        assert!(String::from_utf8_lossy(&bumper(cmd).stdout).contains("Example"));
+    }
+}

@@ -9,6 +9,7 @@
 // Load-time errors carry file, line and value; never on a per-tick path.
 #![allow(clippy::result_large_err)]
 
+pub mod config;
 pub mod demo;
 pub mod info;
 pub mod log;
