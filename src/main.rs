@@ -4,6 +4,8 @@
 
 #![forbid(unsafe_code)]
 
+mod run;
+
 use anyhow::{Context, Result, bail};
 use bumper_io::{BUNDLED, RobotState, load_robot, model_report, model_summary, parse_state};
 use clap::{Parser, Subcommand};
@@ -40,6 +42,14 @@ enum Command {
     /// Inspect logs (docs/log-format.md).
     #[command(subcommand)]
     Log(LogCommand),
+    /// Run the collision pipeline over logs: DIR/events.json and per-tick DIR/timeseries.csv.
+    #[command(after_help = "Examples:\n  \
+        bumper run --out out/ run1.csv.gz\n  \
+        bumper run --urdf my_robot.urdf --floating-base --config bumper.toml --out out/ a.csv b.csv.gz\n\n\
+        events.json: [{\"file\",\"start\",\"end\",\"body\",\"peak_force\",\"direction\"}] (s, N, world frame);\n\
+        timeseries.csv (one log) or FILE.timeseries.csv (several): per tick and hypothesis the wrench\n\
+        force, filtered force, threshold, detector phase, epsilon and identified |F_c|.")]
+    Run(RunArgs),
     /// The pipeline's TOML configuration.
     #[command(subcommand)]
     Config(ConfigCommand),
@@ -55,6 +65,31 @@ enum LogCommand {
         bumper log info run.csv.gz\n  \
         bumper log info --urdf robots/panda/panda.urdf arm.csv --json")]
     Info(LogInfoArgs),
+}
+
+#[derive(clap::Args)]
+struct RunArgs {
+    /// Log files (.csv or .csv.gz, docs/log-format.md).
+    #[arg(required = true, value_name = "LOG")]
+    logs: Vec<String>,
+    /// Output directory (created).
+    #[arg(long, value_name = "DIR")]
+    out: String,
+    /// URDF file, or builtin:NAME (default builtin:anymal-kinova).
+    #[arg(long, value_name = "PATH", default_value = DEFAULT_ROBOT)]
+    urdf: String,
+    /// Attach the URDF root with a free-flyer joint (bundled robots use their own default).
+    #[arg(long)]
+    floating_base: bool,
+    /// Pipeline configuration (TOML, `bumper config default`); default: the thesis's parameters.
+    #[arg(long, value_name = "C.toml")]
+    config: Option<String>,
+    /// Refuse dropouts and time gaps instead of skipping and counting them.
+    #[arg(long)]
+    strict: bool,
+    /// No per-file summary lines.
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(Subcommand)]
@@ -133,6 +168,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Model(args) => cmd_model(&args),
         Command::Log(LogCommand::Info(args)) => cmd_log_info(&args),
+        Command::Run(args) => cmd_run(&args),
         Command::Config(ConfigCommand::Default) => {
             print!("{}", bumper_io::config::ConfigFile::anymal_kinova().to_commented_toml());
             Ok(ExitCode::SUCCESS)
@@ -214,63 +250,113 @@ fn cmd_log_info(args: &LogInfoArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+fn load_config(path: Option<&str>, model: &bumper_dynamics::Model) -> Result<bumper_pipeline::PipelineConfig> {
+    let file = match path {
+        None => {
+            return Ok(bumper_io::config::ConfigFile::anymal_kinova().to_pipeline(model, "(default configuration)")?);
+        }
+        Some(p) => p,
+    };
+    let text = std::fs::read_to_string(file).with_context(|| format!("{file}: cannot read configuration"))?;
+    Ok(bumper_io::config::ConfigFile::from_toml(&text, file)?.to_pipeline(model, file)?)
+}
+
+fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
+    let (model, _) = load_robot(&args.urdf, args.floating_base)?;
+    for w in &model.warnings {
+        eprintln!("warning: {w}");
+    }
+    let cfg = load_config(args.config.as_deref(), &model)?;
+    let out = std::path::Path::new(&args.out);
+    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the output directory", args.out))?;
+    let single = args.logs.len() == 1;
+    let opts = bumper_io::ReadOptions { strict: args.strict };
+    // One log per worker, both cores in use.
+    let process = |path: &String| -> Result<(String, run::LogResult)> {
+        let reader = bumper_io::LogReader::open(path, &model, opts)?;
+        let stem = std::path::Path::new(path)
+            .file_name()
+            .map_or("log".into(), |s| s.to_string_lossy().replace(".csv.gz", "").replace(".csv", ""));
+        let ts_path = if single { out.join("timeseries.csv") } else { out.join(format!("{stem}.timeseries.csv")) };
+        let f = std::fs::File::create(&ts_path).with_context(|| format!("{}: cannot write", ts_path.display()))?;
+        let mut w = std::io::BufWriter::new(f);
+        let r = run::run_log(reader, &model, &cfg, Some(&mut w))?;
+        w.flush()?;
+        Ok((path.clone(), r))
+    };
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(args.logs.len()).max(1);
+    let results: Vec<Result<(String, run::LogResult)>> = std::thread::scope(|sc| {
+        let chunks: Vec<Vec<(usize, &String)>> =
+            (0..workers).map(|w| args.logs.iter().enumerate().filter(|(i, _)| i % workers == w).collect()).collect();
+        let handles: Vec<_> = chunks
+            .into_iter()
+            .map(|chunk| sc.spawn(|| chunk.into_iter().map(|(i, p)| (i, process(p))).collect::<Vec<_>>()))
+            .collect();
+        let mut all: Vec<(usize, Result<(String, run::LogResult)>)> =
+            handles.into_iter().flat_map(|h| h.join().unwrap_or_default()).collect();
+        all.sort_by_key(|(i, _)| *i);
+        all.into_iter().map(|(_, r)| r).collect()
+    });
+    let mut events = Vec::new();
+    let mut failures = 0;
+    for r in results {
+        match r {
+            Ok((file, res)) => {
+                if !args.quiet {
+                    println!(
+                        "{file}: {} ticks, {} collisions detected{}{}",
+                        res.ticks,
+                        res.events.len(),
+                        res.ground_truth.as_ref().map_or(String::new(), |g| format!(" (ground truth: {})", g.len())),
+                        if res.skipped + res.gaps > 0 {
+                            format!("; {} ticks skipped, {} gaps", res.skipped, res.gaps)
+                        } else {
+                            String::new()
+                        }
+                    );
+                }
+                if let serde_json::Value::Array(list) = run::events_json(&res) {
+                    for mut e in list {
+                        e["file"] = serde_json::Value::String(file.clone());
+                        events.push(e);
+                    }
+                }
+            }
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                failures += 1;
+            }
+        }
+    }
+    let ev_path = out.join("events.json");
+    std::fs::write(&ev_path, serde_json::to_string_pretty(&events)?)
+        .with_context(|| format!("{}: cannot write", ev_path.display()))?;
+    if failures > 0 {
+        eprintln!("{failures} of {} logs failed", args.logs.len());
+        return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 fn cmd_demo() -> Result<ExitCode> {
-    use bumper_pipeline::pipeline::{Mode as PMode, ModeRule, Pipeline, PipelineConfig, TickInput};
     let b = &BUNDLED[0];
     let (model, _) = load_robot(&format!("builtin:{}", b.name), false)?;
     println!("bumper demo: the thesis's pipeline (continuous MBO, arm/base wrench, 0.4-3 Hz band-pass, constant");
     println!("thresholds per mode, time-span detector, isolation, identification) on the embedded MuJoCo logs.");
-    println!("(Evaluation, tuning and plots are not implemented yet; this prints the raw comparison.)");
+    println!("(Evaluation metrics, tuning and plots are not implemented yet; this prints the raw comparison.)");
     println!("robot: {} ({})", b.name, b.description);
-    let cfg: PipelineConfig =
-        bumper_io::config::ConfigFile::anymal_kinova().to_pipeline(&model, "(default configuration)")?;
+    let cfg = load_config(None, &model)?;
     let (mut n_gt, mut n_tp, mut n_fp) = (0usize, 0usize, 0usize);
     for log in &bumper_io::demo::DEMO_LOGS {
-        let mut reader = log.reader(&model)?;
-        let mut s = reader.new_sample(&model);
-        let mut pipe = Pipeline::new(&cfg, &model)?;
-        let mut rule = ModeRule::anymal_kinova(&model, cfg.ts)?;
-        let has_mode = reader.has_mode();
-        let mut gt = bumper_io::GtIntervals::new(1.0, 0.1);
-        let mut events = Vec::new();
-        while reader.next_into(&mut s)? {
-            // The log's mode column, or the documented rule (contacts, arm commands) without one.
-            let mode = match s.mode {
-                bumper_io::Mode::ArmMotion => PMode::ArmMotion,
-                bumper_io::Mode::Trot => PMode::Trot,
-                bumper_io::Mode::Stance => PMode::Stance,
-                bumper_io::Mode::Unknown if has_mode => PMode::Stance,
-                bumper_io::Mode::Unknown => rule.step(&s.contact, if s.has_vdes { &s.vdes } else { &[] }),
-            };
-            pipe.step(&TickInput {
-                t: s.t,
-                q: &s.q,
-                v: &s.v,
-                tau: &s.tau,
-                contact: &s.contact,
-                mode,
-                ft: s.ft.as_ref(),
-                gap: s.flags.gap,
-            });
-            if let Some(e) = pipe.take_event() {
-                events.push(e);
-            }
-            if let Some(g) = &s.gt {
-                gt.push(s.t, g);
-            }
-        }
-        if let Some(e) = pipe.ongoing() {
-            events.push(e);
-        }
-        let gts = gt.finish();
-        println!("\n{} ({} ticks)", log.name, reader.stats().rows);
-        let mut matched = vec![false; events.len()];
+        let res = run::run_log(log.reader(&model)?, &model, &cfg, None)?;
+        let gts = res.ground_truth.clone().unwrap_or_default();
+        println!("\n{} ({} ticks)", log.name, res.ticks);
+        let mut matched = vec![false; res.events.len()];
         for g in &gts {
-            let hit = events.iter().position(|e| e.start <= g.end && e.end >= g.start);
-            match hit {
+            match res.events.iter().position(|e| e.start <= g.end && e.end >= g.start) {
                 Some(i) => {
                     matched[i] = true;
-                    let e = &events[i];
+                    let e = &res.events[i];
                     println!(
                         "  collision {:5.2}-{:5.2} s on {:16} peak {:6.1} N | detected {:5.2}-{:5.2} s on {:5} peak {:6.1} N (delay {:4.0} ms)",
                         g.start,
@@ -279,7 +365,7 @@ fn cmd_demo() -> Result<ExitCode> {
                         g.peak,
                         e.start,
                         e.end,
-                        pipe.body_names()[e.body],
+                        res.bodies[e.body],
                         e.peak_force,
                         (e.start - g.start) * 1e3
                     );
@@ -290,14 +376,11 @@ fn cmd_demo() -> Result<ExitCode> {
                 ),
             }
         }
-        for (e, m) in events.iter().zip(&matched) {
+        for (e, m) in res.events.iter().zip(&matched) {
             if !m {
                 println!(
                     "  false positive {:5.2}-{:5.2} s on {}, peak {:.1} N",
-                    e.start,
-                    e.end,
-                    pipe.body_names()[e.body],
-                    e.peak_force
+                    e.start, e.end, res.bodies[e.body], e.peak_force
                 );
             }
         }

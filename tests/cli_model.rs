@@ -217,3 +217,39 @@ fn config_default_and_check() {
         assert!(String::from_utf8_lossy(&bumper(cmd).stdout).contains("Example"));
     }
 }
+
+#[test]
+fn run_writes_events_and_timeseries_and_reports_bad_files() {
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/bumper-io/data/demo/stance_noload__r00.csv.gz");
+    let out_dir = std::env::temp_dir().join(format!("bumper-run-test-{}", std::process::id()));
+    let out = bumper(&["run", "--quiet", "--out", out_dir.to_str().expect("utf8"), demo.to_str().expect("utf8")]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let ev: Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("events.json")).expect("events")).expect("json");
+    let list = ev.as_array().expect("list");
+    assert_eq!(list.len(), 3, "{ev}");
+    for e in list {
+        assert!(e["start"].as_f64() < e["end"].as_f64());
+        assert!(["arm", "base"].contains(&e["body"].as_str().expect("body")));
+        assert!(e["peak_force"].as_f64().expect("peak") > 5.0);
+        assert_eq!(e["direction"].as_array().map(Vec::len), Some(3));
+    }
+    let ts = std::fs::read_to_string(out_dir.join("timeseries.csv")).expect("timeseries");
+    assert_eq!(ts.lines().count(), 8266 + 1);
+    assert!(ts.lines().next().expect("header").starts_with("t,mode,collision,body,arm.fx"));
+    // A bad file among good ones: named, exit 1, the good one still processed.
+    let bad = tmp("bad_run.csv", "t,x\n0,1\n");
+    let out = bumper(&[
+        "run",
+        "--quiet",
+        "--out",
+        out_dir.to_str().expect("utf8"),
+        demo.to_str().expect("utf8"),
+        bad.to_str().expect("utf8"),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad_run.csv") && err.contains("1 of 2 logs failed"), "{err}");
+    assert!(out_dir.join("stance_noload__r00.timeseries.csv").exists());
+    assert!(String::from_utf8_lossy(&bumper(&["run", "--help"]).stdout).contains("Example"));
+}

@@ -282,6 +282,11 @@ impl Pipeline {
         self.estimator.estimate()
     }
 
+    /// The per-hypothesis outputs of the last tick.
+    pub fn outputs(&self) -> &[HypothesisOutput] {
+        &self.out
+    }
+
     /// The isolated body while in collision.
     pub fn isolated_body(&self) -> Option<usize> {
         self.body
