@@ -21,3 +21,43 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     }
     s
 }
+
+/// In-place Cholesky (lower, row-major m x m); false if not positive definite.
+pub(crate) fn cholesky(a: &mut [f64], m: usize) -> bool {
+    cholesky_rows(a, m, 0, m)
+}
+
+/// Row-oriented Cholesky–Banachiewicz (row stride m) that assumes rows `0..from` already hold
+/// their factor (the feet block, shared by the hypotheses) and factors rows `from..to` in place.
+pub(crate) fn cholesky_rows(a: &mut [f64], m: usize, from: usize, to: usize) -> bool {
+    for i in from..to {
+        for j in 0..=i {
+            let (ri, rj) = (&a[i * m..i * m + j], &a[j * m..j * m + j]);
+            let s = a[i * m + j] - dot(ri, rj);
+            if i == j {
+                if s.is_nan() || s <= 0.0 || !s.is_finite() {
+                    return false;
+                }
+                a[i * m + i] = s.sqrt();
+            } else {
+                a[i * m + j] = s / a[j * m + j];
+            }
+        }
+    }
+    true
+}
+
+/// Solves `L Lᵀ x = b` in place.
+pub(crate) fn chol_solve(l: &[f64], m: usize, x: &mut [f64]) {
+    for i in 0..m {
+        let s = x[i] - dot(&l[i * m..i * m + i], &x[..i]);
+        x[i] = s / l[i * m + i];
+    }
+    for i in (0..m).rev() {
+        let mut s = x[i];
+        for k in i + 1..m {
+            s -= l[k * m + i] * x[k];
+        }
+        x[i] = s / l[i * m + i];
+    }
+}

@@ -223,11 +223,7 @@ impl Pipeline {
             ("arm motion", cfg.thresholds.arm_motion),
             ("trot", cfg.thresholds.trot),
         ] {
-            crate::detect::ConstantThreshold::new(b).map_err(|e| ConfigError::OutOfRange {
-                what: format!("{what} thresholds: {e}"),
-                value: b[0],
-                requirement: "positive".into(),
-            })?;
+            crate::detect::threshold::positive3(&format!("{what} thresholds"), &b)?;
         }
         let isolator = Isolator::new(&cfg.isolation, model)?;
         let names: Vec<String> = cfg.wrench.hypotheses.iter().map(|h| h.name.clone()).collect();

@@ -15,7 +15,7 @@
 use crate::detect::filter::LowPass;
 use crate::error::{ConfigError, check_ts};
 
-fn positive3(what: &str, v: &[f64; 3]) -> Result<(), ConfigError> {
+pub(crate) fn positive3(what: &str, v: &[f64; 3]) -> Result<(), ConfigError> {
     for (j, &x) in v.iter().enumerate() {
         if !(x.is_finite() && x > 0.0) {
             return Err(ConfigError::OutOfRange {

@@ -17,8 +17,8 @@
 
 use super::{EstimatorInput, EstimatorStats, TorqueEstimator};
 use crate::error::{ConfigError, check_len, check_ts};
-use crate::linalg::dot;
-use nalgebra::{Cholesky, DMatrix, DVector};
+use crate::linalg::{chol_solve, cholesky, dot};
+use nalgebra::{DMatrix, DVector};
 
 /// Configuration of [`Mbko`] (Table D-6).
 #[derive(Clone, Debug, PartialEq)]
@@ -258,21 +258,18 @@ impl TorqueEstimator for Mbko {
         self.chol += &self.r;
         self.kt.view_mut((0, 0), (n, n)).copy_from(&self.p11);
         self.kt.view_mut((0, n), (n, n)).copy_from(&self.p12);
-        let buf = std::mem::replace(&mut self.chol, DMatrix::zeros(0, 0));
-        match Cholesky::new(buf) {
-            Some(ch) => {
-                ch.solve_mut(&mut self.kt);
-                self.chol = ch.unpack();
+        // S is symmetric, so its column-major buffer reads as row-major for the factorisation;
+        // the columns of Kᵀ (N x 2N, column-major) are solved one by one.
+        if !cholesky(self.chol.as_mut_slice(), n) {
+            // Not positive definite (cannot happen with exact arithmetic): skip the correction.
+            self.stats.regularised += 1;
+            for i in 0..n {
+                self.u_prev[i] = input.tau[i] - t.n[i];
             }
-            None => {
-                // Not positive definite (cannot happen with exact arithmetic): skip the correction.
-                self.stats.regularised += 1;
-                self.chol = DMatrix::zeros(n, n);
-                for i in 0..n {
-                    self.u_prev[i] = input.tau[i] - t.n[i];
-                }
-                return &self.xt;
-            }
+            return &self.xt;
+        }
+        for col in self.kt.as_mut_slice().chunks_exact_mut(n) {
+            chol_solve(self.chol.as_slice(), n, col);
         }
         let nn = n * n;
         let (kt1, kt2) = self.kt.as_slice().split_at(nn);
