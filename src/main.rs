@@ -81,7 +81,8 @@ struct RunArgs {
     /// Attach the URDF root with a free-flyer joint (bundled robots use their own default).
     #[arg(long)]
     floating_base: bool,
-    /// Pipeline configuration (TOML, `bumper config default`); default: the thesis's parameters.
+    /// Pipeline configuration (TOML: `bumper config default`, `bumper config init`); default: the
+    /// thesis's parameters when the robot is the bundled anymal-kinova.
     #[arg(long, value_name = "C.toml")]
     config: Option<String>,
     /// Refuse dropouts and time gaps instead of skipping and counting them.
@@ -97,6 +98,21 @@ enum ConfigCommand {
     /// Print the commented default configuration (the thesis's parameters, bundled anymal-kinova).
     #[command(after_help = "Example:\n  bumper config default > bumper.toml")]
     Default,
+    /// Propose a configuration for any URDF robot (feet, arm, base and DoF roles from its structure).
+    #[command(after_help = "Examples:\n  \
+        bumper config init --urdf my_quadruped.urdf --floating-base --ts 0.002 > bumper.toml\n  \
+        bumper config init --urdf builtin:panda > panda.toml")]
+    Init {
+        /// URDF file, or builtin:NAME.
+        #[arg(long, value_name = "PATH")]
+        urdf: String,
+        /// Attach the URDF root with a free-flyer joint (legged robots).
+        #[arg(long)]
+        floating_base: bool,
+        /// Sampling time of the robot's logs (s).
+        #[arg(long, default_value_t = 0.0025)]
+        ts: f64,
+    },
     /// Check a configuration file against a robot: parse it and build every pipeline stage.
     #[command(after_help = "Example:\n  bumper config check bumper.toml --urdf builtin:anymal-kinova")]
     Check {
@@ -171,6 +187,17 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Run(args) => cmd_run(&args),
         Command::Config(ConfigCommand::Default) => {
             print!("{}", bumper_io::config::ConfigFile::anymal_kinova().to_commented_toml());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Config(ConfigCommand::Init { urdf, floating_base, ts }) => {
+            let (model, _) = load_robot(&urdf, floating_base)?;
+            let p = bumper_io::propose::propose(&model, ts);
+            let text = p.to_toml();
+            // The proposal must at least build; say so if it does not.
+            if let Err(e) = p.file.to_pipeline(&model, "(proposal)") {
+                eprintln!("warning: the proposal does not build a pipeline yet ({e}); edit it before use");
+            }
+            print!("{text}");
             Ok(ExitCode::SUCCESS)
         }
         Command::Config(ConfigCommand::Check { file, urdf, floating_base }) => {
@@ -252,9 +279,14 @@ fn cmd_log_info(args: &LogInfoArgs) -> Result<ExitCode> {
 
 fn load_config(path: Option<&str>, model: &bumper_dynamics::Model) -> Result<bumper_pipeline::PipelineConfig> {
     let file = match path {
-        None => {
-            return Ok(bumper_io::config::ConfigFile::anymal_kinova().to_pipeline(model, "(default configuration)")?);
-        }
+        None => match bumper_io::config::ConfigFile::default_for(model) {
+            Some(c) => return Ok(c.to_pipeline(model, "(default configuration)")?),
+            None => bail!(
+                "no configuration for robot '{}': the built-in default applies to the bundled anymal-kinova only; \
+                 propose one with `bumper config init --urdf URDF > bumper.toml`, review it, and pass --config bumper.toml",
+                model.name
+            ),
+        },
         Some(p) => p,
     };
     let text = std::fs::read_to_string(file).with_context(|| format!("{file}: cannot read configuration"))?;

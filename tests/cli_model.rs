@@ -206,14 +206,23 @@ fn config_default_and_check() {
     let out = bumper(&["config", "default"]);
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout).to_string();
-    assert!(text.contains("[thresholds]") && text.contains("# Time-span detector"));
+    assert!(text.contains("[thresholds]") && text.contains("kind = time_span (Paper 2 Sec. III-A)"));
     let good = tmp("bumper.toml", &text);
     let out = bumper(&["config", "check", good.to_str().expect("utf8")]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let bad = tmp("bad_bumper.toml", &text.replace("t_no2peaks", "t_no_2peaks"));
     fails(&["config", "check", bad.to_str().expect("utf8")], 1, &["bad_bumper.toml", "t_no_2peaks"]);
     fails(&["config", "check", "/no/bumper.toml"], 1, &["/no/bumper.toml"]);
-    for cmd in [&["config", "default", "--help"][..], &["config", "check", "--help"]] {
+    // init: a proposal for another robot, which `check` then accepts; no config for it: a clear error.
+    let out = bumper(&["config", "init", "--urdf", "builtin:panda", "--ts", "0.001"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(text.contains("REVIEW") && text.contains("ts = 0.001") && text.contains("panda_joint7"), "{text}");
+    let p = tmp("panda.toml", &text);
+    let out = bumper(&["config", "check", p.to_str().expect("utf8"), "--urdf", "builtin:panda"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    fails(&["run", "--urdf", "builtin:panda", "--out", "/tmp/x", "a.csv"], 1, &["panda", "config init"]);
+    for cmd in [&["config", "default", "--help"][..], &["config", "check", "--help"], &["config", "init", "--help"]] {
         assert!(String::from_utf8_lossy(&bumper(cmd).stdout).contains("Example"));
     }
 }
@@ -236,7 +245,15 @@ fn run_writes_events_and_timeseries_and_reports_bad_files() {
     }
     let ts = std::fs::read_to_string(out_dir.join("timeseries.csv")).expect("timeseries");
     assert_eq!(ts.lines().count(), 8266 + 1);
-    assert!(ts.lines().next().expect("header").starts_with("t,mode,collision,body,arm.fx"));
+    let header = ts.lines().next().expect("header");
+    assert!(header.starts_with("t,mode,collision,body,tau_ext.base.vx"), "{header}");
+    for col in
+        ["tau_ext.j2s6s200_joint_6", "arm.fx", "arm.filty", "arm.bz", "arm.fdisx", "arm.fcz", "base.phase", "base.fc"]
+    {
+        assert!(header.split(',').any(|c| c == col), "{col} in {header}");
+    }
+    let cols = header.split(',').count();
+    assert!(ts.lines().skip(1).all(|l| l.split(',').count() == cols));
     // A bad file among good ones: named, exit 1, the good one still processed.
     let bad = tmp("bad_run.csv", "t,x\n0,1\n");
     let out = bumper(&[

@@ -5,11 +5,15 @@
 //! and column; values are validated when the pipeline is built ([`ConfigFile::to_pipeline`]).
 
 use bumper_dynamics::Model;
-use bumper_pipeline::detect::{BandPassConfig, TimeSpanConfig};
-use bumper_pipeline::estimate::MboConfig;
+use bumper_pipeline::defaults as d;
+use bumper_pipeline::detect::{
+    BandNorm, BandPassConfig, SigmaThresholdConfig, SpectralConfig, TimeSpanConfig, VelocityThresholdConfig, Window,
+};
+use bumper_pipeline::estimate::{DirectConfig, EstimatorConfig, HigherOrderMboConfig, MbkoConfig, MboConfig};
+use bumper_pipeline::ft::FtConfig;
 use bumper_pipeline::isolate::{BodyGroup, IsolationConfig};
-use bumper_pipeline::pipeline::ModeThresholds;
-use bumper_pipeline::terms::{DofRoles, RoleValues};
+use bumper_pipeline::pipeline::{DetectorChoice, FilterChoice, ModeRuleConfig, ModeThresholds, ThresholdChoice};
+use bumper_pipeline::terms::{DofRoles, Role, RoleValues};
 use bumper_pipeline::wrench::{HypothesisConfig, WrenchConfig};
 use bumper_pipeline::{ConfigError, PipelineConfig};
 use serde::{Deserialize, Serialize};
@@ -45,22 +49,132 @@ pub struct RobotSection {
     pub ts: f64,
     /// Foot frames (point contacts).
     pub feet: Vec<String>,
-    /// Frame at the tip of the arm (defines the arm joints: those supporting it).
+    /// Frame at the tip of the arm (defines the arm joints: those supporting it); "" for none.
     pub arm_tip: String,
 }
 
-/// `[estimator]`: the continuous momentum observer's gains per role (Table D-6).
+/// Which torque estimator (Paper 1 Sec. III).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EstimatorKind {
+    /// Direct estimation, Eq. (B-1).
+    Direct,
+    /// Static direct estimation (`g - Sᵀτ_m`).
+    Static,
+    /// Continuous-time momentum observer, Eq. (4) (the thesis's choice).
+    #[default]
+    Mbo,
+    /// Discrete-time momentum observer, Eq. (5).
+    DiscreteMbo,
+    /// r-th order momentum observer, Eq. (B-17)..(B-19).
+    HigherOrder,
+    /// Momentum-based Kalman observer, Eq. (6)/(7).
+    Mbko,
+}
+
+/// Per-role values in a file: `{ base = [6 values], leg = x, arm = x, other = x }`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RoleTable {
+    /// Free-flyer entries (vx, vy, vz, wx, wy, wz).
+    pub base: [f64; 6],
+    /// Every leg joint.
+    pub leg: f64,
+    /// Every arm joint.
+    pub arm: f64,
+    /// Any other joint.
+    pub other: f64,
+}
+
+impl From<RoleValues> for RoleTable {
+    fn from(r: RoleValues) -> Self {
+        RoleTable { base: r.base, leg: r.leg, arm: r.arm, other: r.other }
+    }
+}
+
+impl From<RoleTable> for RoleValues {
+    fn from(r: RoleTable) -> Self {
+        RoleValues { base: r.base, leg: r.leg, arm: r.arm, other: r.other }
+    }
+}
+
+/// `[estimator.mbko]`: the Kalman observer's covariances (Table D-6).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MbkoSection {
+    /// Diagonal of Q_p (momentum process noise).
+    pub q_p: RoleTable,
+    /// Diagonal of Q_τ (external-torque process noise).
+    pub q_tau: RoleTable,
+    /// Diagonal of Q_q̇ (velocity measurement variances), R = M Q_q̇ Mᵀ (Eq. (D-5)).
+    pub q_qdot: RoleTable,
+    /// Diagonal entry of A_τ for every DoF (1/s, <= 0).
+    pub a_tau: f64,
+    /// Trapezoidal input over a tick (true) or zero-order hold as Eq. (B-24) (false).
+    pub trapezoidal_input: bool,
+}
+
+impl Default for MbkoSection {
+    fn default() -> Self {
+        MbkoSection {
+            q_p: d::MBKO_Q_P.into(),
+            q_tau: d::MBKO_Q_TAU.into(),
+            q_qdot: d::MBKO_Q_QDOT.into(),
+            a_tau: 0.0,
+            trapezoidal_input: true,
+        }
+    }
+}
+
+/// `[estimator]`: which estimator and its parameters (Table D-6).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EstimatorSection {
-    /// Gains of the six base entries (vx, vy, vz, wx, wy, wz), 1/s.
+    /// "mbo" (default), "discrete_mbo", "higher_order", "mbko", "direct" or "static".
+    #[serde(default)]
+    pub kind: EstimatorKind,
+    /// MBO gains K_O of the six base entries (vx, vy, vz, wx, wy, wz), 1/s (also the discrete MBO's,
+    /// γ = exp(-K_O T_s)).
     pub gains_base: [f64; 6],
-    /// Gain of every leg joint, 1/s.
+    /// MBO gain of every leg joint, 1/s.
     pub gains_leg: f64,
-    /// Gain of every arm joint, 1/s.
+    /// MBO gain of every arm joint, 1/s.
     pub gains_arm: f64,
-    /// Gain of any other joint, 1/s.
+    /// MBO gain of any other joint, 1/s.
     pub gains_other: f64,
+    /// Higher-order observer: K_1..K_r (1/s) for every DoF; r = the number of values.
+    #[serde(default = "default_higher_order")]
+    pub higher_order_gains: Vec<f64>,
+    /// Direct estimation: cut-off of the low-pass on the differentiated velocity (Hz; 0 = none).
+    #[serde(default = "default_accel_cutoff")]
+    pub direct_accel_cutoff_hz: f64,
+    /// `[estimator.mbko]`.
+    #[serde(default)]
+    pub mbko: MbkoSection,
+}
+
+fn default_higher_order() -> Vec<f64> {
+    d::THIRD_ORDER_GAINS.to_vec()
+}
+
+fn default_accel_cutoff() -> f64 {
+    20.0
+}
+
+/// `[ft_sensor]`: an F/T sensor in the loop (Appendix D-2).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FtSection {
+    /// URDF frame of the sensor (its axes are the sensor's).
+    pub frame: String,
+    /// Low-pass constant α of Eq. (D-2), in (0, 1].
+    pub alpha: f64,
+    /// Offset: force (N) then moment (N·m), sensor frame.
+    pub offset: [f64; 6],
+    /// Gripper mass beyond the sensor (kg).
+    pub gripper_mass: f64,
+    /// Gripper COM in the sensor frame (m).
+    pub gripper_com: [f64; 3],
 }
 
 /// One `[[hypothesis]]`.
@@ -73,40 +187,226 @@ pub struct HypothesisSection {
     pub frame: String,
 }
 
+/// Which filter (Paper 1 Sec. IV-A).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FilterKind {
+    /// Band-pass, Eq. (9) (the thesis's choice).
+    #[default]
+    BandPass,
+    /// Frequency-domain filter, Eq. (11)–(13) (needs `detector.kind = "conventional"`).
+    Spectral,
+}
+
+/// Window of the frequency-domain filter.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WindowKind {
+    /// Rectangular.
+    Rectangular,
+    /// Rising half of a 2 N_w Hann window (Eq. (C-1)).
+    HalfHann,
+}
+
+/// Reduction over the band.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NormKind {
+    /// 1-norm, Eq. (13).
+    L1,
+    /// 2-norm (the author's MATLAB).
+    L2,
+}
+
+/// `[filter.spectral]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpectralSection {
+    /// Band [ω_min, ω_max] (Hz).
+    pub band_hz: [f64; 2],
+    /// Frequency resolution Δω (Hz), N_w = 1 / (T_s Δω) (Eq. (12)).
+    pub resolution_hz: f64,
+    /// Round N_w down to a power of two.
+    pub power_of_two: bool,
+    /// "half_hann" or "rectangular".
+    pub window: WindowKind,
+    /// "l1" (Eq. (13)) or "l2".
+    pub norm: NormKind,
+    /// Ticks between exact resynchronisations of the sliding DFT.
+    pub resync_period: usize,
+}
+
+impl Default for SpectralSection {
+    fn default() -> Self {
+        let t = SpectralConfig::thesis(0.0025);
+        SpectralSection {
+            band_hz: [t.f_min_hz, t.f_max_hz],
+            resolution_hz: t.resolution_hz,
+            power_of_two: t.power_of_two,
+            window: WindowKind::HalfHann,
+            norm: NormKind::L1,
+            resync_period: t.resync_period,
+        }
+    }
+}
+
 /// `[filter]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FilterSection {
+    /// "band_pass" (default) or "spectral".
+    #[serde(default)]
+    pub kind: FilterKind,
     /// Band-pass [ω_min, ω_max] for stance and arm motion (Hz).
     pub band_hz: [f64; 2],
     /// Band-pass while trotting (Hz).
     pub band_trot_hz: [f64; 2],
     /// Low-pass before the trotting band-pass (Hz).
     pub trot_lowpass_hz: f64,
+    /// `[filter.spectral]`.
+    #[serde(default)]
+    pub spectral: SpectralSection,
 }
 
-/// `[thresholds]`: constant thresholds per mode (N, x/y/z), Table D-9.
+/// Which threshold (Paper 1 Sec. IV-B).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ThresholdKind {
+    /// Constant per mode, Eq. (14) (the thesis's choice).
+    #[default]
+    Constant,
+    /// Dynamic on desired joint velocity, Eq. (15) (needs `vdes.*` in the log).
+    Velocity,
+    /// Dynamic on the force's standard deviation, Eq. (16).
+    Sigma,
+}
+
+/// `[thresholds.velocity]`, Table D-7.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VelocitySection {
+    /// Static part b_stat (N).
+    pub b_stat: [f64; 3],
+    /// k per leg joint (N, x/y/z).
+    pub k_leg: [f64; 3],
+    /// k per arm joint (N, x/y/z).
+    pub k_arm: [f64; 3],
+    /// q̇_max of every leg joint (rad/s).
+    pub qdot_max_leg: f64,
+    /// q̇_max of every arm joint (rad/s).
+    pub qdot_max_arm: f64,
+    /// Low-pass on the threshold (Hz).
+    pub lowpass_hz: f64,
+}
+
+impl Default for VelocitySection {
+    fn default() -> Self {
+        VelocitySection {
+            b_stat: d::VELOCITY_B_STAT,
+            k_leg: d::VELOCITY_K_LEG,
+            k_arm: d::VELOCITY_K_ARM,
+            qdot_max_leg: d::VELOCITY_QDOT_MAX.0,
+            qdot_max_arm: d::VELOCITY_QDOT_MAX.1,
+            lowpass_hz: d::DYNAMIC_THRESHOLD_LOWPASS_HZ,
+        }
+    }
+}
+
+/// `[thresholds.sigma]`, Table D-8.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SigmaSection {
+    /// Static part b_stat (N).
+    pub b_stat: [f64; 3],
+    /// Gain c (N).
+    pub c: [f64; 3],
+    /// σ_max (N).
+    pub sigma_max: [f64; 3],
+    /// Cap F_σ (N).
+    pub f_sigma: [f64; 3],
+    /// Window N_σ (s).
+    pub window_s: f64,
+    /// Low-pass on the threshold (Hz).
+    pub lowpass_hz: f64,
+}
+
+impl Default for SigmaSection {
+    fn default() -> Self {
+        SigmaSection {
+            b_stat: d::SIGMA_B_STAT,
+            c: d::SIGMA_C,
+            sigma_max: d::SIGMA_MAX,
+            f_sigma: d::SIGMA_F_CAP,
+            window_s: d::SIGMA_WINDOW_S,
+            lowpass_hz: d::DYNAMIC_THRESHOLD_LOWPASS_HZ,
+        }
+    }
+}
+
+/// `[thresholds]`: per mode (N, x/y/z), Table D-9; the dynamic kinds replace the stance and
+/// arm-motion sets (trotting keeps its constant set).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ThresholdSection {
+    /// "constant" (default), "velocity" or "sigma".
+    #[serde(default)]
+    pub kind: ThresholdKind,
     /// Stance.
     pub stance: [f64; 3],
     /// Arm motion.
     pub arm_motion: [f64; 3],
     /// Trotting.
     pub trot: [f64; 3],
+    /// `[thresholds.velocity]`.
+    #[serde(default)]
+    pub velocity: VelocitySection,
+    /// `[thresholds.sigma]`.
+    #[serde(default)]
+    pub sigma: SigmaSection,
+}
+
+/// Which detector.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DetectorKind {
+    /// Paper 2's two-peak time-span detector (the thesis's choice).
+    #[default]
+    TimeSpan,
+    /// ε > 1 (Eq. (14)).
+    Conventional,
 }
 
 /// `[detector]`: the time-span detector.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DetectorSection {
+    /// "time_span" (default) or "conventional".
+    #[serde(default)]
+    pub kind: DetectorKind,
     /// T_no2peaks (s).
     pub t_no2peaks: f64,
     /// T_rippling (s).
     pub t_rippling: f64,
     /// Warm-up after start (s).
     pub warmup: f64,
+}
+
+/// `[mode]`: the rule for the mode when a log has no `mode` column.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModeSection {
+    /// Arm motion while any arm joint's |q̇_des| exceeds this (rad/s).
+    pub arm_vdes_bound: f64,
+    /// Trotting while a foot left the ground within this time (s).
+    pub trot_hold: f64,
+    /// Arm motion held this long after the arm stops (s).
+    pub arm_hold: f64,
+}
+
+impl Default for ModeSection {
+    fn default() -> Self {
+        ModeSection { arm_vdes_bound: d::MODE_VDES_BOUND, trot_hold: d::MODE_HOLD_S, arm_hold: d::MODE_HOLD_S }
+    }
 }
 
 /// One `[[isolation.group]]`.
@@ -117,7 +417,11 @@ pub struct GroupSection {
     pub name: String,
     /// URDF joints whose response isolates a collision to this group.
     pub joints: Vec<String>,
-    /// Threshold per joint (N·m).
+    /// URDF links of the group, as an alternative to joints: each stands for the movable joint
+    /// that carries it.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub links: Vec<String>,
+    /// Threshold per joint, then per link (N·m).
     pub thresholds: Vec<f64>,
 }
 
@@ -159,41 +463,83 @@ pub struct ConfigFile {
     pub isolation: IsolationSection,
     /// `[identification]`.
     pub identification: IdentificationSection,
+    /// `[mode]`.
+    #[serde(default)]
+    pub mode: ModeSection,
+    /// `[ft_sensor]` (absent: no sensor).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ft_sensor: Option<FtSection>,
 }
 
 impl ConfigFile {
     /// The thesis's parameters for the bundled anymal-kinova.
     pub fn anymal_kinova() -> ConfigFile {
-        let d = bumper_pipeline::defaults::MBO_GAINS;
+        let g = d::MBO_GAINS;
         ConfigFile {
             robot: RobotSection {
                 ts: 0.0025,
-                feet: bumper_pipeline::defaults::ANYMAL_FEET.iter().map(|s| s.to_string()).collect(),
-                arm_tip: bumper_pipeline::defaults::ANYMAL_ARM_TIP.into(),
+                feet: d::ANYMAL_FEET.iter().map(|s| s.to_string()).collect(),
+                arm_tip: d::ANYMAL_ARM_TIP.into(),
             },
             estimator: EstimatorSection {
-                gains_base: d.base,
-                gains_leg: d.leg,
-                gains_arm: d.arm,
-                gains_other: d.other,
+                kind: EstimatorKind::Mbo,
+                gains_base: g.base,
+                gains_leg: g.leg,
+                gains_arm: g.arm,
+                gains_other: g.other,
+                higher_order_gains: default_higher_order(),
+                direct_accel_cutoff_hz: default_accel_cutoff(),
+                mbko: MbkoSection::default(),
             },
             hypothesis: vec![
-                HypothesisSection { name: "arm".into(), frame: bumper_pipeline::defaults::ANYMAL_ARM_TIP.into() },
+                HypothesisSection { name: "arm".into(), frame: d::ANYMAL_ARM_TIP.into() },
                 HypothesisSection { name: "base".into(), frame: "base".into() },
             ],
-            filter: FilterSection { band_hz: [0.4, 3.0], band_trot_hz: [0.1, 1.5], trot_lowpass_hz: 1.0 },
-            thresholds: ThresholdSection { stance: [1.8; 3], arm_motion: [4.0, 3.0, 6.5], trot: [12.7, 10.0, 7.5] },
-            detector: DetectorSection { t_no2peaks: 2.5, t_rippling: 0.6, warmup: 2.5 },
+            filter: FilterSection {
+                kind: FilterKind::BandPass,
+                band_hz: [0.4, 3.0],
+                band_trot_hz: [0.1, 1.5],
+                trot_lowpass_hz: d::TROT_LOWPASS_HZ,
+                spectral: SpectralSection::default(),
+            },
+            thresholds: ThresholdSection {
+                kind: ThresholdKind::Constant,
+                stance: d::THRESHOLDS.stance,
+                arm_motion: d::THRESHOLDS.arm_motion,
+                trot: d::THRESHOLDS.trot,
+                velocity: VelocitySection::default(),
+                sigma: SigmaSection::default(),
+            },
+            detector: DetectorSection { kind: DetectorKind::TimeSpan, t_no2peaks: 2.5, t_rippling: 0.6, warmup: 2.5 },
             isolation: IsolationSection {
                 default_group: "base".into(),
                 group: vec![GroupSection {
                     name: "arm".into(),
-                    joints: (1..=6).map(|i| format!("j2s6s200_joint_{i}")).collect(),
-                    thresholds: vec![1.30, 3.50, 1.70, 0.075, 0.95, 0.16],
+                    joints: d::anymal_arm_joints(),
+                    links: Vec::new(),
+                    thresholds: d::ISOLATION_THRESHOLDS.to_vec(),
                 }],
             },
-            identification: IdentificationSection { cutoff_hz: 0.5 },
+            identification: IdentificationSection { cutoff_hz: d::IDENTIFICATION_HZ },
+            mode: ModeSection::default(),
+            ft_sensor: None,
         }
+    }
+
+    /// True when `model` is the bundled anymal-kinova (by its URDF robot name and the link and
+    /// joint names the default configuration uses), wherever its file lives.
+    pub fn is_anymal_kinova(model: &Model) -> bool {
+        let c = ConfigFile::anymal_kinova();
+        model.name == "anymal"
+            && c.robot.feet.iter().chain([&c.robot.arm_tip]).all(|f| model.frame_id(f).is_some())
+            && c.hypothesis.iter().all(|h| model.frame_id(&h.frame).is_some())
+            && c.isolation.group.iter().flat_map(|g| &g.joints).all(|j| model.joint_id(j).is_some())
+    }
+
+    /// The configuration that applies to `model` without a `--config`: the thesis's for the
+    /// bundled robot; `None` for any other robot (propose one with [`ConfigFile::propose`]).
+    pub fn default_for(model: &Model) -> Option<ConfigFile> {
+        Self::is_anymal_kinova(model).then(ConfigFile::anymal_kinova)
     }
 
     /// Parses TOML text (`file` names it in messages).
@@ -204,28 +550,76 @@ impl ConfigFile {
     /// The file as TOML with a comment header per section (what `bumper config default` prints).
     pub fn to_commented_toml(&self) -> String {
         let body = toml::to_string(self).unwrap_or_default();
-        let notes: [(&str, &str); 9] = [
-            ("[robot]", "# Robot structure: sampling time T_s (s), foot frames (point contacts), the arm's tip frame."),
+        let notes: [(&str, &str); 16] = [
+            (
+                "[robot]",
+                "# Robot structure: sampling time T_s (s), foot frames (point contacts), the arm's tip frame (\"\" = none).",
+            ),
             (
                 "[estimator]",
-                "# Continuous momentum observer gains K_O (1/s) per DoF role, Table D-6 (Paper 1 Eq. (4)).",
+                "# Step 1, torque estimator (Paper 1 Sec. III): kind = mbo | discrete_mbo | higher_order | mbko | direct | static.\n\
+                 # MBO gains K_O (1/s) per DoF role, Table D-6; higher_order_gains = K_1..K_r (r = their count).",
+            ),
+            (
+                "[estimator.mbko]",
+                "# Momentum-based Kalman observer (Eq. (6)/(7)): A_tau diagonal, input discretisation.",
+            ),
+            ("[estimator.mbko.q_p]", "# Q_p diagonal per role (Table D-6)."),
+            ("[estimator.mbko.q_tau]", "# Q_tau diagonal per role (Table D-6)."),
+            (
+                "[estimator.mbko.q_qdot]",
+                "# Q_qdot: velocity noise variances per role ((rad/s)^2), R = M Q_qdot M^T (Eq. (D-5)).",
             ),
             ("[[hypothesis]]", "# Collision hypotheses of the wrench estimate (Paper 2 Eq. (3)): name and frame."),
             (
                 "[filter]",
-                "# Band-pass of Eq. (9) (Hz): stance/arm motion, trotting, and the 1 Hz pre-low-pass when trotting.",
+                "# Step 2, filter: kind = band_pass (Eq. (9)) | spectral (Eq. (11)-(13), needs detector kind = conventional).\n\
+                 # Band-pass (Hz): stance/arm motion, trotting, and the 1 Hz pre-low-pass when trotting.",
             ),
-            ("[thresholds]", "# Constant thresholds per mode, x/y/z (N), Table D-9 (Paper 1 Eq. (14))."),
-            ("[detector]", "# Time-span detector (Paper 2 Sec. III-A): T_no2peaks, T_rippling, warm-up (s)."),
+            (
+                "[filter.spectral]",
+                "# Frequency-domain filter: band (Hz), resolution (Hz, Eq. (12)), window half_hann | rectangular, norm l1 | l2.",
+            ),
+            (
+                "[thresholds]",
+                "# Thresholds: kind = constant (Eq. (14), per mode, x/y/z in N, Table D-9) | velocity (Eq. (15)) | sigma (Eq. (16)).\n\
+                 # The dynamic kinds replace the stance and arm-motion sets; trotting keeps its constant set.",
+            ),
+            (
+                "[thresholds.velocity]",
+                "# Eq. (15), Table D-7: b_stat (N), k per leg/arm joint (N), qdot_max (rad/s), low-pass (Hz).",
+            ),
+            (
+                "[thresholds.sigma]",
+                "# Eq. (16), Table D-8: b_stat, c, sigma_max, cap F_sigma (N), window (s), low-pass (Hz).",
+            ),
+            (
+                "[detector]",
+                "# Detector: kind = time_span (Paper 2 Sec. III-A) | conventional; T_no2peaks, T_rippling, warm-up (s).",
+            ),
             (
                 "[isolation]",
-                "# Isolation (Paper 2 Sec. III-B): body groups of joints with thresholds (N m); default group.",
+                "# Step 3, isolation (Paper 2 Sec. III-B): body groups of joints with thresholds (N m); default group.",
             ),
             ("[[isolation.group]]", "# A body group: a hypothesis name, its joints and their thresholds (N m)."),
-            ("[identification]", "# Identification (Paper 2 Eq. (6)): cut-off of the disturbance low-pass (Hz)."),
+            (
+                "[identification]",
+                "# Step 4, identification (Paper 2 Eq. (6)): cut-off of the disturbance low-pass (Hz).",
+            ),
         ];
+        let extra = [
+            (
+                "[mode]",
+                "# Mode when a log has no mode column: arm motion while an arm |qdot_des| > bound (rad/s), holds (s).",
+            ),
+            (
+                "[ft_sensor]",
+                "# F/T sensor (Appendix D-2): frame, low-pass alpha, offset (N, N m), gripper mass (kg) and COM (m).",
+            ),
+        ];
+        let notes: Vec<(&str, &str)> = notes.into_iter().chain(extra).collect();
         let mut out = String::from(
-            "# bumper pipeline configuration (defaults: the thesis's parameters for the bundled anymal-kinova).\n\
+            "# bumper pipeline configuration (parameters from J. van Dam's thesis, Tables D-6 to D-10).\n\
              # Unknown keys are errors. Values are validated when the pipeline is built.\n",
         );
         let mut seen: Vec<&str> = Vec::new();
@@ -255,26 +649,153 @@ impl ConfigFile {
         let inv = |error: ConfigError| ConfigFileError::Invalid { file: file.into(), error };
         let ts = self.robot.ts;
         let feet: Vec<&str> = self.robot.feet.iter().map(String::as_str).collect();
-        let roles: DofRoles = DofRoles::from_tree(model, &feet, Some(&self.robot.arm_tip)).map_err(inv)?;
+        let tip = (!self.robot.arm_tip.is_empty()).then_some(self.robot.arm_tip.as_str());
+        let roles: DofRoles = DofRoles::from_tree(model, &feet, tip).map_err(inv)?;
         let e = &self.estimator;
         let gains = RoleValues { base: e.gains_base, leg: e.gains_leg, arm: e.gains_arm, other: e.gains_other };
+        let mbo = MboConfig { ts, gains: gains.expand(&roles) };
+        // Every alternative is validated, not only the selected one: a bad value in a section
+        // that is switched off today is still reported (by `bumper config check`).
+        let alternatives = [
+            EstimatorConfig::ContinuousMbo(mbo.clone()),
+            EstimatorConfig::DiscreteMbo(mbo),
+            EstimatorConfig::HigherOrderMbo(HigherOrderMboConfig {
+                ts,
+                gains: e.higher_order_gains.iter().map(|&k| vec![k; model.nv]).collect(),
+            }),
+            EstimatorConfig::Mbko(MbkoConfig {
+                ts,
+                a_tau: vec![e.mbko.a_tau; model.nv],
+                q_p: RoleValues::from(e.mbko.q_p).expand(&roles),
+                q_tau: RoleValues::from(e.mbko.q_tau).expand(&roles),
+                q_qdot: RoleValues::from(e.mbko.q_qdot).expand(&roles),
+                trapezoidal_input: e.mbko.trapezoidal_input,
+            }),
+            EstimatorConfig::Direct(DirectConfig {
+                ts,
+                static_only: e.kind == EstimatorKind::Static,
+                accel_cutoff_hz: (e.direct_accel_cutoff_hz > 0.0).then_some(e.direct_accel_cutoff_hz),
+            }),
+        ];
+        for a in &alternatives {
+            bumper_pipeline::estimate::Estimator::new(a, model.nv).map_err(|err| {
+                inv(ConfigError::Invalid { what: format!("[estimator] ({})", a.name()), error: Box::new(err) })
+            })?;
+        }
+        let [mbo, discrete, higher, mbko, direct] = alternatives;
+        let estimator = match e.kind {
+            EstimatorKind::Mbo => mbo,
+            EstimatorKind::DiscreteMbo => discrete,
+            EstimatorKind::HigherOrder => higher,
+            EstimatorKind::Mbko => mbko,
+            EstimatorKind::Direct | EstimatorKind::Static => direct,
+        };
         let mut thresholds = Vec::new();
         let mut groups = Vec::new();
         for g in &self.isolation.group {
-            if g.thresholds.len() != g.joints.len() {
+            if g.thresholds.len() != g.joints.len() + g.links.len() {
                 return Err(inv(ConfigError::Length {
-                    what: format!("isolation.group '{}' thresholds (one per joint)", g.name),
-                    expected: g.joints.len(),
+                    what: format!("isolation.group '{}' thresholds (one per joint, then per link)", g.name),
+                    expected: g.joints.len() + g.links.len(),
                     found: g.thresholds.len(),
                 }));
             }
+            let mut joints = g.joints.clone();
+            for l in &g.links {
+                let joint = model
+                    .frame_id(l)
+                    .filter(|&f| model.frames[f].kind == bumper_dynamics::FrameKind::Link)
+                    .map(|f| model.frames[f].parent_joint)
+                    .filter(|&j| model.joints[j].nv == 1)
+                    .ok_or_else(|| {
+                        inv(ConfigError::UnknownName {
+                            what: format!("isolation.group '{}' links (a link moved by a 1-DoF joint)", g.name),
+                            kind: "link",
+                            name: l.clone(),
+                        })
+                    })?;
+                joints.push(model.joints[joint].name.clone());
+            }
             thresholds.extend(&g.thresholds);
-            groups.push(BodyGroup { name: g.name.clone(), joints: g.joints.clone() });
+            groups.push(BodyGroup { name: g.name.clone(), joints });
         }
+        let band = BandPassConfig { ts, f_min_hz: self.filter.band_hz[0], f_max_hz: self.filter.band_hz[1] };
+        let sp = &self.filter.spectral;
+        let spectral = SpectralConfig {
+            ts,
+            resolution_hz: sp.resolution_hz,
+            power_of_two: sp.power_of_two,
+            f_min_hz: sp.band_hz[0],
+            f_max_hz: sp.band_hz[1],
+            window: match sp.window {
+                WindowKind::Rectangular => Window::Rectangular,
+                WindowKind::HalfHann => Window::HalfHann,
+            },
+            norm: match sp.norm {
+                NormKind::L1 => BandNorm::L1,
+                NormKind::L2 => BandNorm::L2,
+            },
+            resync_period: sp.resync_period,
+        };
+        bumper_pipeline::detect::SpectralFilter::<3>::new(&spectral)
+            .map_err(|err| inv(ConfigError::Invalid { what: "[filter.spectral]".into(), error: Box::new(err) }))?;
+        let filter = match self.filter.kind {
+            FilterKind::BandPass => FilterChoice::BandPass,
+            FilterKind::Spectral => FilterChoice::Spectral(spectral),
+        };
+        let t = &self.thresholds;
+        let v = &t.velocity;
+        let mut dofs = Vec::new();
+        let mut vgains = Vec::new();
+        let mut qdot_max = Vec::new();
+        for (k, r) in roles.roles.iter().enumerate() {
+            let (g, q) = match r {
+                Role::Leg => (v.k_leg, v.qdot_max_leg),
+                Role::Arm => (v.k_arm, v.qdot_max_arm),
+                _ => continue,
+            };
+            dofs.push(k);
+            vgains.push(g);
+            qdot_max.push(q);
+        }
+        let velocity =
+            VelocityThresholdConfig { ts, b_stat: v.b_stat, gains: vgains, qdot_max, lowpass_hz: v.lowpass_hz };
+        bumper_pipeline::detect::VelocityThreshold::new(&velocity)
+            .map_err(|err| inv(ConfigError::Invalid { what: "[thresholds.velocity]".into(), error: Box::new(err) }))?;
+        let sg = &t.sigma;
+        if !(sg.window_s.is_finite() && sg.window_s >= 2.0 * ts) {
+            return Err(inv(ConfigError::OutOfRange {
+                what: "thresholds.sigma.window_s".into(),
+                value: sg.window_s,
+                requirement: format!("must be at least two samples ({} s)", 2.0 * ts),
+            }));
+        }
+        let sigma = SigmaThresholdConfig {
+            ts,
+            b_stat: sg.b_stat,
+            c: sg.c,
+            sigma_max: sg.sigma_max,
+            f_sigma: sg.f_sigma,
+            window: (sg.window_s / ts).round() as usize,
+            lowpass_hz: sg.lowpass_hz,
+        };
+        bumper_pipeline::detect::SigmaThreshold::new(&sigma)
+            .map_err(|err| inv(ConfigError::Invalid { what: "[thresholds.sigma]".into(), error: Box::new(err) }))?;
+        let threshold = match t.kind {
+            ThresholdKind::Constant => ThresholdChoice::Constant,
+            ThresholdKind::Velocity => ThresholdChoice::Velocity { cfg: velocity, dofs },
+            ThresholdKind::Sigma => ThresholdChoice::Sigma(sigma),
+        };
         let cfg = PipelineConfig {
             ts,
-            mbo: MboConfig { ts, gains: gains.expand(&roles) },
-            ft: None,
+            estimator,
+            ft: self.ft_sensor.as_ref().map(|f| FtConfig {
+                frame: f.frame.clone(),
+                alpha: f.alpha,
+                offset: f.offset,
+                gripper_mass: f.gripper_mass,
+                gripper_com: f.gripper_com,
+            }),
             wrench: WrenchConfig {
                 feet: self.robot.feet.clone(),
                 hypotheses: self
@@ -285,17 +806,19 @@ impl ConfigFile {
                 rank_tolerance: 1e-4,
                 damping: 0.0,
             },
-            band: BandPassConfig { ts, f_min_hz: self.filter.band_hz[0], f_max_hz: self.filter.band_hz[1] },
+            filter,
+            band,
             band_trot: BandPassConfig {
                 ts,
                 f_min_hz: self.filter.band_trot_hz[0],
                 f_max_hz: self.filter.band_trot_hz[1],
             },
             trot_lowpass_hz: self.filter.trot_lowpass_hz,
-            thresholds: ModeThresholds {
-                stance: self.thresholds.stance,
-                arm_motion: self.thresholds.arm_motion,
-                trot: self.thresholds.trot,
+            thresholds: ModeThresholds { stance: t.stance, arm_motion: t.arm_motion, trot: t.trot },
+            threshold,
+            detector_kind: match self.detector.kind {
+                DetectorKind::TimeSpan => DetectorChoice::TimeSpan,
+                DetectorKind::Conventional => DetectorChoice::Conventional,
             },
             detector: TimeSpanConfig {
                 ts,
@@ -304,12 +827,18 @@ impl ConfigFile {
                 warmup: self.detector.warmup,
             },
             isolation: IsolationConfig {
-                band: BandPassConfig { ts, f_min_hz: self.filter.band_hz[0], f_max_hz: self.filter.band_hz[1] },
+                band,
                 groups,
                 thresholds,
                 default_group: self.isolation.default_group.clone(),
             },
             identification_hz: self.identification.cutoff_hz,
+            mode_rule: ModeRuleConfig {
+                arm_dofs: roles.of(Role::Arm),
+                vdes_bound: self.mode.arm_vdes_bound,
+                trot_hold: self.mode.trot_hold,
+                arm_hold: self.mode.arm_hold,
+            },
         };
         // Validate everything now, with the file named.
         bumper_pipeline::Pipeline::new(&cfg, model).map_err(inv)?;

@@ -13,6 +13,7 @@ pub mod config;
 pub mod demo;
 pub mod info;
 pub mod log;
+pub mod propose;
 pub mod report;
 pub mod robots;
 pub mod state;

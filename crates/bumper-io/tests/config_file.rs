@@ -2,6 +2,7 @@
 
 use bumper_dynamics::{Model, RootJoint};
 use bumper_io::config::ConfigFile;
+use bumper_pipeline::{EstimatorConfig, PipelineConfig};
 
 fn anymal() -> Model {
     let urdf = include_str!("../../../robots/anymal_kinova/anymal-kinova.urdf");
@@ -12,16 +13,19 @@ fn anymal() -> Model {
 fn default_round_trips_and_builds_the_thesis_pipeline() {
     let d = ConfigFile::anymal_kinova();
     let text = d.to_commented_toml();
-    assert!(text.contains("# Constant thresholds per mode"));
+    assert!(text.contains("# Thresholds: kind = constant"));
     let back = ConfigFile::from_toml(&text, "bumper.toml").expect("parses");
     assert_eq!(back, d);
     let model = anymal();
     let cfg = back.to_pipeline(&model, "bumper.toml").expect("valid");
     // The role mapping reproduces Table D-6: base [15, 15, 3, 15, 3, 15], legs 40, arm 10.
-    assert_eq!(&cfg.mbo.gains[..6], &[15.0, 15.0, 3.0, 15.0, 3.0, 15.0]);
-    assert!(cfg.mbo.gains[6..18].iter().all(|&g| g == 40.0));
-    assert!(cfg.mbo.gains[18..].iter().all(|&g| g == 10.0));
+    let EstimatorConfig::ContinuousMbo(mbo) = &cfg.estimator else { panic!("default estimator is the MBO") };
+    assert_eq!(&mbo.gains[..6], &[15.0, 15.0, 3.0, 15.0, 3.0, 15.0]);
+    assert!(mbo.gains[6..18].iter().all(|&g| g == 40.0));
+    assert!(mbo.gains[18..].iter().all(|&g| g == 10.0));
     assert_eq!(cfg.thresholds.trot, [12.7, 10.0, 7.5]);
+    // The file's defaults and the library's thesis configuration are the same pipeline.
+    assert_eq!(cfg, PipelineConfig::anymal_kinova(&model, 0.0025).expect("library default"));
 }
 
 fn err(text: &str) -> String {
@@ -44,6 +48,11 @@ fn bad_files_are_refused_with_the_place_named() {
     assert!(e.contains("j2s6s200_joint_9"), "{e}");
     let e = err(&good.replace("thresholds = [1.3, 3.5, 1.7, 0.075, 0.95, 0.16]", "thresholds = [1.3, 3.5]"));
     assert!(e.contains("thresholds") && e.contains("6"), "{e}");
+    let e = err(&good.replace(
+        "thresholds = [1.3, 3.5, 1.7, 0.075, 0.95, 0.16]",
+        "links = [\"LF_FOOTX\"]\nthresholds = [1.3, 3.5, 1.7, 0.075, 0.95, 0.16, 1.0]",
+    ));
+    assert!(e.contains("LF_FOOTX") && e.contains("link"), "{e}");
     let e = err(&good.replace("default_group = \"base\"", "default_group = \"tail\""));
     assert!(e.contains("tail"), "{e}");
     let e = err(&good.replace("ts = 0.0025", "ts = -1.0"));
@@ -52,4 +61,98 @@ fn bad_files_are_refused_with_the_place_named() {
     assert!(e.contains("bad.toml") && e.contains("line"), "{e}");
     let e = err(&good.replace("\"LF_FOOT\"", "\"LF_FOOTX\""));
     assert!(e.contains("LF_FOOTX"), "{e}");
+}
+
+/// Every estimator x filter x threshold x detector the thesis compares builds from the file.
+#[test]
+fn every_combination_of_kinds_builds() {
+    let model = anymal();
+    let base = ConfigFile::anymal_kinova().to_commented_toml();
+    let mut built = 0;
+    for est in ["mbo", "discrete_mbo", "higher_order", "mbko", "direct", "static"] {
+        for (filter, detector) in
+            [("band_pass", "time_span"), ("band_pass", "conventional"), ("spectral", "conventional")]
+        {
+            for thr in ["constant", "velocity", "sigma"] {
+                let text = base
+                    .replace("kind = \"mbo\"", &format!("kind = \"{est}\""))
+                    .replace("kind = \"band_pass\"", &format!("kind = \"{filter}\""))
+                    .replace("kind = \"constant\"", &format!("kind = \"{thr}\""))
+                    .replace("kind = \"time_span\"", &format!("kind = \"{detector}\""));
+                let c = ConfigFile::from_toml(&text, "combo.toml").expect("parses");
+                let p = c.to_pipeline(&model, "combo.toml").unwrap_or_else(|e| panic!("{est}/{filter}/{thr}: {e}"));
+                assert_eq!(p.estimator.name().replace("mbo_r3", "higher_order"), est);
+                built += 1;
+            }
+        }
+    }
+    assert_eq!(built, 54);
+    // The time-span detector needs the signed band-passed force.
+    let e = err(&base.replace("kind = \"band_pass\"", "kind = \"spectral\""));
+    assert!(e.contains("spectral") && e.contains("conventional"), "{e}");
+    let e = err(&base.replace("kind = \"mbo\"", "kind = \"kalman\""));
+    assert!(e.contains("kalman") && e.contains("line"), "{e}");
+    let e = err(&base.replace("window_s = 1.0", "window_s = 0.001"));
+    assert!(e.contains("window_s"), "{e}");
+}
+
+#[test]
+fn the_bundled_default_applies_wherever_the_file_lives_and_only_to_it() {
+    let dir = std::env::temp_dir().join(format!("bumper-cfg-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let path = dir.join("renamed_robot.urdf");
+    std::fs::write(&path, include_str!("../../../robots/anymal_kinova/anymal-kinova.urdf")).expect("write");
+    let m = Model::from_urdf_file(&path, RootJoint::Floating).expect("model");
+    assert_eq!(ConfigFile::default_for(&m), Some(ConfigFile::anymal_kinova()));
+    let panda = Model::from_urdf_str(include_str!("../../../robots/panda/panda.urdf"), "panda.urdf", RootJoint::Fixed)
+        .expect("panda");
+    assert_eq!(ConfigFile::default_for(&panda), None);
+    // The same structure under another robot name is not assumed to be the bundled robot.
+    let other = include_str!("../../../robots/anymal_kinova/anymal-kinova.urdf")
+        .replace("<robot name=\"anymal\"", "<robot name=\"mine\"");
+    let m = Model::from_urdf_str(&other, "mine.urdf", RootJoint::Floating).expect("model");
+    assert_eq!(ConfigFile::default_for(&m), None);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Thesis Sec. VI-D: forearm vs upperarm (joints distal to the upper arm); groups by links or joints.
+#[test]
+fn isolation_groups_by_links_or_joints() {
+    let model = anymal();
+    let text = ConfigFile::anymal_kinova().to_commented_toml().replace(
+        "[[isolation.group]]\nname = \"arm\"\njoints = [\"j2s6s200_joint_1\", \"j2s6s200_joint_2\", \"j2s6s200_joint_3\", \"j2s6s200_joint_4\", \"j2s6s200_joint_5\", \"j2s6s200_joint_6\"]\nthresholds = [1.3, 3.5, 1.7, 0.075, 0.95, 0.16]",
+        "[[isolation.group]]\nname = \"arm\"\njoints = [\"j2s6s200_joint_1\", \"j2s6s200_joint_2\"]\nthresholds = [1.3, 3.5]\n\n\
+         [[isolation.group]]\nname = \"forearm\"\njoints = []\nlinks = [\"j2s6s200_link_3\", \"j2s6s200_link_4\", \"j2s6s200_link_5\", \"j2s6s200_link_6\"]\nthresholds = [0.8, 0.12, 0.95, 0.16]",
+    ).replace("[[hypothesis]]\nname = \"base\"", "[[hypothesis]]\nname = \"forearm\"\nframe = \"j2s6s200_link_4\"\n\n[[hypothesis]]\nname = \"base\"");
+    assert!(text.contains("name = \"forearm\""));
+    let cfg = ConfigFile::from_toml(&text, "f.toml").expect("parses").to_pipeline(&model, "f.toml").expect("valid");
+    let g = &cfg.isolation.groups[1];
+    assert_eq!(g.name, "forearm");
+    assert_eq!(g.joints, ["j2s6s200_joint_3", "j2s6s200_joint_4", "j2s6s200_joint_5", "j2s6s200_joint_6"]);
+}
+
+#[test]
+fn init_proposes_the_structure_of_any_urdf() {
+    use bumper_io::propose::propose;
+    // The bundled robot: the same feet, arm tip and arm joints as the thesis's configuration.
+    let m = anymal();
+    let p = propose(&m, 0.0025);
+    let d = ConfigFile::anymal_kinova();
+    assert_eq!(p.file.robot.feet, d.robot.feet);
+    assert_eq!(p.file.robot.arm_tip, d.robot.arm_tip);
+    assert_eq!(p.file.hypothesis, d.hypothesis);
+    assert_eq!(p.file.isolation.group[0].joints, d.isolation.group[0].joints);
+    p.file.to_pipeline(&m, "proposal").expect("builds");
+    // Its text parses back to itself.
+    assert_eq!(ConfigFile::from_toml(&p.to_toml(), "p.toml").expect("parses"), p.file);
+    // A fixed-base arm: no feet, one arm hypothesis, 7 arm joints, ts as asked.
+    let panda = Model::from_urdf_str(include_str!("../../../robots/panda/panda.urdf"), "panda.urdf", RootJoint::Fixed)
+        .expect("panda");
+    let p = propose(&panda, 0.001);
+    assert!(p.file.robot.feet.is_empty());
+    assert_eq!(p.file.robot.ts, 0.001);
+    assert_eq!(p.file.hypothesis.len(), 1);
+    assert!(p.file.robot.arm_tip.starts_with("panda_hand"), "{}", p.file.robot.arm_tip);
+    let cfg = p.file.to_pipeline(&panda, "proposal").expect("builds");
+    assert_eq!(cfg.mode_rule.arm_dofs.len(), 7);
 }

@@ -101,11 +101,31 @@ fn bench(c: &mut Criterion) {
                     v: &v,
                     tau: &tau,
                     contact: &contact,
-                    mode: Mode::Stance,
+                    mode: Some(Mode::Stance),
+                    vdes: &[],
                     ft: None,
                     gap: false,
                 };
                 black_box(pipe.step(black_box(&input)))[0].force[0]
+            })
+        });
+    }
+    {
+        // Steps 2-4 alone (filters, thresholds, detector, isolation, identification) for the two
+        // hypotheses and 24 torques, on a force with a push every 4 s.
+        use bumper_pipeline::pipeline::{EventStage, Mode, PipelineConfig};
+        let cfg = PipelineConfig::anymal_kinova(&model, ts).expect("cfg");
+        let mut ev = EventStage::new(&cfg, &model).expect("events");
+        let mut tau_hat = vec![0.0; model.nv];
+        let mut k = 0u64;
+        g.bench_function("steps_2_to_4", |b| {
+            b.iter(|| {
+                k += 1;
+                let t = k as f64 * ts;
+                let push = if (t % 4.0) < 0.5 { 20.0 * (std::f64::consts::PI * (t % 4.0) / 0.5).sin() } else { 0.0 };
+                let forces = [[push, 0.3, -0.2], [0.1, -push * 0.2, 0.05]];
+                tau_hat[19] = 0.1 * push;
+                black_box(ev.step(t, Mode::Stance, black_box(&forces), &tau_hat, &[]))
             })
         });
     }

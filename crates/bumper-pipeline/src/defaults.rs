@@ -3,6 +3,7 @@
 
 use crate::error::ConfigError;
 use crate::estimate::{HigherOrderMboConfig, MbkoConfig, MboConfig};
+use crate::pipeline::ModeThresholds;
 use crate::terms::{DofRoles, RoleValues};
 use crate::wrench::{HypothesisConfig, WrenchConfig};
 use bumper_dynamics::Model;
@@ -11,6 +12,47 @@ use bumper_dynamics::Model;
 pub const ANYMAL_FEET: [&str; 4] = ["LF_FOOT", "LH_FOOT", "RF_FOOT", "RH_FOOT"];
 /// Arm tip of the bundled anymal-kinova (the thesis's arm hypothesis is the end effector).
 pub const ANYMAL_ARM_TIP: &str = "j2s6s200_end_effector";
+
+/// Constant thresholds per mode (N, x/y/z), Table D-9 (stance's row is lost in the thesis text;
+/// 1.8 N is the value of the author's public code).
+pub const THRESHOLDS: ModeThresholds =
+    ModeThresholds { stance: [1.8; 3], arm_motion: [4.0, 3.0, 6.5], trot: [12.7, 10.0, 7.5] };
+/// Isolation thresholds of the six arm joints (N·m), Appendix D-4-3.
+pub const ISOLATION_THRESHOLDS: [f64; 6] = [1.30, 3.50, 1.70, 0.075, 0.95, 0.16];
+/// Low-pass before the trotting band-pass (Hz), the author's code.
+pub const TROT_LOWPASS_HZ: f64 = 1.0;
+/// Identification low-pass cut-off f_c (Hz), Paper 2 Sec. III-C.
+pub const IDENTIFICATION_HZ: f64 = 0.5;
+/// Mode rule: arm motion while an arm joint's |q̇_des| exceeds this (rad/s).
+pub const MODE_VDES_BOUND: f64 = 0.05;
+/// Mode rule: hold time of trot and arm motion after the last evidence (s).
+pub const MODE_HOLD_S: f64 = 0.5;
+/// Velocity threshold (Table D-7): static part (N).
+pub const VELOCITY_B_STAT: [f64; 3] = [2.0, 1.1, 3.0];
+/// Velocity threshold (Table D-7): gains k per leg joint (N, x/y/z).
+pub const VELOCITY_K_LEG: [f64; 3] = [2.0, 2.0, 2.0];
+/// Velocity threshold (Table D-7): gains k per arm joint (N, x/y/z).
+pub const VELOCITY_K_ARM: [f64; 3] = [5.0, 5.0, 20.0];
+/// Velocity threshold: q̇_max of leg and arm joints (rad/s) — Table D-7 lists measured per-joint
+/// maxima of the thesis's datasets (0.13–0.70 rad/s); bumper's default is one value per role.
+pub const VELOCITY_QDOT_MAX: (f64, f64) = (0.3, 0.3);
+/// Velocity and σ thresholds: low-pass cut-off on the threshold (Hz), Table D-7/D-8.
+pub const DYNAMIC_THRESHOLD_LOWPASS_HZ: f64 = 3.0;
+/// σ threshold (Table D-8): static part (N).
+pub const SIGMA_B_STAT: [f64; 3] = [1.0, 0.7, 3.0];
+/// σ threshold (Table D-8): σ_max (N).
+pub const SIGMA_MAX: [f64; 3] = [22.3234, 24.7723, 17.0872];
+/// σ threshold (Table D-8): cap F_σ (N).
+pub const SIGMA_F_CAP: [f64; 3] = [3.0, 3.0, 4.0];
+/// σ threshold (Table D-8): constant c (N).
+pub const SIGMA_C: [f64; 3] = [45.0, 35.0, 20.0];
+/// σ threshold (Table D-8): window (s).
+pub const SIGMA_WINDOW_S: f64 = 1.0;
+
+/// The six arm joints of the bundled anymal-kinova.
+pub fn anymal_arm_joints() -> Vec<String> {
+    (1..=6).map(|i| format!("j2s6s200_joint_{i}")).collect()
+}
 
 /// Continuous/discrete MBO gains K_O (1/s), Table D-6.
 pub const MBO_GAINS: RoleValues =

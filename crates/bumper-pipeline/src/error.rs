@@ -44,6 +44,22 @@ pub enum ConfigError {
         /// What is wrong.
         problem: String,
     },
+    /// A section's error, with the section named.
+    #[error("{what}: {error}")]
+    Invalid {
+        /// Section.
+        what: String,
+        /// The error.
+        error: Box<ConfigError>,
+    },
+    /// Choices that do not go together (e.g. the time-span detector on a magnitude-only filter).
+    #[error("{what}: {problem}")]
+    Incompatible {
+        /// Parameter.
+        what: String,
+        /// Explanation.
+        problem: String,
+    },
     /// An observer whose gains make it unstable.
     #[error("{what}: {problem}")]
     Unstable {

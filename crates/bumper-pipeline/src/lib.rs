@@ -13,7 +13,7 @@
 //! 4. [`identify`]: identification with the disturbance low-pass of Eq. (6).
 //!
 //!
-//! [`pipeline::Pipeline`] composes them: one `step` per tick (its TOML configuration is next).
+//! [`pipeline::Pipeline`] composes them: one `step` per tick; [`pipeline::EventStage`] is steps 2–4 alone.
 //!
 //! Every stage is built from a validated configuration (`new(&Config, ..) -> Result<Self, ConfigError>`)
 //! and then stepped without allocation; `step` never fails, non-finite inputs are skipped and
@@ -34,6 +34,6 @@ pub mod terms;
 pub mod wrench;
 
 pub use error::ConfigError;
-pub use estimate::{EstimatorInput, EstimatorStats, TorqueEstimator};
-pub use pipeline::{CollisionEvent, Pipeline, PipelineConfig, TickInput};
+pub use estimate::{EstimatorConfig, EstimatorInput, EstimatorStats, TorqueEstimator};
+pub use pipeline::{CollisionEvent, EventStage, Pipeline, PipelineConfig, TickInput};
 pub use terms::{DofRoles, Role, RoleValues, Terms};

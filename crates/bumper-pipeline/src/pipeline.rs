@@ -10,13 +10,16 @@
 //! Everything is allocated in [`Pipeline::new`]; [`Pipeline::step`] does not allocate, never
 //! fails, and skips (and counts) ticks whose inputs are not finite.
 
-use crate::detect::{BandPass, BandPassConfig, Detection, Edge, LowPass, TimeSpanConfig, TimeSpanDetector};
+use crate::detect::{
+    BandPass, BandPassConfig, ConventionalDetector, Detection, Edge, LowPass, SigmaThreshold, SigmaThresholdConfig,
+    SpectralConfig, SpectralFilter, TimeSpanConfig, TimeSpanDetector, VelocityThreshold, VelocityThresholdConfig,
+};
 use crate::error::ConfigError;
-use crate::estimate::{ContinuousMbo, Estimator, EstimatorInput, MboConfig, TorqueEstimator};
+use crate::estimate::{Estimator, EstimatorConfig, EstimatorInput, TorqueEstimator};
 use crate::ft::{FtConfig, FtSensor};
 use crate::identify::{Identification, Identifier};
 use crate::isolate::{BodyGroup, IsolationConfig, Isolator};
-use crate::terms::Terms;
+use crate::terms::{Role, Terms};
 use crate::wrench::{WrenchConfig, WrenchEstimator};
 use crate::{defaults, terms::DofRoles};
 use bumper_dynamics::Model;
@@ -34,6 +37,17 @@ pub enum Mode {
     Trot,
 }
 
+impl Mode {
+    /// "stance", "arm_motion", "trot" (the log format's names).
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Stance => "stance",
+            Mode::ArmMotion => "arm_motion",
+            Mode::Trot => "trot",
+        }
+    }
+}
+
 /// Constant thresholds per mode (N, x/y/z), Table D-9.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ModeThresholds {
@@ -45,31 +59,103 @@ pub struct ModeThresholds {
     pub trot: [f64; 3],
 }
 
+impl ModeThresholds {
+    /// The set of `mode`.
+    pub fn of(&self, mode: Mode) -> [f64; 3] {
+        match mode {
+            Mode::Stance => self.stance,
+            Mode::ArmMotion => self.arm_motion,
+            Mode::Trot => self.trot,
+        }
+    }
+}
+
+/// Step 2's filter of the hypothesis forces.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FilterChoice {
+    /// The band-pass of Eq. (9) with [`PipelineConfig::band`] (stance, arm motion) and
+    /// [`PipelineConfig::band_trot`] behind the trotting low-pass (the thesis's final method).
+    BandPass,
+    /// The frequency-domain filter of Eq. (11)–(13) (Paper 1 Sec. IV-A-2): a non-negative
+    /// in-band magnitude per component, so only the conventional detector applies. While
+    /// trotting its input is the trotting low-pass of the force.
+    Spectral(SpectralConfig),
+}
+
+/// Step 2's threshold.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ThresholdChoice {
+    /// Constant per mode, Eq. (14) with Table D-9 ([`PipelineConfig::thresholds`]).
+    Constant,
+    /// Dynamic on desired joint velocity, Eq. (15), Table D-7, in stance and arm motion (the
+    /// trotting set stays constant). `dofs`: the velocity indices whose `q̇_des` enter, in the
+    /// order of `cfg.gains` / `cfg.qdot_max`.
+    Velocity {
+        /// Eq. (15)'s parameters.
+        cfg: VelocityThresholdConfig,
+        /// Velocity indices of the joints (nv-indexing of [`TickInput::vdes`]).
+        dofs: Vec<usize>,
+    },
+    /// Dynamic on the standard deviation of the unfiltered force, Eq. (16), Table D-8, in stance
+    /// and arm motion (one per hypothesis).
+    Sigma(SigmaThresholdConfig),
+}
+
+/// Step 2's detector.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DetectorChoice {
+    /// Paper 2's two-peak time-span detector (Fig. C-3).
+    TimeSpan,
+    /// Conventional: collision while `ε > 1` (Eq. (14)).
+    Conventional,
+}
+
+/// The rule for the mode when the input has none ([`ModeRule`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModeRuleConfig {
+    /// Velocity indices of the arm joints.
+    pub arm_dofs: Vec<usize>,
+    /// Arm motion while any arm joint's |q̇_des| exceeds this (rad/s).
+    pub vdes_bound: f64,
+    /// Trotting while a foot left the ground within this time (s).
+    pub trot_hold: f64,
+    /// Arm motion held this long after the arm stops (s).
+    pub arm_hold: f64,
+}
+
 /// Configuration of the composed pipeline.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct PipelineConfig {
     /// Sampling time (s).
     pub ts: f64,
-    /// Continuous MBO gains (the default estimator; see [`Pipeline::with_estimator`]).
-    pub mbo: MboConfig,
+    /// Step 1: the torque estimator.
+    pub estimator: EstimatorConfig,
     /// F/T sensor, if the robot has one.
     pub ft: Option<FtConfig>,
     /// Feet and hypotheses; the detector runs on every hypothesis.
     pub wrench: WrenchConfig,
+    /// Filter kind.
+    pub filter: FilterChoice,
     /// Band for stance and arm motion.
     pub band: BandPassConfig,
     /// Band while trotting.
     pub band_trot: BandPassConfig,
     /// Low-pass applied before the band-pass while trotting (Hz), the author's 1 Hz.
     pub trot_lowpass_hz: f64,
-    /// Thresholds per mode.
+    /// Constant thresholds per mode (also the trotting set of the dynamic thresholds).
     pub thresholds: ModeThresholds,
-    /// Time-span detector.
+    /// Threshold kind.
+    pub threshold: ThresholdChoice,
+    /// Detector kind.
+    pub detector_kind: DetectorChoice,
+    /// Time-span detector (its warm-up also applies to the conventional detector).
     pub detector: TimeSpanConfig,
     /// Isolation (groups of joints); the group names must be hypothesis names, or the default.
     pub isolation: IsolationConfig,
     /// Identification low-pass (Hz), 0.5 in the thesis.
     pub identification_hz: f64,
+    /// The mode when [`TickInput::mode`] is `None`.
+    pub mode_rule: ModeRuleConfig,
 }
 
 impl PipelineConfig {
@@ -78,24 +164,30 @@ impl PipelineConfig {
         let roles: DofRoles = defaults::anymal_roles(model)?;
         Ok(PipelineConfig {
             ts,
-            mbo: defaults::mbo(&roles, ts),
+            estimator: EstimatorConfig::ContinuousMbo(defaults::mbo(&roles, ts)),
             ft: None,
             wrench: defaults::anymal_wrench(),
+            filter: FilterChoice::BandPass,
             band: BandPassConfig::stance(ts),
             band_trot: BandPassConfig::trot(ts),
-            trot_lowpass_hz: 1.0,
-            thresholds: ModeThresholds { stance: [1.8; 3], arm_motion: [4.0, 3.0, 6.5], trot: [12.7, 10.0, 7.5] },
+            trot_lowpass_hz: defaults::TROT_LOWPASS_HZ,
+            thresholds: defaults::THRESHOLDS,
+            threshold: ThresholdChoice::Constant,
+            detector_kind: DetectorChoice::TimeSpan,
             detector: TimeSpanConfig::thesis(ts),
             isolation: IsolationConfig {
                 band: BandPassConfig::stance(ts),
-                groups: vec![BodyGroup {
-                    name: "arm".into(),
-                    joints: (1..=6).map(|i| format!("j2s6s200_joint_{i}")).collect(),
-                }],
-                thresholds: vec![1.30, 3.50, 1.70, 0.075, 0.95, 0.16],
+                groups: vec![BodyGroup { name: "arm".into(), joints: defaults::anymal_arm_joints() }],
+                thresholds: defaults::ISOLATION_THRESHOLDS.to_vec(),
                 default_group: "base".into(),
             },
-            identification_hz: 0.5,
+            identification_hz: defaults::IDENTIFICATION_HZ,
+            mode_rule: ModeRuleConfig {
+                arm_dofs: roles.of(Role::Arm),
+                vdes_bound: defaults::MODE_VDES_BOUND,
+                trot_hold: defaults::MODE_HOLD_S,
+                arm_hold: defaults::MODE_HOLD_S,
+            },
         })
     }
 }
@@ -158,35 +250,86 @@ pub struct TickInput<'a> {
     pub v: &'a [f64],
     /// `Sᵀ τ_m` (nv).
     pub tau: &'a [f64],
+    /// Desired velocities `q̇_des` (nv; empty when unknown): the mode rule and Eq. (15).
+    pub vdes: &'a [f64],
     /// Contact flags of the configured feet (empty: all in contact).
     pub contact: &'a [bool],
-    /// Mode.
-    pub mode: Mode,
+    /// Mode; `None`: the configured [`ModeRule`] decides.
+    pub mode: Option<Mode>,
     /// Raw F/T reading, if any.
     pub ft: Option<&'a [f64; 6]>,
     /// Ticks were lost before this one.
     pub gap: bool,
 }
 
+// One per hypothesis, built once: the size difference does not matter, and the band-pass
+// (the common choice) stays inline.
+#[allow(clippy::large_enum_variant)]
+enum HypFilter {
+    Band { band: BandPass<3>, band_trot: BandPass<3> },
+    Spectral(Box<SpectralFilter<3>>),
+}
+
+enum HypDetector {
+    TimeSpan(TimeSpanDetector),
+    Conventional(ConventionalDetector),
+}
+
 struct Hyp {
-    band: BandPass<3>,
-    band_trot: BandPass<3>,
+    filter: HypFilter,
     trot_lp: LowPass<3>,
-    detector: TimeSpanDetector,
+    detector: HypDetector,
+    sigma: Option<SigmaThreshold>,
     identifier: Identifier,
 }
 
-/// The composed pipeline.
-pub struct Pipeline {
-    model: Model,
-    terms: Terms,
-    estimator: Estimator,
-    ft: Option<FtSensor>,
-    tau: DVector<f64>,
-    wrench: WrenchEstimator,
+impl Hyp {
+    fn new(cfg: &PipelineConfig) -> Result<Hyp, ConfigError> {
+        let filter = match &cfg.filter {
+            FilterChoice::BandPass => {
+                HypFilter::Band { band: BandPass::new(&cfg.band)?, band_trot: BandPass::new(&cfg.band_trot)? }
+            }
+            FilterChoice::Spectral(s) => {
+                if cfg.detector_kind == DetectorChoice::TimeSpan {
+                    return Err(ConfigError::Incompatible {
+                        what: "filter = spectral with detector = time_span".into(),
+                        problem: "the frequency-domain filter gives a magnitude without sign, the time-span \
+                                  detector needs the band-passed force's two peaks of opposite sign; use \
+                                  detector = conventional"
+                            .into(),
+                    });
+                }
+                HypFilter::Spectral(Box::new(SpectralFilter::new(s)?))
+            }
+        };
+        let detector = match cfg.detector_kind {
+            DetectorChoice::TimeSpan => HypDetector::TimeSpan(TimeSpanDetector::new(&cfg.detector)?),
+            DetectorChoice::Conventional => {
+                HypDetector::Conventional(ConventionalDetector::new(cfg.ts, cfg.detector.warmup)?)
+            }
+        };
+        let sigma = match &cfg.threshold {
+            ThresholdChoice::Sigma(s) => Some(SigmaThreshold::new(s)?),
+            _ => None,
+        };
+        Ok(Hyp {
+            filter,
+            trot_lp: LowPass::new(cfg.ts, cfg.trot_lowpass_hz)?,
+            detector,
+            sigma,
+            identifier: Identifier::new(cfg.ts, cfg.identification_hz)?,
+        })
+    }
+}
+
+/// Steps 2–4 on the outputs of step 1: per hypothesis force filter → threshold → detector (the
+/// collision flag is the OR over hypotheses) → isolation on the band-passed joint torques →
+/// identification → collision events. Allocation-free per tick; built by [`EventStage::new`].
+pub struct EventStage {
     hyps: Vec<Hyp>,
     out: Vec<HypothesisOutput>,
     thresholds: ModeThresholds,
+    velocity: Option<(VelocityThreshold, Vec<usize>, Vec<f64>)>,
     isolator: Isolator,
     /// Hypothesis index per isolation group.
     group_hyp: Vec<usize>,
@@ -195,29 +338,14 @@ pub struct Pipeline {
     current: CollisionEvent,
     body: Option<usize>,
     last_event: Option<CollisionEvent>,
-    stats: PipelineStats,
+    started: Option<CollisionEvent>,
+    collisions: u64,
 }
 
-impl Pipeline {
-    /// Builds every stage (all validation happens here).
-    pub fn new(cfg: &PipelineConfig, model: &Model) -> Result<Pipeline, ConfigError> {
-        let est = Estimator::ContinuousMbo(ContinuousMbo::new(&cfg.mbo, model.nv)?);
-        Self::with_estimator(cfg, model, est)
-    }
-
-    /// As [`Pipeline::new`] with any torque estimator.
-    pub fn with_estimator(cfg: &PipelineConfig, model: &Model, estimator: Estimator) -> Result<Pipeline, ConfigError> {
-        let wrench = WrenchEstimator::new(&cfg.wrench, model)?;
-        let mut hyps = Vec::new();
-        for _ in &cfg.wrench.hypotheses {
-            hyps.push(Hyp {
-                band: BandPass::new(&cfg.band)?,
-                band_trot: BandPass::new(&cfg.band_trot)?,
-                trot_lp: LowPass::new(cfg.ts, cfg.trot_lowpass_hz)?,
-                detector: TimeSpanDetector::new(&cfg.detector)?,
-                identifier: Identifier::new(cfg.ts, cfg.identification_hz)?,
-            });
-        }
+impl EventStage {
+    /// Validates steps 2–4 of `cfg` for `model`.
+    pub fn new(cfg: &PipelineConfig, model: &Model) -> Result<EventStage, ConfigError> {
+        let hyps = cfg.wrench.hypotheses.iter().map(|_| Hyp::new(cfg)).collect::<Result<Vec<_>, _>>()?;
         for (what, b) in [
             ("stance", cfg.thresholds.stance),
             ("arm motion", cfg.thresholds.arm_motion),
@@ -225,6 +353,26 @@ impl Pipeline {
         ] {
             crate::detect::threshold::positive3(&format!("{what} thresholds"), &b)?;
         }
+        let velocity = match &cfg.threshold {
+            ThresholdChoice::Velocity { cfg: v, dofs } => {
+                if dofs.len() != v.qdot_max.len() {
+                    return Err(ConfigError::Length {
+                        what: "velocity threshold joints (one q̇_max per joint)".into(),
+                        expected: dofs.len(),
+                        found: v.qdot_max.len(),
+                    });
+                }
+                if let Some(&k) = dofs.iter().find(|&&k| k >= model.nv) {
+                    return Err(ConfigError::OutOfRange {
+                        what: "velocity threshold joint index".into(),
+                        value: k as f64,
+                        requirement: format!("must be < nv = {}", model.nv),
+                    });
+                }
+                Some((VelocityThreshold::new(v)?, dofs.clone(), vec![0.0; dofs.len()]))
+            }
+            _ => None,
+        };
         let isolator = Isolator::new(&cfg.isolation, model)?;
         let names: Vec<String> = cfg.wrench.hypotheses.iter().map(|h| h.name.clone()).collect();
         let group_hyp = isolator
@@ -238,28 +386,20 @@ impl Pipeline {
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;
-        let ft = match &cfg.ft {
-            Some(f) => Some(FtSensor::new(f, model)?),
-            None => None,
-        };
-        Ok(Pipeline {
-            terms: Terms::new(model),
-            estimator,
-            ft,
-            tau: DVector::zeros(model.nv),
+        Ok(EventStage {
             out: vec![HypothesisOutput::default(); hyps.len()],
+            peaks: vec![(0.0, [0.0; 3]); hyps.len()],
             hyps,
-            wrench,
             thresholds: cfg.thresholds,
+            velocity,
             isolator,
             group_hyp,
             in_collision: false,
-            peaks: vec![(0.0, [0.0; 3]); cfg.wrench.hypotheses.len()],
             current: CollisionEvent::default(),
             body: None,
             last_event: None,
-            stats: PipelineStats::default(),
-            model: model.clone(),
+            started: None,
+            collisions: 0,
         })
     }
 
@@ -268,31 +408,186 @@ impl Pipeline {
         self.isolator.group_names()
     }
 
-    /// Counters.
-    pub fn stats(&self) -> PipelineStats {
-        self.stats
+    /// One tick: `forces[h]` the force of hypothesis h (N, world; as many as configured, extra
+    /// ignored, missing ones keep their last value), `tau_hat` = τ̂_ext (nv), `vdes` = q̇_des (nv
+    /// or empty). Returns whether a collision is detected at this tick.
+    pub fn step(&mut self, t: f64, mode: Mode, forces: &[[f64; 3]], tau_hat: &[f64], vdes: &[f64]) -> bool {
+        let constant = self.thresholds.of(mode);
+        let b_vel = match self.velocity.as_mut() {
+            Some((v, dofs, buf)) => {
+                for (x, &k) in buf.iter_mut().zip(dofs.iter()) {
+                    *x = vdes.get(k).copied().unwrap_or(0.0);
+                }
+                Some(v.step(buf))
+            }
+            None => None,
+        };
+        let mut collision = false;
+        for ((h, o), f) in self.hyps.iter_mut().zip(self.out.iter_mut()).zip(forces) {
+            let f = *f;
+            if f.iter().any(|x| !x.is_finite()) {
+                continue;
+            }
+            let lp = h.trot_lp.step(&f);
+            let filtered = match &mut h.filter {
+                HypFilter::Band { band, band_trot } => {
+                    let fb = band.step(&f);
+                    let ft = band_trot.step(&lp);
+                    if mode == Mode::Trot { ft } else { fb }
+                }
+                HypFilter::Spectral(s) => s.step(if mode == Mode::Trot { &lp } else { &f }),
+            };
+            let b_sigma = h.sigma.as_mut().map(|s| s.step(&f));
+            let b = match (mode, b_vel, b_sigma) {
+                (Mode::Trot, _, _) => constant,
+                (_, Some(b), _) | (_, _, Some(b)) => b,
+                _ => constant,
+            };
+            let det = match &mut h.detector {
+                HypDetector::TimeSpan(d) => d.step(&filtered, &b),
+                HypDetector::Conventional(d) => d.step(&filtered, &b),
+            };
+            collision |= det.collision;
+            o.force = f;
+            o.filtered = filtered;
+            o.threshold = b;
+            o.detection = det;
+        }
+        for (h, o) in self.hyps.iter_mut().zip(self.out.iter_mut()) {
+            o.identification = h.identifier.step(&o.force, collision);
+        }
+        self.body = self.isolator.step(tau_hat, collision);
+        // Events: peaks are tracked for every hypothesis; the event reports the isolated body's.
+        if collision && !self.in_collision {
+            self.current = CollisionEvent { start: t, end: t, ..Default::default() };
+            for p in self.peaks.iter_mut() {
+                *p = (0.0, [0.0; 3]);
+            }
+            self.collisions += 1;
+        }
+        if collision {
+            for (p, o) in self.peaks.iter_mut().zip(&self.out) {
+                if o.identification.magnitude > p.0 {
+                    *p = (o.identification.magnitude, o.identification.direction);
+                }
+            }
+            self.current.body = self.body.unwrap_or(0);
+            self.current.end = t;
+            let (peak, dir) = self.peaks[self.group_hyp[self.current.body]];
+            self.current.peak_force = peak;
+            self.current.direction = dir;
+            if !self.in_collision {
+                self.started = Some(self.current);
+            }
+        } else if self.in_collision {
+            self.current.end = t;
+            self.last_event = Some(self.current);
+        }
+        self.in_collision = collision;
+        collision
     }
 
-    /// The current estimate `τ̂_ext` (nv).
+    /// Per-hypothesis outputs of the last tick.
+    pub fn outputs(&self) -> &[HypothesisOutput] {
+        &self.out
+    }
+}
+
+/// The composed pipeline.
+pub struct Pipeline {
+    model: Model,
+    terms: Terms,
+    estimator: Estimator,
+    ft: Option<FtSensor>,
+    tau: DVector<f64>,
+    wrench: WrenchEstimator,
+    forces: Vec<[f64; 3]>,
+    rank: Vec<bool>,
+    events: EventStage,
+    rule: ModeRule,
+    mode: Mode,
+    stats: PipelineStats,
+}
+
+impl Pipeline {
+    /// Builds every stage (all validation happens here).
+    pub fn new(cfg: &PipelineConfig, model: &Model) -> Result<Pipeline, ConfigError> {
+        let estimator = Estimator::new(&cfg.estimator, model.nv)?;
+        Self::with_estimator(cfg, model, estimator)
+    }
+
+    /// As [`Pipeline::new`] with an estimator built elsewhere (`cfg.estimator` is ignored).
+    pub fn with_estimator(cfg: &PipelineConfig, model: &Model, estimator: Estimator) -> Result<Pipeline, ConfigError> {
+        crate::error::check_ts(cfg.ts)?;
+        let wrench = WrenchEstimator::new(&cfg.wrench, model)?;
+        let events = EventStage::new(cfg, model)?;
+        let ft = match &cfg.ft {
+            Some(f) => Some(FtSensor::new(f, model)?),
+            None => None,
+        };
+        let r = &cfg.mode_rule;
+        if let Some(&k) = r.arm_dofs.iter().find(|&&k| k >= model.nv) {
+            return Err(ConfigError::OutOfRange {
+                what: "mode rule arm joint index".into(),
+                value: k as f64,
+                requirement: format!("must be < nv = {}", model.nv),
+            });
+        }
+        let rule = ModeRule::new(r.arm_dofs.clone(), r.vdes_bound, r.trot_hold, r.arm_hold, cfg.ts)?;
+        Ok(Pipeline {
+            terms: Terms::new(model),
+            estimator,
+            ft,
+            tau: DVector::zeros(model.nv),
+            forces: vec![[0.0; 3]; cfg.wrench.hypotheses.len()],
+            rank: vec![false; cfg.wrench.hypotheses.len()],
+            wrench,
+            events,
+            rule,
+            mode: Mode::Stance,
+            stats: PipelineStats::default(),
+            model: model.clone(),
+        })
+    }
+
+    /// Names of the isolation body groups (the `body` of events indexes this).
+    pub fn body_names(&self) -> &[String] {
+        self.events.body_names()
+    }
+
+    /// Counters.
+    pub fn stats(&self) -> PipelineStats {
+        PipelineStats { collisions: self.events.collisions, ..self.stats }
+    }
+
+    /// The current estimate `τ̂_ext` (nv, N / N·m in the model's velocity coordinates).
     pub fn tau_ext(&self) -> &DVector<f64> {
         self.estimator.estimate()
     }
 
     /// The per-hypothesis outputs of the last tick.
     pub fn outputs(&self) -> &[HypothesisOutput] {
-        &self.out
+        self.events.outputs()
+    }
+
+    /// The mode used at the last tick (given or from the rule).
+    pub fn mode(&self) -> Mode {
+        self.mode
     }
 
     /// The isolated body while in collision.
     pub fn isolated_body(&self) -> Option<usize> {
-        self.body
+        self.events.body
     }
 
     /// One tick. Returns the per-hypothesis outputs; a collision that ended at this tick is
-    /// available from [`Pipeline::take_event`].
+    /// available from [`Pipeline::take_event`], one that started from [`Pipeline::take_start`].
     pub fn step(&mut self, input: &TickInput) -> &[HypothesisOutput] {
         self.stats.ticks += 1;
         self.stats.gaps += u64::from(input.gap);
+        // The mode rule sees every tick (its hold timers count ticks).
+        let ruled = self.rule.step(input.contact, input.vdes);
+        self.mode = input.mode.unwrap_or(ruled);
         let finite = input.q.iter().chain(input.v).chain(input.tau).all(|x| x.is_finite());
         if !finite
             || input.q.len() != self.model.nq
@@ -300,11 +595,11 @@ impl Pipeline {
             || input.tau.len() != self.model.nv
         {
             self.stats.skipped_nonfinite += 1;
-            return &self.out;
+            return self.events.outputs();
         }
         if self.terms.update(&self.model, input.q, input.v).is_err() {
             self.stats.skipped_nonfinite += 1;
-            return &self.out;
+            return self.events.outputs();
         }
         self.tau.copy_from_slice(input.tau);
         if let (Some(ft), Some(raw)) = (self.ft.as_mut(), input.ft) {
@@ -314,73 +609,38 @@ impl Pipeline {
         let tau_hat =
             self.estimator.step(&EstimatorInput { terms: &self.terms, tau: self.tau.as_slice(), gap: input.gap });
         let est = self.wrench.step(&self.model, self.terms.data(), tau_hat.as_slice(), input.contact);
-        let b = match input.mode {
-            Mode::Stance => self.thresholds.stance,
-            Mode::ArmMotion => self.thresholds.arm_motion,
-            Mode::Trot => self.thresholds.trot,
-        };
-        let mut collision = false;
-        for (i, (h, e)) in self.hyps.iter_mut().zip(est).enumerate() {
-            let f = e.force;
-            let fb = h.band.step(&f);
-            let lp = h.trot_lp.step(&f);
-            let ft = h.band_trot.step(&lp);
-            let filtered = if input.mode == Mode::Trot { ft } else { fb };
-            let det = h.detector.step(&filtered, &b);
-            collision |= det.collision;
-            let o = &mut self.out[i];
-            o.force = f;
-            o.filtered = filtered;
-            o.threshold = b;
-            o.detection = det;
-            o.rank_deficient = e.diag.rank_deficient;
-            self.stats.rank_deficient += u64::from(e.diag.rank_deficient);
+        let mut rank_deficient = false;
+        for ((f, r), e) in self.forces.iter_mut().zip(self.rank.iter_mut()).zip(est) {
+            *f = e.force;
+            *r = e.diag.rank_deficient;
+            rank_deficient |= e.diag.rank_deficient;
         }
-        for (h, o) in self.hyps.iter_mut().zip(self.out.iter_mut()) {
-            o.identification = h.identifier.step(&o.force, collision);
+        self.stats.rank_deficient += u64::from(rank_deficient);
+        self.events.step(input.t, self.mode, &self.forces, self.estimator.estimate().as_slice(), input.vdes);
+        for (o, r) in self.events.out.iter_mut().zip(&self.rank) {
+            o.rank_deficient = *r;
         }
-        let tau_hat = self.estimator.estimate();
-        self.body = self.isolator.step(tau_hat.as_slice(), collision);
-        // Events: peaks are tracked for every hypothesis; the event reports the isolated body's.
-        if collision && !self.in_collision {
-            self.current = CollisionEvent { start: input.t, end: input.t, ..Default::default() };
-            for p in self.peaks.iter_mut() {
-                *p = (0.0, [0.0; 3]);
-            }
-            self.stats.collisions += 1;
-        }
-        if collision {
-            for (p, o) in self.peaks.iter_mut().zip(&self.out) {
-                if o.identification.magnitude > p.0 {
-                    *p = (o.identification.magnitude, o.identification.direction);
-                }
-            }
-            self.current.body = self.body.unwrap_or(0);
-            self.current.end = input.t;
-            let (peak, dir) = self.peaks[self.group_hyp[self.current.body]];
-            self.current.peak_force = peak;
-            self.current.direction = dir;
-        } else if self.in_collision {
-            self.current.end = input.t;
-            self.last_event = Some(self.current);
-        }
-        self.in_collision = collision;
-        &self.out
+        self.events.outputs()
     }
 
     /// The collision that ended most recently, once.
     pub fn take_event(&mut self) -> Option<CollisionEvent> {
-        self.last_event.take()
+        self.events.last_event.take()
+    }
+
+    /// The collision that started most recently (a start notification), once.
+    pub fn take_start(&mut self) -> Option<CollisionEvent> {
+        self.events.started.take()
     }
 
     /// In collision at the last tick, and the event so far.
     pub fn ongoing(&self) -> Option<CollisionEvent> {
-        self.in_collision.then_some(self.current)
+        self.events.in_collision.then_some(self.events.current)
     }
 
     /// Edges of the hypotheses' detectors at the last tick (for diagnostics).
     pub fn edges(&self) -> impl Iterator<Item = Option<Edge>> + '_ {
-        self.out.iter().map(|o| o.detection.edge)
+        self.events.out.iter().map(|o| o.detection.edge)
     }
 }
 
@@ -425,21 +685,6 @@ impl ModeRule {
             since_swing: u64::MAX / 2,
             since_arm: u64::MAX / 2,
         })
-    }
-
-    /// The anymal-kinova defaults: arm joints `j2s6s200_joint_*`, 0.05 rad/s, 0.5 s, 0.5 s.
-    pub fn anymal_kinova(model: &Model, ts: f64) -> Result<Self, ConfigError> {
-        let arm = (1..=6)
-            .map(|i| {
-                let n = format!("j2s6s200_joint_{i}");
-                model.joint_id(&n).map(|j| model.joints[j].idx_v).ok_or(ConfigError::UnknownName {
-                    what: "mode rule".into(),
-                    kind: "joint",
-                    name: n,
-                })
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        Self::new(arm, 0.05, 0.5, 0.5, ts)
     }
 
     /// One tick: contact flags of the feet and desired velocities (nv; empty when unknown).

@@ -128,6 +128,19 @@ impl RoleValues {
 }
 
 impl DofRoles {
+    /// Velocity indices with role `role` (for `Role::Base(_)`: all six base entries).
+    pub fn of(&self, role: Role) -> Vec<usize> {
+        self.roles
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| match (role, r) {
+                (Role::Base(_), Role::Base(_)) => true,
+                (a, b) => a == **b,
+            })
+            .map(|(k, _)| k)
+            .collect()
+    }
+
     /// Roles from the model's tree: the free-flyer entries are `Base`, joints supporting one of
     /// `feet` are `Leg`, joints supporting `arm_tip` are `Arm`, the rest `Other`.
     pub fn from_tree(model: &Model, feet: &[&str], arm_tip: Option<&str>) -> Result<DofRoles, crate::ConfigError> {

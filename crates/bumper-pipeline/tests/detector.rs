@@ -3,6 +3,9 @@
 use bumper_pipeline::detect::{BandPass, BandPassConfig, ConventionalDetector, Edge, TimeSpanConfig, TimeSpanDetector};
 use std::f64::consts::PI;
 
+#[allow(dead_code)]
+mod common;
+
 const TS: f64 = 0.0025;
 const B: [f64; 3] = [1.8, 1.8, 1.8];
 
@@ -86,4 +89,121 @@ fn nothing_is_detected_during_the_warm_up_and_bad_configs_are_refused() {
     let mut d = TimeSpanDetector::new(&TimeSpanConfig { warmup: 0.0, ..TimeSpanConfig::thesis(TS) }).expect("det");
     let r = d.step(&[f64::NAN, 0.0, 0.0], &B);
     assert!(!r.collision && r.epsilon == 0.0);
+}
+
+mod event_stage {
+    //! Steps 2–4 composed ([`EventStage`]): the threshold kinds settle to their analytic values
+    //! (Eq. (15), Eq. (16)), the trotting set stays constant, events carry the push.
+    use super::{PI, TS, push};
+    use bumper_pipeline::detect::{SigmaThresholdConfig, VelocityThresholdConfig};
+    use bumper_pipeline::pipeline::{DetectorChoice, EventStage, Mode, PipelineConfig, ThresholdChoice};
+
+    use super::common;
+
+    #[test]
+    fn velocity_threshold_settles_to_eq_15() {
+        let model = common::anymal();
+        let mut cfg = PipelineConfig::anymal_kinova(&model, TS).expect("cfg");
+        let dofs: Vec<usize> = (6..24).collect();
+        let gains: Vec<[f64; 3]> = dofs.iter().map(|&k| if k >= 18 { [5.0, 5.0, 20.0] } else { [2.0; 3] }).collect();
+        cfg.threshold = ThresholdChoice::Velocity {
+            cfg: VelocityThresholdConfig {
+                ts: TS,
+                b_stat: [2.0, 1.1, 3.0],
+                gains,
+                qdot_max: vec![0.5; 18],
+                lowpass_hz: 3.0,
+            },
+            dofs,
+        };
+        let mut ev = EventStage::new(&cfg, &model).expect("stage");
+        let mut vdes = vec![0.0; model.nv];
+        vdes[20] = -0.25; // half of q̇_max on one arm joint
+        vdes[7] = 0.5; // q̇_max on one leg joint
+        let tau = vec![0.0; model.nv];
+        for k in 0..2000 {
+            ev.step(k as f64 * TS, Mode::ArmMotion, &[[0.0; 3]; 2], &tau, &vdes);
+        }
+        let b = ev.outputs()[0].threshold;
+        // b = b_stat + Σ k_i |q̇_i| / q̇_max,i = b_stat + 5 * 0.5 + 2 * 1.
+        let want = [2.0 + 2.5 + 2.0, 1.1 + 2.5 + 2.0, 3.0 + 10.0 + 2.0];
+        for j in 0..3 {
+            assert!((b[j] - want[j]).abs() < 1e-9, "{b:?} vs {want:?}");
+        }
+        // Trotting keeps the constant trotting set.
+        ev.step(5.0, Mode::Trot, &[[0.0; 3]; 2], &tau, &vdes);
+        assert_eq!(ev.outputs()[0].threshold, cfg.thresholds.trot);
+    }
+
+    #[test]
+    fn sigma_threshold_settles_to_eq_16() {
+        let model = common::anymal();
+        let mut cfg = PipelineConfig::anymal_kinova(&model, TS).expect("cfg");
+        let s = SigmaThresholdConfig {
+            ts: TS,
+            b_stat: [1.0, 0.7, 3.0],
+            c: [45.0, 35.0, 20.0],
+            sigma_max: [22.3234, 24.7723, 17.0872],
+            f_sigma: [3.0, 3.0, 4.0],
+            window: 400,
+            lowpass_hz: 3.0,
+        };
+        cfg.threshold = ThresholdChoice::Sigma(s);
+        let mut ev = EventStage::new(&cfg, &model).expect("stage");
+        let tau = vec![0.0; model.nv];
+        // x: sinusoid of amplitude 2 N at 10 Hz (an integer number of periods per 1 s window):
+        // σ = 2/√2; y: constant (σ = 0); z: amplitude 20 N (σ large, capped by F_σ).
+        for k in 0..4000 {
+            let t = k as f64 * TS;
+            let w = (2.0 * PI * 10.0 * t).sin();
+            ev.step(t, Mode::Stance, &[[2.0 * w, 5.0, 20.0 * w]; 2], &tau, &[]);
+        }
+        let b = ev.outputs()[0].threshold;
+        let sx = 2.0 / 2f64.sqrt();
+        let want = [1.0 + 45.0 * sx / 22.3234, 0.7, 3.0 + 4.0];
+        for j in 0..3 {
+            assert!((b[j] - want[j]).abs() < 0.02 * want[j], "component {j}: {b:?} vs {want:?}");
+        }
+    }
+
+    #[test]
+    fn a_push_is_one_event_for_the_time_span_detector_and_two_for_the_conventional() {
+        let model = common::anymal();
+        for kind in [DetectorChoice::TimeSpan, DetectorChoice::Conventional] {
+            let mut cfg = PipelineConfig::anymal_kinova(&model, TS).expect("cfg");
+            cfg.detector_kind = kind;
+            cfg.detector.warmup = 0.5;
+            let mut ev = EventStage::new(&cfg, &model).expect("stage");
+            let tau = vec![0.0; model.nv];
+            let (mut starts, mut ends, mut peak, mut k_start) = (0, 0, 0.0f64, 0);
+            for k in 0..4000 {
+                let t = k as f64 * TS;
+                let f = push(t, 3.0, 30.0, 0.2, 0.6, 0.2);
+                let on = ev.step(t, Mode::Stance, &[[0.0, f, 0.0], [0.0; 3]], &tau, &[]);
+                if on {
+                    peak = peak.max(ev.outputs()[0].identification.magnitude);
+                }
+                if ev.outputs()[0].detection.edge == Some(bumper_pipeline::detect::Edge::Start) {
+                    starts += 1;
+                    k_start = k;
+                }
+                ends += usize::from(ev.outputs()[0].detection.edge == Some(bumper_pipeline::detect::Edge::End));
+            }
+            // The conventional detector fires again on the band-pass response's second (opposite)
+            // peak — the double detection that motivates Paper 2's time-span detector.
+            let want = if kind == DetectorChoice::TimeSpan { (1, 1) } else { (2, 2) };
+            assert_eq!((starts, ends), want, "{kind:?}");
+            if kind == DetectorChoice::Conventional {
+                continue;
+            }
+            // F_dis is frozen at the tick before the detection: the low-pass of Eq. (6) as a
+            // convolution, Σ (1 - a) a^(n-k) F(k); the peak of F_c is 30 N minus it.
+            let a = (-2.0 * PI * 0.5 * TS).exp();
+            let f_dis: f64 = (0..k_start)
+                .map(|k| (1.0 - a) * a.powi((k_start - 1 - k) as i32) * push(k as f64 * TS, 3.0, 30.0, 0.2, 0.6, 0.2))
+                .sum();
+            assert!(f_dis > 0.01, "the push had started before the detection");
+            assert!((peak - (30.0 - f_dis)).abs() < 1e-9, "{kind:?}: peak {peak}, F_dis {f_dis}");
+        }
+    }
 }

@@ -110,7 +110,10 @@ fn isolation_bounds_the_hit_body_by_the_most_distal_responding_joint() {
 fn mode_rule_follows_contacts_and_arm_commands() {
     use bumper_pipeline::pipeline::{Mode, ModeRule};
     let model = common::anymal();
-    let mut r = ModeRule::anymal_kinova(&model, TS).expect("rule");
+    let c = bumper_pipeline::PipelineConfig::anymal_kinova(&model, TS).expect("cfg").mode_rule;
+    // The arm DoFs come from the tree (the joints supporting the end effector): 18..24.
+    assert_eq!(c.arm_dofs, (18..24).collect::<Vec<_>>());
+    let mut r = ModeRule::new(c.arm_dofs, c.vdes_bound, c.trot_hold, c.arm_hold, TS).expect("rule");
     let mut vdes = vec![0.0; model.nv];
     let all = [true; 4];
     assert_eq!(r.step(&all, &vdes), Mode::Stance);

@@ -151,7 +151,8 @@ fn the_composed_pipeline_does_not_allocate() {
             v: &v,
             tau: &tau,
             contact: &contact,
-            mode: Mode::Stance,
+            mode: Some(Mode::Stance),
+            vdes: &[],
             ft: None,
             gap: false,
         });
@@ -167,7 +168,8 @@ fn the_composed_pipeline_does_not_allocate() {
             v: &v,
             tau: &tau,
             contact: &contact,
-            mode,
+            mode: Some(mode),
+            vdes: &[],
             ft: None,
             gap: k == 2000,
         });

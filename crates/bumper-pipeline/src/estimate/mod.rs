@@ -87,6 +87,58 @@ pub enum Estimator {
     Mbko(Mbko),
 }
 
+/// Which estimator, with its configuration (what [`Estimator::new`] builds).
+#[derive(Clone, Debug, PartialEq)]
+pub enum EstimatorConfig {
+    /// Direct or static direct estimation, Eq. (B-1).
+    Direct(DirectConfig),
+    /// Continuous-time MBO, Eq. (4).
+    ContinuousMbo(MboConfig),
+    /// Discrete-time MBO, Eq. (5), its Γ from the continuous gains (`γ = exp(-k T_s)`).
+    DiscreteMbo(MboConfig),
+    /// r-th order MBO, Eq. (B-17)..(B-19).
+    HigherOrderMbo(HigherOrderMboConfig),
+    /// Momentum-based Kalman observer, Eq. (6)/(7).
+    Mbko(MbkoConfig),
+}
+
+impl EstimatorConfig {
+    /// Short name ("direct", "static", "mbo", "discrete_mbo", "mbo_r3", "mbko").
+    pub fn name(&self) -> String {
+        match self {
+            EstimatorConfig::Direct(c) if c.static_only => "static".into(),
+            EstimatorConfig::Direct(_) => "direct".into(),
+            EstimatorConfig::ContinuousMbo(_) => "mbo".into(),
+            EstimatorConfig::DiscreteMbo(_) => "discrete_mbo".into(),
+            EstimatorConfig::HigherOrderMbo(c) => format!("mbo_r{}", c.gains.len()),
+            EstimatorConfig::Mbko(_) => "mbko".into(),
+        }
+    }
+
+    /// Sampling time of the configuration (s).
+    pub fn ts(&self) -> f64 {
+        match self {
+            EstimatorConfig::Direct(c) => c.ts,
+            EstimatorConfig::ContinuousMbo(c) | EstimatorConfig::DiscreteMbo(c) => c.ts,
+            EstimatorConfig::HigherOrderMbo(c) => c.ts,
+            EstimatorConfig::Mbko(c) => c.ts,
+        }
+    }
+}
+
+impl Estimator {
+    /// Builds the configured estimator for a model with `nv` velocity entries.
+    pub fn new(cfg: &EstimatorConfig, nv: usize) -> Result<Estimator, crate::ConfigError> {
+        Ok(match cfg {
+            EstimatorConfig::Direct(c) => Estimator::Direct(DirectEstimator::new(c, nv)?),
+            EstimatorConfig::ContinuousMbo(c) => Estimator::ContinuousMbo(ContinuousMbo::new(c, nv)?),
+            EstimatorConfig::DiscreteMbo(c) => Estimator::DiscreteMbo(DiscreteMbo::new(c, nv)?),
+            EstimatorConfig::HigherOrderMbo(c) => Estimator::HigherOrderMbo(HigherOrderMbo::new(c, nv)?),
+            EstimatorConfig::Mbko(c) => Estimator::Mbko(Mbko::new(c, nv)?),
+        })
+    }
+}
+
 macro_rules! dispatch {
     ($self:ident, $e:ident => $body:expr) => {
         match $self {

@@ -1,0 +1,90 @@
+//! The composed pipeline allocates nothing per tick, for every estimator x filter x threshold x
+//! detector choice of the configuration file (counting global allocator), on a MuJoCo log with
+//! collisions, a missing mode column (the mode rule decides) and desired velocities.
+
+use bumper_dynamics::{Model, RootJoint};
+use bumper_io::config::ConfigFile;
+use bumper_io::demo::DEMO_LOGS;
+use bumper_pipeline::pipeline::{Pipeline, TickInput};
+
+#[global_allocator]
+static GLOBAL: bumper_alloc_counter::Counting = bumper_alloc_counter::Counting;
+
+struct Row {
+    t: f64,
+    q: Vec<f64>,
+    v: Vec<f64>,
+    tau: Vec<f64>,
+    vdes: Vec<f64>,
+    contact: Vec<bool>,
+}
+
+#[test]
+fn every_configuration_steps_without_allocating() {
+    let urdf = include_str!("../../../robots/anymal_kinova/anymal-kinova.urdf");
+    let model = Model::from_urdf_str(urdf, "anymal-kinova.urdf", RootJoint::Floating).expect("model");
+    // 4 s of the arm-motion demo log around its first collision, held in memory.
+    let log = DEMO_LOGS.iter().find(|l| l.name.contains("arm")).unwrap_or(&DEMO_LOGS[0]);
+    let mut r = log.reader(&model).expect("reader");
+    let mut s = r.new_sample(&model);
+    let mut rows = Vec::new();
+    while rows.len() < 1600 && r.next_into(&mut s).expect("row") {
+        rows.push(Row {
+            t: s.t,
+            q: s.q.clone(),
+            v: s.v.clone(),
+            tau: s.tau.clone(),
+            vdes: s.vdes.clone(),
+            contact: s.contact.clone(),
+        });
+    }
+    let base = ConfigFile::anymal_kinova().to_commented_toml().replace("warmup = 2.5", "warmup = 0.2");
+    let mut checked = 0;
+    for est in ["mbo", "discrete_mbo", "higher_order", "mbko", "direct", "static"] {
+        for (filter, detector) in
+            [("band_pass", "time_span"), ("band_pass", "conventional"), ("spectral", "conventional")]
+        {
+            for thr in ["constant", "velocity", "sigma"] {
+                let text = base
+                    .replace("kind = \"mbo\"", &format!("kind = \"{est}\""))
+                    .replace("kind = \"band_pass\"", &format!("kind = \"{filter}\""))
+                    .replace("kind = \"constant\"", &format!("kind = \"{thr}\""))
+                    .replace("kind = \"time_span\"", &format!("kind = \"{detector}\""));
+                let cfg =
+                    ConfigFile::from_toml(&text, "c.toml").expect("toml").to_pipeline(&model, "c.toml").expect("cfg");
+                let mut pipe = Pipeline::new(&cfg, &model).expect("pipeline");
+                let step = |pipe: &mut Pipeline, row: &Row, k: usize| {
+                    let out = pipe.step(&TickInput {
+                        t: row.t,
+                        q: &row.q,
+                        v: &row.v,
+                        tau: &row.tau,
+                        vdes: &row.vdes,
+                        contact: &row.contact,
+                        mode: None,
+                        ft: None,
+                        gap: k == 900,
+                    });
+                    let ok = out.iter().all(|o| {
+                        o.force.iter().chain(&o.filtered).chain(&o.threshold).all(|x| x.is_finite())
+                            && o.detection.epsilon.is_finite()
+                    });
+                    let _ = pipe.take_event();
+                    let _ = pipe.take_start();
+                    ok && pipe.tau_ext().iter().all(|x| x.is_finite())
+                };
+                for (k, row) in rows.iter().enumerate().take(100) {
+                    assert!(step(&mut pipe, row, k));
+                }
+                let before = bumper_alloc_counter::allocations();
+                for (k, row) in rows.iter().enumerate().skip(100) {
+                    assert!(step(&mut pipe, row, k), "{est}/{filter}/{thr}/{detector}: non-finite output at tick {k}");
+                }
+                let allocs = bumper_alloc_counter::allocations() - before;
+                assert_eq!(allocs, 0, "{est}/{filter}/{thr}/{detector}: {allocs} allocations");
+                checked += 1;
+            }
+        }
+    }
+    assert_eq!(checked, 54);
+}
