@@ -3,7 +3,6 @@
 use bumper_pipeline::detect::{BandPass, BandPassConfig, ConventionalDetector, Edge, TimeSpanConfig, TimeSpanDetector};
 use std::f64::consts::PI;
 
-#[allow(dead_code)]
 mod common;
 
 const TS: f64 = 0.0025;
@@ -200,7 +199,7 @@ mod event_stage {
             // convolution, Σ (1 - a) a^(n-k) F(k); the peak of F_c is 30 N minus it.
             let a = (-2.0 * PI * 0.5 * TS).exp();
             let f_dis: f64 = (0..k_start)
-                .map(|k| (1.0 - a) * a.powi((k_start - 1 - k) as i32) * push(k as f64 * TS, 3.0, 30.0, 0.2, 0.6, 0.2))
+                .map(|k| (1.0 - a) * a.powi(k_start - 1 - k) * push(k as f64 * TS, 3.0, 30.0, 0.2, 0.6, 0.2))
                 .sum();
             assert!(f_dis > 0.01, "the push had started before the detection");
             assert!((peak - (30.0 - f_dis)).abs() < 1e-9, "{kind:?}: peak {peak}, F_dis {f_dis}");
