@@ -4,9 +4,8 @@
 
 #![forbid(unsafe_code)]
 
-mod run;
-
 use anyhow::{Context, Result, bail};
+use bumper_eval::batch::{BatchOptions, LogSource, run_all};
 use bumper_io::{BUNDLED, RobotState, load_robot, model_report, model_summary, parse_state};
 use clap::{Parser, Subcommand};
 use std::io::Write;
@@ -50,12 +49,29 @@ enum Command {
         timeseries.csv (one log) or FILE.timeseries.csv (several): per tick and hypothesis the wrench\n\
         force, filtered force, threshold, detector phase, epsilon and identified |F_c|.")]
     Run(RunArgs),
+    /// Run the pipeline over logs with ground truth and evaluate it with the thesis's metrics:
+    /// everything `run` writes, plus DIR/metrics.json, DIR/report.md and figures in DIR/plots/.
+    #[command(after_help = "Examples:\n  \
+        bumper eval --out eval/ suite/*.csv.gz\n  \
+        bumper eval --urdf my_robot.urdf --floating-base --config bumper.toml --out eval/ --plots 3 a.csv.gz\n\n\
+        Ground truth: a collision is a maximal interval with |gt.f| >= --gt-threshold (1 N), intervals closer\n\
+        than 0.1 s merged; a detection matches a collision when their intervals overlap. metrics.json:\n\
+        {\"overall\":{M},\"scenarios\":{\"<label prefix>\":{M}}} (see docs/evaluation.md).")]
+    Eval(EvalArgs),
+    /// Per-stage median and p99 time per tick on this machine for a robot (size your control loop).
+    #[command(after_help = "Examples:\n  bumper bench\n  bumper bench --urdf builtin:panda --config panda.toml --json")]
+    Bench(BenchArgs),
     /// The pipeline's TOML configuration.
     #[command(subcommand)]
     Config(ConfigCommand),
-    /// Run the collision pipeline on the embedded demo logs and compare with their ground truth.
-    #[command(after_help = "Example:\n  bumper demo")]
-    Demo,
+    /// The main job: the thesis's pipeline on the embedded MuJoCo demo logs, evaluated against their
+    /// ground truth (metrics table on stdout, report and figures in ./bumper-demo/).
+    #[command(after_help = "Examples:\n  bumper demo\n  bumper demo --out /tmp/demo")]
+    Demo {
+        /// Output directory.
+        #[arg(long, value_name = "DIR", default_value = "bumper-demo")]
+        out: String,
+    },
 }
 
 #[derive(Subcommand)]
@@ -88,9 +104,43 @@ struct RunArgs {
     /// Refuse dropouts and time gaps instead of skipping and counting them.
     #[arg(long)]
     strict: bool,
-    /// No per-file summary lines.
+    /// No per-file summary lines and no progress line.
     #[arg(long)]
     quiet: bool,
+}
+
+#[derive(clap::Args)]
+struct EvalArgs {
+    #[command(flatten)]
+    run: RunArgs,
+    /// Ground truth: collision while |gt.f| >= this (N).
+    #[arg(long, default_value_t = 1.0, value_name = "N")]
+    gt_threshold: f64,
+    /// Figures for the first N logs (time series; the boxplots always cover all logs).
+    #[arg(long, default_value_t = 4, value_name = "N")]
+    plots: usize,
+    /// Do not write the per-tick CSVs.
+    #[arg(long)]
+    no_timeseries: bool,
+}
+
+#[derive(clap::Args)]
+struct BenchArgs {
+    /// URDF file, or builtin:NAME (default builtin:anymal-kinova).
+    #[arg(long, value_name = "PATH", default_value = DEFAULT_ROBOT)]
+    urdf: String,
+    /// Attach the URDF root with a free-flyer joint (bundled robots use their own default).
+    #[arg(long)]
+    floating_base: bool,
+    /// Pipeline configuration (default: the thesis's for the bundled robot).
+    #[arg(long, value_name = "C.toml")]
+    config: Option<String>,
+    /// Ticks timed per stage.
+    #[arg(long, default_value_t = 20000)]
+    ticks: usize,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Subcommand)]
@@ -208,7 +258,9 @@ fn run(cli: Cli) -> Result<ExitCode> {
             println!("{file}: valid for {} (nv = {})", model.name, model.nv);
             Ok(ExitCode::SUCCESS)
         }
-        Command::Demo => cmd_demo(),
+        Command::Demo { out } => cmd_demo(&out),
+        Command::Eval(args) => cmd_eval(&args),
+        Command::Bench(args) => cmd_bench(&args),
     }
 }
 
@@ -293,50 +345,48 @@ fn load_config(path: Option<&str>, model: &bumper_dynamics::Model) -> Result<bum
     Ok(bumper_io::config::ConfigFile::from_toml(&text, file)?.to_pipeline(model, file)?)
 }
 
-fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
-    let (model, _) = load_robot(&args.urdf, args.floating_base)?;
+fn load_robot_and_config(
+    urdf: &str,
+    floating: bool,
+    config: Option<&str>,
+) -> Result<(bumper_dynamics::Model, bumper_pipeline::PipelineConfig)> {
+    let (model, _) = load_robot(urdf, floating)?;
     for w in &model.warnings {
         eprintln!("warning: {w}");
     }
-    let cfg = load_config(args.config.as_deref(), &model)?;
+    let cfg = load_config(config, &model)?;
+    Ok((model, cfg))
+}
+
+/// Runs the logs, prints one line per log (unless quiet) and the errors; returns the results
+/// that worked, the number of failures, and all events as JSON.
+fn run_batch(
+    args: &RunArgs,
+    model: &bumper_dynamics::Model,
+    cfg: &bumper_pipeline::PipelineConfig,
+    run: bumper_eval::RunOptions,
+    timeseries: bool,
+) -> Result<(Vec<bumper_eval::LogResult>, usize)> {
     let out = std::path::Path::new(&args.out);
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the output directory", args.out))?;
-    let single = args.logs.len() == 1;
-    let opts = bumper_io::ReadOptions { strict: args.strict };
-    // One log per worker, both cores in use.
-    let process = |path: &String| -> Result<(String, run::LogResult)> {
-        let reader = bumper_io::LogReader::open(path, &model, opts)?;
-        let stem = std::path::Path::new(path)
-            .file_name()
-            .map_or("log".into(), |s| s.to_string_lossy().replace(".csv.gz", "").replace(".csv", ""));
-        let ts_path = if single { out.join("timeseries.csv") } else { out.join(format!("{stem}.timeseries.csv")) };
-        let f = std::fs::File::create(&ts_path).with_context(|| format!("{}: cannot write", ts_path.display()))?;
-        let mut w = std::io::BufWriter::new(f);
-        let r = run::run_log(reader, &model, &cfg, Some(&mut w))?;
-        w.flush()?;
-        Ok((path.clone(), r))
+    let sources: Vec<LogSource> = args.logs.iter().map(|p| LogSource::File(p)).collect();
+    let opts = BatchOptions {
+        run,
+        read: bumper_io::ReadOptions { strict: args.strict },
+        timeseries_dir: timeseries.then(|| out.to_path_buf()),
+        workers: 0,
+        progress: !args.quiet,
     };
-    let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(args.logs.len()).max(1);
-    let results: Vec<Result<(String, run::LogResult)>> = std::thread::scope(|sc| {
-        let chunks: Vec<Vec<(usize, &String)>> =
-            (0..workers).map(|w| args.logs.iter().enumerate().filter(|(i, _)| i % workers == w).collect()).collect();
-        let handles: Vec<_> = chunks
-            .into_iter()
-            .map(|chunk| sc.spawn(|| chunk.into_iter().map(|(i, p)| (i, process(p))).collect::<Vec<_>>()))
-            .collect();
-        let mut all: Vec<(usize, Result<(String, run::LogResult)>)> =
-            handles.into_iter().flat_map(|h| h.join().unwrap_or_default()).collect();
-        all.sort_by_key(|(i, _)| *i);
-        all.into_iter().map(|(_, r)| r).collect()
-    });
-    let mut events = Vec::new();
+    let results = run_all(&sources, model, cfg, &opts);
+    let mut ok = Vec::new();
     let mut failures = 0;
     for r in results {
         match r {
-            Ok((file, res)) => {
+            Ok(res) => {
                 if !args.quiet {
                     println!(
-                        "{file}: {} ticks, {} collisions detected{}{}",
+                        "{}: {} ticks, {} collisions detected{}{}",
+                        res.file,
                         res.ticks,
                         res.events.len(),
                         res.ground_truth.as_ref().map_or(String::new(), |g| format!(" (ground truth: {})", g.len())),
@@ -347,22 +397,24 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
                         }
                     );
                 }
-                if let serde_json::Value::Array(list) = run::events_json(&res) {
-                    for mut e in list {
-                        e["file"] = serde_json::Value::String(file.clone());
-                        events.push(e);
-                    }
-                }
+                ok.push(res);
             }
             Err(e) => {
-                eprintln!("error: {e:#}");
+                eprintln!("error: {e}");
                 failures += 1;
             }
         }
     }
+    let events: Vec<serde_json::Value> = ok.iter().flat_map(bumper_eval::runner::events_json).collect();
     let ev_path = out.join("events.json");
     std::fs::write(&ev_path, serde_json::to_string_pretty(&events)?)
         .with_context(|| format!("{}: cannot write", ev_path.display()))?;
+    Ok((ok, failures))
+}
+
+fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
+    let (model, cfg) = load_robot_and_config(&args.urdf, args.floating_base, args.config.as_deref())?;
+    let (_, failures) = run_batch(args, &model, &cfg, bumper_eval::RunOptions::default(), true)?;
     if failures > 0 {
         eprintln!("{failures} of {} logs failed", args.logs.len());
         return Ok(ExitCode::from(1));
@@ -370,22 +422,155 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn cmd_demo() -> Result<ExitCode> {
+/// metrics.json, report.md and the figures of an evaluation.
+fn write_evaluation(
+    out: &std::path::Path,
+    results: &[bumper_eval::LogResult],
+    model: &bumper_dynamics::Model,
+    cfg: &bumper_pipeline::PipelineConfig,
+    title: &str,
+    context: &[String],
+    plots: usize,
+) -> Result<bumper_eval::Evaluation> {
+    let bodies = bumper_eval::BodyMap::new(model, &cfg.isolation);
+    let ev = bumper_eval::evaluate(results, &bodies);
+    let mpath = out.join("metrics.json");
+    std::fs::write(&mpath, serde_json::to_string_pretty(&ev)?)
+        .with_context(|| format!("{}: cannot write", mpath.display()))?;
+    let rpath = out.join("report.md");
+    let mut ctx = context.to_vec();
+    let pdir = out.join("plots");
+    let mut figures = Vec::new();
+    if plots > 0 {
+        std::fs::create_dir_all(&pdir).with_context(|| format!("{}: cannot create", pdir.display()))?;
+        for r in results.iter().filter(|r| r.trace.is_some()).take(plots) {
+            let Some(tr) = &r.trace else { continue };
+            let stem = LogSource::File(&r.file).stem();
+            let gts = r.ground_truth.clone().unwrap_or_default();
+            let f1 = pdir.join(format!("{stem}.force"));
+            bumper_eval::plot::force_figure(&f1, &format!("{stem}: collision force"), tr, &r.events, &gts)?;
+            let f2 = pdir.join(format!("{stem}.filtered"));
+            bumper_eval::plot::filtered_figure(
+                &f2,
+                &format!("{stem}: band-passed arm-hypothesis force"),
+                tr,
+                0,
+                &r.events,
+            )?;
+            figures.push(format!("plots/{stem}.force.svg"));
+            figures.push(format!("plots/{stem}.filtered.svg"));
+        }
+        let by_scenario = |f: fn(&bumper_eval::metrics::CollisionRecord) -> Option<f64>, method: &str| {
+            let mut boxes: Vec<bumper_eval::plot::BoxGroup> = Vec::new();
+            for c in &ev.collisions {
+                let Some(v) = f(c) else { continue };
+                match boxes.iter_mut().find(|b| b.category == c.scenario) {
+                    Some(b) => b.values.push(v),
+                    None => boxes.push(bumper_eval::plot::BoxGroup {
+                        category: c.scenario.clone(),
+                        method: method.into(),
+                        values: vec![v],
+                    }),
+                }
+            }
+            boxes
+        };
+        bumper_eval::plot::boxplot_figure(
+            &pdir.join("delay"),
+            "Detection delay per scenario",
+            "delay (ms)",
+            &by_scenario(|c| c.delay_ms, "bumper"),
+        )?;
+        let mut id = by_scenario(|c| c.force_error_pct, "identification (F_c)");
+        id.extend(by_scenario(|c| c.raw_force_error_pct, "raw observer (F_ext)"));
+        bumper_eval::plot::boxplot_figure(
+            &pdir.join("force_error"),
+            "Collision-force peak error per scenario",
+            "peak error (%)",
+            &id,
+        )?;
+        bumper_eval::plot::boxplot_figure(
+            &pdir.join("time_span_error"),
+            "Time-span error per scenario",
+            "time-span error (%)",
+            &by_scenario(|c| c.time_span_error_pct, "bumper"),
+        )?;
+        figures.extend([
+            "plots/delay.svg".to_string(),
+            "plots/force_error.svg".into(),
+            "plots/time_span_error.svg".into(),
+        ]);
+    }
+    let mut report = bumper_eval::report::eval_report(&ev, title, &ctx);
+    if !figures.is_empty() {
+        report.push_str("\n## Figures\n\n");
+        for f in &figures {
+            report.push_str(&format!("![{f}]({f})\n\n"));
+        }
+    }
+    ctx.clear();
+    std::fs::write(&rpath, report).with_context(|| format!("{}: cannot write", rpath.display()))?;
+    Ok(ev)
+}
+
+fn cmd_eval(args: &EvalArgs) -> Result<ExitCode> {
+    let a = &args.run;
+    let (model, cfg) = load_robot_and_config(&a.urdf, a.floating_base, a.config.as_deref())?;
+    let run = bumper_eval::RunOptions { gt_threshold: args.gt_threshold, trace_ticks: 400_000, ..Default::default() };
+    let (results, mut failures) = run_batch(a, &model, &cfg, run, !args.no_timeseries)?;
+    for r in results.iter().filter(|r| r.ground_truth.is_none()) {
+        eprintln!(
+            "error: {}: no ground truth (columns gt.fx, gt.fy, gt.fz): it cannot be evaluated (use `bumper run`)",
+            r.file
+        );
+        failures += 1;
+    }
+    let context = vec![
+        format!(
+            "robot: {} (nv = {}), configuration: {}",
+            model.name,
+            model.nv,
+            a.config.as_deref().unwrap_or("the thesis's default")
+        ),
+        format!("{} logs evaluated, {} failed", results.iter().filter(|r| r.ground_truth.is_some()).count(), failures),
+        format!("ground truth: |gt.f| >= {} N, intervals closer than 0.1 s merged", args.gt_threshold),
+    ];
+    let out = std::path::Path::new(&a.out);
+    let ev = write_evaluation(out, &results, &model, &cfg, "bumper evaluation", &context, args.plots)?;
+    print!("{}", bumper_eval::report::text_table(&ev));
+    println!("wrote {}/metrics.json, report.md, events.json", a.out);
+    if failures > 0 {
+        eprintln!("{failures} of {} logs failed", a.logs.len());
+        return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_demo(out_dir: &str) -> Result<ExitCode> {
     let b = &BUNDLED[0];
     let (model, _) = load_robot(&format!("builtin:{}", b.name), false)?;
     println!("bumper demo: the thesis's pipeline (continuous MBO, arm/base wrench, 0.4-3 Hz band-pass, constant");
-    println!("thresholds per mode, time-span detector, isolation, identification) on the embedded MuJoCo logs.");
-    println!("(Evaluation metrics, tuning and plots are not implemented yet; this prints the raw comparison.)");
-    println!("robot: {} ({})", b.name, b.description);
+    println!("thresholds per mode, time-span detector, isolation, identification) on the embedded MuJoCo logs");
+    println!("of the bundled {} ({}).\n", b.name, b.description);
     let cfg = load_config(None, &model)?;
-    let (mut n_gt, mut n_tp, mut n_fp) = (0usize, 0usize, 0usize);
-    for log in &bumper_io::demo::DEMO_LOGS {
-        let res = run::run_log(log.reader(&model)?, &model, &cfg, None)?;
+    let out = std::path::Path::new(out_dir);
+    std::fs::create_dir_all(out).with_context(|| format!("{out_dir}: cannot create the output directory"))?;
+    let sources: Vec<LogSource> = bumper_io::demo::DEMO_LOGS.iter().map(LogSource::Demo).collect();
+    let opts = BatchOptions {
+        run: bumper_eval::RunOptions { trace_ticks: 100_000, ..Default::default() },
+        progress: false,
+        ..Default::default()
+    };
+    let mut results = Vec::new();
+    for r in run_all(&sources, &model, &cfg, &opts) {
+        results.push(r?);
+    }
+    for res in &results {
         let gts = res.ground_truth.clone().unwrap_or_default();
-        println!("\n{} ({} ticks)", log.name, res.ticks);
+        println!("{} ({} ticks)", res.file, res.ticks);
         let mut matched = vec![false; res.events.len()];
         for g in &gts {
-            match res.events.iter().position(|e| e.start <= g.end && e.end >= g.start) {
+            match res.events.iter().position(|e| e.event.start <= g.end && e.event.end >= g.start) {
                 Some(i) => {
                     matched[i] = true;
                     let e = &res.events[i];
@@ -395,11 +580,11 @@ fn cmd_demo() -> Result<ExitCode> {
                         g.end,
                         g.link,
                         g.peak,
-                        e.start,
-                        e.end,
-                        res.bodies[e.body],
-                        e.peak_force,
-                        (e.start - g.start) * 1e3
+                        e.event.start,
+                        e.event.end,
+                        e.body,
+                        e.event.peak_force,
+                        (e.event.start - g.start) * 1e3
                     );
                 }
                 None => println!(
@@ -412,17 +597,42 @@ fn cmd_demo() -> Result<ExitCode> {
             if !m {
                 println!(
                     "  false positive {:5.2}-{:5.2} s on {}, peak {:.1} N",
-                    e.start, e.end, res.bodies[e.body], e.peak_force
+                    e.event.start, e.event.end, e.body, e.event.peak_force
                 );
             }
         }
-        n_gt += gts.len();
-        n_tp += matched.iter().filter(|m| **m).count();
-        n_fp += matched.iter().filter(|m| !**m).count();
     }
+    let context = vec![
+        format!(
+            "robot: bundled {} ({}); configuration: the thesis's default (`bumper config default`)",
+            b.name, b.description
+        ),
+        "logs: the embedded demo dataset (crates/bumper-io/data/demo, MuJoCo world of sim/)".into(),
+    ];
+    let ev = write_evaluation(out, &results, &model, &cfg, "bumper demo", &context, results.len())?;
+    let events: Vec<serde_json::Value> = results.iter().flat_map(bumper_eval::runner::events_json).collect();
+    std::fs::write(out.join("events.json"), serde_json::to_string_pretty(&events)?)?;
+    println!();
+    print!("{}", bumper_eval::report::text_table(&ev));
+    let o = &ev.overall;
     println!(
-        "\noverall: {n_tp} of {n_gt} collisions detected ({:.0} %), {n_fp} false positives",
-        100.0 * n_tp as f64 / n_gt.max(1) as f64
+        "\noverall: {} of {} collisions detected ({:.0} %), {} false positives",
+        o.detected,
+        o.collisions,
+        100.0 * o.success_rate.unwrap_or(0.0),
+        o.false_positives
     );
+    println!("wrote {out_dir}/report.md, metrics.json, events.json and figures in {out_dir}/plots/");
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_bench(args: &BenchArgs) -> Result<ExitCode> {
+    let (model, cfg) = load_robot_and_config(&args.urdf, args.floating_base, args.config.as_deref())?;
+    let report = bumper_eval::bench::bench(&model, &cfg, args.ticks.max(100))?;
+    if args.json {
+        print_json(&report)?;
+    } else {
+        print!("{}", report.to_text());
+    }
     Ok(ExitCode::SUCCESS)
 }

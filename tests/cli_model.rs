@@ -167,7 +167,8 @@ fn every_command_has_help_with_an_example() {
 /// ground truth). At the time of writing: 8 of 8, 1 false positive.
 #[test]
 fn demo_detects_the_embedded_collisions() {
-    let out = bumper(&["demo"]);
+    let dir = std::env::temp_dir().join(format!("bumper-demo-test-{}", std::process::id()));
+    let out = bumper(&["demo", "--out", dir.to_str().expect("utf8")]);
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
     let line = text.lines().find(|l| l.starts_with("overall:")).expect("summary line");
@@ -269,4 +270,96 @@ fn run_writes_events_and_timeseries_and_reports_bad_files() {
     assert!(err.contains("bad_run.csv") && err.contains("1 of 2 logs failed"), "{err}");
     assert!(out_dir.join("stance_noload__r00.timeseries.csv").exists());
     assert!(String::from_utf8_lossy(&bumper(&["run", "--help"]).stdout).contains("Example"));
+}
+
+#[test]
+fn eval_writes_metrics_report_and_figures_and_fails_per_file() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/bumper-io/data/demo");
+    let a = dir.join("stance_noload__r00.csv.gz");
+    let b = dir.join("gripper_stance__r00.csv.gz");
+    let out_dir = std::env::temp_dir().join(format!("bumper-eval-test-{}", std::process::id()));
+    let o = out_dir.to_str().expect("utf8");
+    let out = bumper(&["eval", "--quiet", "--out", o, a.to_str().expect("utf8"), b.to_str().expect("utf8")]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let m: Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("metrics.json")).expect("metrics")).expect("json");
+    let all = &m["overall"];
+    assert_eq!(all["collisions"].as_u64(), Some(6), "{m}");
+    for key in ["detected", "false_positives", "false_negatives"] {
+        assert!(all[key].is_u64(), "{key}");
+    }
+    for key in ["success_rate", "precision", "precision_tp", "isolation_accuracy"] {
+        let x = all[key].as_f64().expect(key);
+        assert!((0.0..=1.0).contains(&x), "{key} = {x}");
+    }
+    for key in ["delay_ms", "force_error_pct", "time_span_error_pct", "force_rise_pct"] {
+        for q in ["median", "mean", "p90"] {
+            assert!(all[key][q].is_f64(), "{key}.{q}");
+        }
+    }
+    assert_eq!(all["noise_n"].as_array().map(Vec::len), Some(3));
+    assert!(m["scenarios"]["stance_noload"]["collisions"].as_u64() == Some(3), "{m}");
+    assert!(m["scenarios"]["gripper_stance"]["collisions"].as_u64() == Some(3), "{m}");
+    let report = std::fs::read_to_string(out_dir.join("report.md")).expect("report");
+    assert!(report.contains("| scenario |") && report.contains("plots/delay.svg"));
+    for f in [
+        "plots/delay.svg",
+        "plots/delay.png",
+        "plots/force_error.png",
+        "plots/stance_noload__r00.force.svg",
+        "plots/gripper_stance__r00.filtered.png",
+        "events.json",
+        "stance_noload__r00.timeseries.csv",
+    ] {
+        assert!(out_dir.join(f).exists(), "{f}");
+    }
+    // A log without ground truth and a missing file: named, exit 1, the rest still evaluated.
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut flate2::read::GzDecoder::new(std::fs::File::open(&a).expect("demo")), &mut text)
+        .expect("gunzip");
+    let header: Vec<&str> = text.lines().next().expect("header").split(',').collect();
+    let keep: Vec<usize> = (0..header.len()).filter(|&i| !header[i].starts_with("gt.")).collect();
+    let stripped: String = text
+        .lines()
+        .take(1500)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            keep.iter().map(|&i| f[i]).collect::<Vec<_>>().join(",") + "\n"
+        })
+        .collect();
+    let no_gt = tmp("no_gt.csv", &stripped);
+    let out = bumper(&[
+        "eval",
+        "--quiet",
+        "--out",
+        o,
+        a.to_str().expect("utf8"),
+        no_gt.to_str().expect("utf8"),
+        "/no/such.csv.gz",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("/no/such.csv.gz")
+            && err.contains("no_gt.csv: no ground truth")
+            && err.contains("2 of 3 logs failed"),
+        "{err}"
+    );
+    let m: Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("metrics.json")).expect("metrics")).expect("json");
+    assert_eq!(m["overall"]["collisions"].as_u64(), Some(3), "the good log is still evaluated");
+    assert!(String::from_utf8_lossy(&bumper(&["eval", "--help"]).stdout).contains("Example"));
+}
+
+#[test]
+fn bench_prints_every_stage_as_json() {
+    let out = bumper(&["bench", "--json", "--ticks", "200"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v["nv"].as_u64(), Some(24));
+    let stages = v["stages"].as_object().expect("stages");
+    for s in ["pipeline", "estimator.mbko", "dynamics.crba", "detector.time_span"] {
+        assert!(stages[s]["median_ns"].as_f64().expect(s) > 0.0 && stages[s]["p99_ns"].is_f64(), "{s}");
+    }
+    assert!(String::from_utf8_lossy(&bumper(&["bench", "--help"]).stdout).contains("Example"));
 }

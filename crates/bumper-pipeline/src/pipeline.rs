@@ -222,6 +222,9 @@ pub struct CollisionEvent {
     pub peak_force: f64,
     /// Unit direction of F_c at the peak (world).
     pub direction: [f64; 3],
+    /// Peak |F_ext| of the isolated body's hypothesis during the collision, without
+    /// identification (the raw observer force; N).
+    pub peak_raw: f64,
 }
 
 /// Counters.
@@ -335,6 +338,7 @@ pub struct EventStage {
     group_hyp: Vec<usize>,
     in_collision: bool,
     peaks: Vec<(f64, [f64; 3])>,
+    raw_peaks: Vec<f64>,
     current: CollisionEvent,
     body: Option<usize>,
     last_event: Option<CollisionEvent>,
@@ -389,6 +393,7 @@ impl EventStage {
         Ok(EventStage {
             out: vec![HypothesisOutput::default(); hyps.len()],
             peaks: vec![(0.0, [0.0; 3]); hyps.len()],
+            raw_peaks: vec![0.0; hyps.len()],
             hyps,
             thresholds: cfg.thresholds,
             velocity,
@@ -463,19 +468,24 @@ impl EventStage {
             for p in self.peaks.iter_mut() {
                 *p = (0.0, [0.0; 3]);
             }
+            self.raw_peaks.fill(0.0);
             self.collisions += 1;
         }
         if collision {
-            for (p, o) in self.peaks.iter_mut().zip(&self.out) {
+            for ((p, r), o) in self.peaks.iter_mut().zip(self.raw_peaks.iter_mut()).zip(&self.out) {
                 if o.identification.magnitude > p.0 {
                     *p = (o.identification.magnitude, o.identification.direction);
                 }
+                let f = o.force;
+                *r = r.max((f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt());
             }
             self.current.body = self.body.unwrap_or(0);
             self.current.end = t;
-            let (peak, dir) = self.peaks[self.group_hyp[self.current.body]];
+            let h = self.group_hyp[self.current.body];
+            let (peak, dir) = self.peaks[h];
             self.current.peak_force = peak;
             self.current.direction = dir;
+            self.current.peak_raw = self.raw_peaks[h];
             if !self.in_collision {
                 self.started = Some(self.current);
             }
@@ -568,6 +578,11 @@ impl Pipeline {
     /// The per-hypothesis outputs of the last tick.
     pub fn outputs(&self) -> &[HypothesisOutput] {
         self.events.outputs()
+    }
+
+    /// Index of the hypothesis whose force identifies collisions on body group `body`.
+    pub fn group_hypothesis(&self, body: usize) -> usize {
+        self.events.group_hyp.get(body).copied().unwrap_or(0)
     }
 
     /// The mode used at the last tick (given or from the rule).

@@ -1,0 +1,152 @@
+//! Many logs at once: one log per worker thread (all cores), per-file failures collected rather
+//! than fatal, an optional progress line on a terminal, per-tick CSVs written as the logs stream.
+
+use crate::runner::{LogResult, RunError, RunOptions, run_log};
+use bumper_dynamics::Model;
+use bumper_io::demo::DemoLog;
+use bumper_io::{LogReader, ReadOptions};
+use bumper_pipeline::PipelineConfig;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+/// Where a log comes from.
+#[derive(Clone, Copy, Debug)]
+pub enum LogSource<'a> {
+    /// A file (.csv or .csv.gz).
+    File(&'a str),
+    /// An embedded demo log.
+    Demo(&'a DemoLog),
+}
+
+impl LogSource<'_> {
+    /// Its name in messages and outputs.
+    pub fn name(&self) -> &str {
+        match self {
+            LogSource::File(p) => p,
+            LogSource::Demo(d) => d.name,
+        }
+    }
+
+    fn open(&self, model: &Model, opts: ReadOptions) -> Result<LogReader, RunError> {
+        Ok(match self {
+            LogSource::File(p) => LogReader::open(p, model, opts)?,
+            LogSource::Demo(d) => d.reader(model)?,
+        })
+    }
+
+    /// The stem used for per-log output files (`a.csv.gz` → `a`).
+    pub fn stem(&self) -> String {
+        let name = Path::new(self.name()).file_name().map_or("log".into(), |s| s.to_string_lossy().to_string());
+        name.trim_end_matches(".gz").trim_end_matches(".csv").to_string()
+    }
+}
+
+/// Options of a batch.
+#[derive(Clone, Debug, Default)]
+pub struct BatchOptions {
+    /// Per-log options.
+    pub run: RunOptions,
+    /// Log reader options.
+    pub read: ReadOptions,
+    /// Write per-tick CSVs here (`timeseries.csv` for one log, `<stem>.timeseries.csv` for several).
+    pub timeseries_dir: Option<PathBuf>,
+    /// Worker threads (0: all cores).
+    pub workers: usize,
+    /// Show a progress line on stderr when it is a terminal.
+    pub progress: bool,
+}
+
+/// Runs the pipeline over every log; results in the order of `logs`.
+pub fn run_all(
+    logs: &[LogSource],
+    model: &Model,
+    cfg: &PipelineConfig,
+    opts: &BatchOptions,
+) -> Vec<Result<LogResult, RunError>> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let workers = if opts.workers == 0 { cores } else { opts.workers }.min(logs.len()).max(1);
+    let rows = AtomicU64::new(0);
+    let done = AtomicUsize::new(0);
+    let next = AtomicUsize::new(0);
+    let single = logs.len() == 1;
+    let one = |src: &LogSource| -> Result<LogResult, RunError> {
+        let reader = src.open(model, opts.read)?;
+        let mut last = 0u64;
+        let mut progress = |_t: f64, n: u64| {
+            rows.fetch_add(n - last, Ordering::Relaxed);
+            last = n;
+        };
+        let r = match &opts.timeseries_dir {
+            Some(dir) => {
+                let path = if single {
+                    dir.join("timeseries.csv")
+                } else {
+                    dir.join(format!("{}.timeseries.csv", src.stem()))
+                };
+                let name = path.display().to_string();
+                let f = std::fs::File::create(&path).map_err(|e| RunError::Write { file: name.clone(), source: e })?;
+                let mut w = std::io::BufWriter::with_capacity(1 << 16, f);
+                let r = run_log(reader, model, cfg, &opts.run, Some((&mut w, &name)), &mut progress)?;
+                w.flush().map_err(|e| RunError::Write { file: name, source: e })?;
+                r
+            }
+            None => run_log(reader, model, cfg, &opts.run, None, &mut progress)?,
+        };
+        rows.fetch_add(r.ticks.saturating_sub(last), Ordering::Relaxed);
+        Ok(r)
+    };
+    let show = opts.progress && std::io::stderr().is_terminal();
+    let mut slots: Vec<Option<Result<LogResult, RunError>>> = (0..logs.len()).map(|_| None).collect();
+    std::thread::scope(|sc| {
+        let handles: Vec<_> = (0..workers)
+            .map(|_| {
+                sc.spawn(|| {
+                    let mut mine = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        if i >= logs.len() {
+                            break;
+                        }
+                        mine.push((i, one(&logs[i])));
+                        done.fetch_add(1, Ordering::Relaxed);
+                    }
+                    mine
+                })
+            })
+            .collect();
+        if show {
+            let start = Instant::now();
+            while done.load(Ordering::Relaxed) < logs.len() && !handles.iter().all(|h| h.is_finished()) {
+                std::thread::sleep(Duration::from_millis(200));
+                let n = rows.load(Ordering::Relaxed);
+                let el = start.elapsed().as_secs_f64().max(1e-3);
+                eprint!(
+                    "\r{} of {} logs done, {} ticks ({:.0} ticks/s)   ",
+                    done.load(Ordering::Relaxed),
+                    logs.len(),
+                    n,
+                    n as f64 / el
+                );
+            }
+            eprint!("\r{:70}\r", "");
+        }
+        for h in handles {
+            if let Ok(list) = h.join() {
+                for (i, r) in list {
+                    slots[i] = Some(r);
+                }
+            }
+        }
+    });
+    slots
+        .into_iter()
+        .zip(logs)
+        .map(|(s, src)| {
+            s.unwrap_or_else(|| {
+                Err(RunError::Write { file: src.name().into(), source: std::io::Error::other("worker thread failed") })
+            })
+        })
+        .collect()
+}

@@ -1,0 +1,337 @@
+//! `bumper bench`: per-stage median and p99 time per tick on this machine, for a robot and a
+//! configuration, so users can size their control loop.
+//!
+//! The input is a synthetic stream for the robot (every joint moving sinusoidally about the
+//! neutral configuration, the base at rest, all feet in contact, a push on the force every 4 s).
+//! Stages below ~1 µs are timed in batches of calls (the clock's own cost, ~20 ns, would
+//! dominate single calls): their median and p99 are over batch means, so the p99 of a single
+//! call can be higher. The whole pipeline tick (`pipeline`) is timed call by call.
+
+use bumper_dynamics::{
+    Data, Matrix6xX, Model, ReferenceFrame, compute_joint_jacobians, coriolis_matrix, crba, frame_jacobian, gravity,
+    nonlinear_effects, rnea,
+};
+use bumper_pipeline::detect::{
+    BandPass, SigmaThreshold, SigmaThresholdConfig, SpectralConfig, SpectralFilter, TimeSpanDetector,
+    VelocityThreshold, VelocityThresholdConfig,
+};
+use bumper_pipeline::estimate::{
+    ContinuousMbo, DirectConfig, DirectEstimator, DiscreteMbo, Estimator, HigherOrderMbo, Mbko, MboConfig,
+};
+use bumper_pipeline::identify::Identifier;
+use bumper_pipeline::isolate::Isolator;
+use bumper_pipeline::pipeline::{EventStage, Mode, Pipeline, TickInput};
+use bumper_pipeline::terms::{DofRoles, Role};
+use bumper_pipeline::wrench::WrenchEstimator;
+use bumper_pipeline::{ConfigError, EstimatorInput, PipelineConfig, Terms, TorqueEstimator, defaults};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::hint::black_box;
+use std::time::Instant;
+
+/// Median and 99th percentile of one stage (ns per tick).
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Timing {
+    /// Median (ns).
+    pub median_ns: f64,
+    /// 99th percentile (ns).
+    pub p99_ns: f64,
+}
+
+/// The result of `bumper bench`.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchReport {
+    /// Robot name.
+    pub robot: String,
+    /// nv.
+    pub nv: usize,
+    /// Per stage; `pipeline` is one whole tick with the given configuration.
+    pub stages: BTreeMap<String, Timing>,
+}
+
+impl BenchReport {
+    /// A text table.
+    pub fn to_text(&self) -> String {
+        let mut s = format!(
+            "bumper bench: {} (nv = {}), ns per tick\n{:<44} {:>10} {:>10}\n",
+            self.robot, self.nv, "stage", "median", "p99"
+        );
+        for (k, t) in &self.stages {
+            s.push_str(&format!("{k:<44} {:>10.0} {:>10.0}\n", t.median_ns, t.p99_ns));
+        }
+        if let Some(p) = self.stages.get("pipeline") {
+            s.push_str(&format!(
+                "\nwhole pipeline tick: median {:.1} us, p99 {:.1} us -> at most {:.0} Hz on one core\n",
+                p.median_ns / 1e3,
+                p.p99_ns / 1e3,
+                1e9 / p.p99_ns.max(1.0)
+            ));
+        }
+        s
+    }
+}
+
+fn quantiles(mut v: Vec<f64>) -> Timing {
+    v.sort_by(f64::total_cmp);
+    let q = |p: f64| crate::stats::quantile(&v, p).unwrap_or(f64::NAN);
+    Timing { median_ns: q(0.5), p99_ns: q(0.99) }
+}
+
+/// Times `f(k)` for `ticks` calls in batches of `batch`.
+fn time(ticks: usize, batch: usize, mut f: impl FnMut(usize)) -> Timing {
+    for k in 0..(ticks / 10).max(10) {
+        f(k);
+    }
+    let mut v = Vec::with_capacity(ticks / batch + 1);
+    let mut k = 0;
+    while k < ticks {
+        let t = Instant::now();
+        for _ in 0..batch {
+            f(k);
+            k += 1;
+        }
+        v.push(t.elapsed().as_nanos() as f64 / batch as f64);
+    }
+    quantiles(v)
+}
+
+struct Stream {
+    q: Vec<Vec<f64>>,
+    v: Vec<Vec<f64>>,
+    tau: Vec<Vec<f64>>,
+    force: Vec<[f64; 3]>,
+}
+
+fn stream(model: &Model, ts: f64, n: usize) -> Stream {
+    let q0 = model.neutral();
+    let mut s = Stream { q: Vec::new(), v: Vec::new(), tau: Vec::new(), force: Vec::new() };
+    for k in 0..n {
+        let t = k as f64 * ts;
+        let mut q = q0.clone();
+        let mut v = vec![0.0; model.nv];
+        let mut tau = vec![0.0; model.nv];
+        for (i, j) in model.joints.iter().filter(|j| j.nv == 1).enumerate() {
+            let w = 2.0 * std::f64::consts::PI * (0.3 + 0.05 * i as f64);
+            q[j.idx_q] += 0.2 * (w * t + i as f64).sin();
+            v[j.idx_v] = 0.2 * w * (w * t + i as f64).cos();
+            tau[j.idx_v] = 2.0 * (w * t).sin();
+        }
+        let push = if t % 4.0 < 0.5 { 20.0 * (std::f64::consts::PI * (t % 4.0) / 0.5).sin() } else { 0.0 };
+        s.q.push(q);
+        s.v.push(v);
+        s.tau.push(tau);
+        s.force.push([push, 0.3, -0.2]);
+    }
+    s
+}
+
+/// Times every stage for `model` with `cfg` over `ticks` ticks.
+pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchReport, ConfigError> {
+    let ts = cfg.ts;
+    let n = 4096;
+    let st = stream(model, ts, n);
+    let mut stages = BTreeMap::new();
+    let mut data = Data::new(model);
+    let a = vec![0.1; model.nv];
+    // Dynamics.
+    stages.insert(
+        "dynamics.crba".into(),
+        time(ticks, 16, |k| {
+            black_box(crba(model, &mut data, &st.q[k % n]).map(|m| m[(0, 0)]).ok());
+        }),
+    );
+    stages.insert(
+        "dynamics.rnea".into(),
+        time(ticks, 16, |k| {
+            black_box(rnea(model, &mut data, &st.q[k % n], &st.v[k % n], &a).map(|t| t[0]).ok());
+        }),
+    );
+    stages.insert(
+        "dynamics.nonlinear_effects".into(),
+        time(ticks, 16, |k| {
+            black_box(nonlinear_effects(model, &mut data, &st.q[k % n], &st.v[k % n]).map(|t| t[0]).ok());
+        }),
+    );
+    stages.insert(
+        "dynamics.gravity".into(),
+        time(ticks, 16, |k| {
+            black_box(gravity(model, &mut data, &st.q[k % n]).map(|t| t[0]).ok());
+        }),
+    );
+    stages.insert(
+        "dynamics.coriolis_matrix".into(),
+        time(ticks, 8, |k| {
+            black_box(coriolis_matrix(model, &mut data, &st.q[k % n], &st.v[k % n]).map(|c| c[(0, 0)]).ok());
+        }),
+    );
+    let frames: Vec<usize> = cfg
+        .wrench
+        .feet
+        .iter()
+        .chain(cfg.wrench.hypotheses.iter().map(|h| &h.frame))
+        .filter_map(|f| model.frame_id(f))
+        .collect();
+    let mut jac = Matrix6xX::zeros(model.nv);
+    stages.insert(
+        format!("dynamics.jacobians ({} frames)", frames.len()),
+        time(ticks, 16, |k| {
+            let _ = compute_joint_jacobians(model, &mut data, &st.q[k % n]);
+            for &f in &frames {
+                let _ = frame_jacobian(model, &data, f, ReferenceFrame::LocalWorldAligned, &mut jac);
+            }
+            black_box(jac[(0, 0)]);
+        }),
+    );
+    let mut terms = Terms::new(model);
+    stages.insert(
+        "terms_update (M, p, n, h)".into(),
+        time(ticks, 8, |k| {
+            black_box(terms.update(model, &st.q[k % n], &st.v[k % n]).is_ok());
+        }),
+    );
+    // Estimators, on the terms of one state.
+    let _ = terms.update(model, &st.q[7], &st.v[7]);
+    let feet: Vec<&str> = cfg.wrench.feet.iter().map(String::as_str).collect();
+    let mut roles = DofRoles::from_tree(model, &feet, None)?;
+    for &k in &cfg.mode_rule.arm_dofs {
+        roles.roles[k] = Role::Arm;
+    }
+    let mbo = MboConfig { ts, gains: defaults::MBO_GAINS.expand(&roles) };
+    let mut ests: Vec<(&str, Estimator)> = vec![
+        ("estimator.mbo", Estimator::ContinuousMbo(ContinuousMbo::new(&mbo, model.nv)?)),
+        ("estimator.discrete_mbo", Estimator::DiscreteMbo(DiscreteMbo::new(&mbo, model.nv)?)),
+        (
+            "estimator.mbo_r3",
+            Estimator::HigherOrderMbo(HigherOrderMbo::new(&defaults::third_order(&roles, ts), model.nv)?),
+        ),
+        ("estimator.mbko", Estimator::Mbko(Mbko::new(&defaults::mbko(&roles, ts), model.nv)?)),
+        (
+            "estimator.direct",
+            Estimator::Direct(DirectEstimator::new(&DirectConfig { ts, ..Default::default() }, model.nv)?),
+        ),
+    ];
+    for (name, e) in ests.iter_mut() {
+        let batch = if name.ends_with("mbko") { 1 } else { 32 };
+        let ticks = if name.ends_with("mbko") { ticks.min(5000) } else { ticks };
+        stages.insert(
+            name.to_string(),
+            time(ticks, batch, |k| {
+                black_box(e.step(&EstimatorInput { terms: &terms, tau: &st.tau[k % n], gap: false })[0]);
+            }),
+        );
+    }
+    // Wrench.
+    let mut wrench = WrenchEstimator::new(&cfg.wrench, model)?;
+    let contact = vec![true; cfg.wrench.feet.len()];
+    let tau_hat: Vec<f64> = (0..model.nv).map(|i| 0.1 * (i as f64).sin()).collect();
+    stages.insert(
+        format!("wrench ({} hypotheses)", cfg.wrench.hypotheses.len()),
+        time(ticks, 8, |_| {
+            black_box(wrench.step(model, terms.data(), &tau_hat, &contact)[0].force[0]);
+        }),
+    );
+    // Steps 2-4, per stage.
+    let mut bp = BandPass::<3>::new(&cfg.band)?;
+    stages.insert(
+        "filter.band_pass (3 components)".into(),
+        time(ticks, 64, |k| {
+            black_box(bp.step(&st.force[k % n])[0]);
+        }),
+    );
+    let spc = match &cfg.filter {
+        bumper_pipeline::pipeline::FilterChoice::Spectral(s) => *s,
+        _ => SpectralConfig::thesis(ts),
+    };
+    let mut sp = SpectralFilter::<3>::new(&spc)?;
+    stages.insert(
+        format!("filter.spectral (3 components, N_w = {})", sp.window_len()),
+        time(ticks, 64, |k| {
+            black_box(sp.step(&st.force[k % n])[0]);
+        }),
+    );
+    let dofs: Vec<usize> = (0..model.nv).filter(|&k| !matches!(roles.roles[k], Role::Base(_))).collect();
+    let mut vt = VelocityThreshold::new(&VelocityThresholdConfig {
+        ts,
+        b_stat: defaults::VELOCITY_B_STAT,
+        gains: vec![defaults::VELOCITY_K_ARM; dofs.len()],
+        qdot_max: vec![0.3; dofs.len()],
+        lowpass_hz: 3.0,
+    })?;
+    let qd: Vec<f64> = dofs.iter().map(|&k| st.v[3][k]).collect();
+    stages.insert(
+        format!("threshold.velocity ({} joints)", dofs.len()),
+        time(ticks, 64, |_| {
+            black_box(vt.step(&qd)[0]);
+        }),
+    );
+    let mut sg = SigmaThreshold::new(&SigmaThresholdConfig {
+        ts,
+        b_stat: defaults::SIGMA_B_STAT,
+        c: defaults::SIGMA_C,
+        sigma_max: defaults::SIGMA_MAX,
+        f_sigma: defaults::SIGMA_F_CAP,
+        window: (defaults::SIGMA_WINDOW_S / ts).round() as usize,
+        lowpass_hz: 3.0,
+    })?;
+    stages.insert(
+        "threshold.sigma".into(),
+        time(ticks, 64, |k| {
+            black_box(sg.step(&st.force[k % n])[0]);
+        }),
+    );
+    let mut det = TimeSpanDetector::new(&cfg.detector)?;
+    let b = cfg.thresholds.stance;
+    let mut bp2 = BandPass::<3>::new(&cfg.band)?;
+    let filtered: Vec<[f64; 3]> = st.force.iter().map(|f| bp2.step(f)).collect();
+    stages.insert(
+        "detector.time_span".into(),
+        time(ticks, 64, |k| {
+            black_box(det.step(&filtered[k % n], &b).epsilon);
+        }),
+    );
+    let mut iso = Isolator::new(&cfg.isolation, model)?;
+    stages.insert(
+        format!("isolation ({} joints)", cfg.isolation.thresholds.len()),
+        time(ticks, 64, |k| {
+            black_box(iso.step(&tau_hat, k % 1000 > 800));
+        }),
+    );
+    let mut id = Identifier::new(ts, cfg.identification_hz)?;
+    stages.insert(
+        "identification".into(),
+        time(ticks, 64, |k| {
+            black_box(id.step(&st.force[k % n], k % 1000 > 800).magnitude);
+        }),
+    );
+    let mut ev = EventStage::new(cfg, model)?;
+    let nh = cfg.wrench.hypotheses.len();
+    let forces: Vec<Vec<[f64; 3]>> = st.force.iter().map(|f| vec![*f; nh]).collect();
+    stages.insert(
+        "steps_2_to_4 (filters..identification)".into(),
+        time(ticks, 32, |k| {
+            black_box(ev.step(k as f64 * ts, Mode::Stance, &forces[k % n], &tau_hat, &[]));
+        }),
+    );
+    // The whole tick, call by call.
+    let mut pipe = Pipeline::new(cfg, model)?;
+    stages.insert(
+        "pipeline".into(),
+        time(ticks, 1, |k| {
+            black_box(
+                pipe.step(&TickInput {
+                    t: k as f64 * ts,
+                    q: &st.q[k % n],
+                    v: &st.v[k % n],
+                    tau: &st.tau[k % n],
+                    vdes: &[],
+                    contact: &contact,
+                    mode: Some(Mode::Stance),
+                    ft: None,
+                    gap: false,
+                })
+                .len(),
+            );
+        }),
+    );
+    Ok(BenchReport { robot: model.name.clone(), nv: model.nv, stages })
+}

@@ -1,0 +1,176 @@
+//! Markdown reports: `report.md` of `bumper eval`, the comparison tables of `bumper compare`.
+
+use crate::metrics::{Evaluation, Metrics};
+use crate::stats::Summary;
+use std::fmt::Write;
+
+fn pct(x: Option<f64>) -> String {
+    x.map_or("–".into(), |v| format!("{:.1} %", 100.0 * v))
+}
+
+fn num(x: Option<f64>, unit: &str) -> String {
+    x.map_or("–".into(), |v| format!("{v:.1}{unit}"))
+}
+
+fn med(s: &Summary, unit: &str) -> String {
+    num(s.median, unit)
+}
+
+/// One row of the per-scenario table.
+fn row(name: &str, m: &Metrics) -> String {
+    format!(
+        "| {name} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+        m.collisions,
+        m.false_positives,
+        pct(m.success_rate),
+        pct(m.precision),
+        med(&m.delay_ms, " ms"),
+        med(&m.time_span_error_pct, " %"),
+        med(&m.force_error_pct, " %"),
+        med(&m.raw_force_error_pct, " %"),
+        med(&m.force_rise_pct, " %"),
+        pct(m.isolation_accuracy),
+        m.noise_n.iter().map(|x| num(*x, "")).collect::<Vec<_>>().join(" / "),
+    )
+}
+
+const HEADER: &str = "| scenario | N | FP | success | precision | delay (median) | time-span error | identification error | raw observer error | force rise at detection | isolation | noise x/y/z (N) |\n\
+|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|";
+
+/// `report.md` of an evaluation: what was run, the metrics per scenario, every missed collision
+/// and every false positive.
+pub fn eval_report(ev: &Evaluation, title: &str, context: &[String]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# {title}\n");
+    for c in context {
+        let _ = writeln!(s, "- {c}");
+    }
+    let _ = writeln!(s, "\n## Metrics (Paper 1 Sec. VI, Paper 2 Sec. IV)\n");
+    let _ = writeln!(s, "{HEADER}");
+    for (k, m) in &ev.scenarios {
+        let _ = writeln!(s, "{}", row(k, m));
+    }
+    let _ = writeln!(s, "{}", row("**all**", &ev.overall));
+    let o = &ev.overall;
+    let _ = writeln!(
+        s,
+        "\nOverall: delay median {} / mean {} / p90 {}; identification error median {} / mean {} / p90 {}; \
+         precision TP/(TP+FP) {}; {} ticks, {} per pipeline tick.\n",
+        med(&o.delay_ms, " ms"),
+        num(o.delay_ms.mean, " ms"),
+        num(o.delay_ms.p90, " ms"),
+        med(&o.force_error_pct, " %"),
+        num(o.force_error_pct.mean, " %"),
+        num(o.force_error_pct.p90, " %"),
+        pct(o.precision_tp),
+        o.ticks,
+        num(o.cpu_us_per_tick, " µs"),
+    );
+    let _ = writeln!(
+        s,
+        "Definitions: success = (N − N_FN)/N; precision = N/(N + N_FP); delay = detected − true start; \
+         identification error = |peak |F_c| − true peak| / true peak; raw observer error: the same with the \
+         wrench estimate's |F_ext|; time-span error = |span/true span − 1|; force rise = |F_gt| at detection / \
+         true peak; noise = std of the arm hypothesis's force between collisions.\n"
+    );
+    let missed: Vec<_> = ev.collisions.iter().filter(|c| !c.detected).collect();
+    let _ = writeln!(s, "## Missed collisions ({})\n", missed.len());
+    if !missed.is_empty() {
+        let _ = writeln!(s, "| log | label | start (s) | end (s) | peak (N) | link |\n|---|---|---:|---:|---:|---|");
+        for c in missed {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {:.2} | {:.2} | {:.1} | {} |",
+                c.file, c.label, c.start, c.end, c.peak, c.link
+            );
+        }
+    }
+    let _ = writeln!(s, "\n## False positives ({})\n", ev.false_positives.len());
+    if !ev.false_positives.is_empty() {
+        let _ = writeln!(s, "| log | start (s) | end (s) | body | peak |F_c| (N) |\n|---|---:|---:|---|---:|");
+        for f in &ev.false_positives {
+            let _ = writeln!(s, "| {} | {:.2} | {:.2} | {} | {:.1} |", f.file, f.start, f.end, f.body, f.peak_force);
+        }
+    }
+    s
+}
+
+/// A compact text table of the metrics per scenario (what `demo` and `eval` print).
+pub fn text_table(ev: &Evaluation) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:<20} {:>4} {:>4} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "scenario", "N", "FP", "success", "precision", "delay", "span err", "id. err", "raw err", "isolation"
+    );
+    let line = |name: &str, m: &Metrics| {
+        format!(
+            "{:<20} {:>4} {:>4} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+            name,
+            m.collisions,
+            m.false_positives,
+            pct(m.success_rate),
+            pct(m.precision),
+            med(&m.delay_ms, " ms"),
+            med(&m.time_span_error_pct, " %"),
+            med(&m.force_error_pct, " %"),
+            med(&m.raw_force_error_pct, " %"),
+            pct(m.isolation_accuracy)
+        )
+    };
+    for (k, m) in &ev.scenarios {
+        let _ = writeln!(s, "{}", line(k, m));
+    }
+    let _ = writeln!(s, "{}", line("all", &ev.overall));
+    s
+}
+
+/// One method's results in a comparison.
+pub struct MethodResult<'a> {
+    /// Method label.
+    pub name: String,
+    /// Its evaluation.
+    pub eval: &'a Evaluation,
+}
+
+/// The comparison tables: Paper 1 Table II's layout (methods as rows: noise, delay, error,
+/// success, precision, CPU time) overall, and Paper 2 Table II's (scenarios as rows) per method.
+pub fn compare_report(methods: &[MethodResult], context: &[String]) -> String {
+    let mut s = String::from("# Method comparison\n\n");
+    for c in context {
+        let _ = writeln!(s, "- {c}");
+    }
+    let _ = writeln!(s, "\n## All collisions (layout of Paper 1 Table II)\n");
+    let _ = writeln!(
+        s,
+        "| method | noise x/y/z (N) | delay median (ms) | delay p90 (ms) | identification error median | raw error median | time-span error median | success | precision | FP | CPU per tick |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
+    for m in methods {
+        let o = &m.eval.overall;
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            m.name,
+            o.noise_n.iter().map(|x| num(*x, "")).collect::<Vec<_>>().join(" / "),
+            num(o.delay_ms.median, ""),
+            num(o.delay_ms.p90, ""),
+            med(&o.force_error_pct, " %"),
+            med(&o.raw_force_error_pct, " %"),
+            med(&o.time_span_error_pct, " %"),
+            pct(o.success_rate),
+            pct(o.precision),
+            o.false_positives,
+            num(o.cpu_us_per_tick, " µs"),
+        );
+    }
+    for m in methods {
+        let _ = writeln!(s, "\n## {} per scenario (layout of Paper 2 Table II)\n", m.name);
+        let _ = writeln!(s, "{HEADER}");
+        for (k, sm) in &m.eval.scenarios {
+            let _ = writeln!(s, "{}", row(k, sm));
+        }
+        let _ = writeln!(s, "{}", row("**all**", &m.eval.overall));
+    }
+    s
+}

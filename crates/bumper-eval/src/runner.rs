@@ -1,0 +1,368 @@
+//! The pipeline over one log (what `bumper run`, `eval`, `compare`, `tune` and `demo` share):
+//! streaming, so memory is bounded by the pipeline's windows and not by the log's length (the
+//! optional plot trace is capped at [`RunOptions::trace_ticks`]).
+
+use crate::stats::Welford;
+use bumper_dynamics::Model;
+use bumper_io::{GtCollision, GtIntervals, LogError, LogReader};
+use bumper_pipeline::ConfigError;
+use bumper_pipeline::pipeline::{CollisionEvent, Mode as PMode, Pipeline, PipelineConfig, TickInput};
+use std::io::Write;
+use std::time::Instant;
+use thiserror::Error;
+
+/// A log could not be processed.
+#[derive(Debug, Error)]
+pub enum RunError {
+    /// The log (file, line, column named).
+    #[error(transparent)]
+    Log(#[from] LogError),
+    /// The configuration does not build a pipeline for the model.
+    #[error("configuration: {0}")]
+    Config(#[from] ConfigError),
+    /// Writing the per-tick CSV.
+    #[error("{file}: cannot write: {source}")]
+    Write {
+        /// Output file.
+        file: String,
+        /// Cause.
+        source: std::io::Error,
+    },
+}
+
+/// Options of a run.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Ground truth: a collision is a maximal interval with |gt.f| >= this (N).
+    pub gt_threshold: f64,
+    /// Ground-truth intervals closer than this are merged (s).
+    pub gt_merge: f64,
+    /// Keep a per-tick trace for plots, at most this many ticks (0: none).
+    pub trace_ticks: usize,
+    /// Ticks after the start excluded from the noise statistics (the detector's warm-up), s.
+    pub noise_skip: f64,
+    /// A tick is "between collisions" for the noise statistics when no ground-truth force above
+    /// the threshold occurred within this time before it (s).
+    pub noise_quiet: f64,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions { gt_threshold: 1.0, gt_merge: 0.1, trace_ticks: 0, noise_skip: 2.5, noise_quiet: 1.0 }
+    }
+}
+
+/// A detected collision with what the evaluation needs about it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DetectedEvent {
+    /// The pipeline's event.
+    pub event: CollisionEvent,
+    /// Name of the isolated body group.
+    pub body: String,
+    /// |gt.f| at the detection tick (N; NaN without ground truth).
+    pub gt_force_at_start: f64,
+}
+
+/// Per-tick values kept for plots (hypothesis-major vectors, f32 to halve the memory).
+#[derive(Clone, Debug, Default)]
+pub struct Trace {
+    /// Time (s).
+    pub t: Vec<f64>,
+    /// |gt.f| (N; NaN without ground truth).
+    pub gt: Vec<f32>,
+    /// Collision detected.
+    pub collision: Vec<bool>,
+    /// Hypothesis of the isolated body while in collision (-1: none).
+    pub isolated: Vec<i8>,
+    /// Per hypothesis: |F_ext| (N).
+    pub force: Vec<Vec<f32>>,
+    /// Per hypothesis: |F_c| (N).
+    pub fc: Vec<Vec<f32>>,
+    /// Per hypothesis and component: filtered force F' (N).
+    pub filtered: Vec<[Vec<f32>; 3]>,
+    /// Per hypothesis and component: threshold (N).
+    pub threshold: Vec<[Vec<f32>; 3]>,
+    /// Hypothesis names.
+    pub hypotheses: Vec<String>,
+}
+
+/// What one log gave.
+#[derive(Clone, Debug)]
+pub struct LogResult {
+    /// The log's name.
+    pub file: String,
+    /// Detected collisions (an ongoing one at the end of the log included).
+    pub events: Vec<DetectedEvent>,
+    /// Ground-truth collisions, when the log has ground truth.
+    pub ground_truth: Option<Vec<GtCollision>>,
+    /// Body group names.
+    pub bodies: Vec<String>,
+    /// Rows read.
+    pub ticks: u64,
+    /// Ticks skipped (non-finite inputs).
+    pub skipped: u64,
+    /// Time gaps.
+    pub gaps: u64,
+    /// Ticks with a rank-deficient hypothesis.
+    pub rank_deficient: u64,
+    /// Std of the first hypothesis's F_ext components between collisions.
+    pub noise: [Welford; 3],
+    /// Wall time spent in `Pipeline::step` (ns).
+    pub step_ns: u64,
+    /// Plot trace, when asked for.
+    pub trace: Option<Trace>,
+}
+
+impl LogResult {
+    /// The scenario of an event or collision-free part of this log: the label prefix (before
+    /// the first '/') of its ground truth, else the file name before `__`, else the file stem.
+    pub fn scenario(&self) -> String {
+        if let Some(g) = self.ground_truth.as_ref().and_then(|g| g.iter().find(|c| !c.label.is_empty())) {
+            return g.label.split('/').next().unwrap_or("").to_string();
+        }
+        let name =
+            std::path::Path::new(&self.file).file_name().map_or(self.file.clone(), |s| s.to_string_lossy().into());
+        let stem = name.trim_end_matches(".gz").trim_end_matches(".csv");
+        stem.split("__").next().unwrap_or(stem).to_string()
+    }
+}
+
+/// Appends `x` with `decimals` fixed decimals (`0` for non-finite values, which the pipeline
+/// does not emit). Much faster than `format!` for the per-tick CSV.
+pub fn push_fixed(buf: &mut String, x: f64, decimals: u32) {
+    let scale = 10f64.powi(decimals as i32);
+    let y = (x * scale).round();
+    if !y.is_finite() || y.abs() >= 9.0e18 {
+        if x.is_finite() {
+            buf.push_str(&format!("{x:e}"));
+        } else {
+            buf.push('0');
+        }
+        return;
+    }
+    let mut n = y as i64;
+    if n < 0 {
+        buf.push('-');
+        n = -n;
+    }
+    let n = n as u64;
+    let p = 10u64.pow(decimals);
+    let (int, frac) = (n / p, n % p);
+    let mut digits = [0u8; 20];
+    let mut k = 0;
+    let mut v = int;
+    loop {
+        digits[k] = b'0' + (v % 10) as u8;
+        k += 1;
+        v /= 10;
+        if v == 0 {
+            break;
+        }
+    }
+    for i in (0..k).rev() {
+        buf.push(digits[i] as char);
+    }
+    if decimals > 0 {
+        buf.push('.');
+        let mut d = p / 10;
+        while d > 0 {
+            buf.push((b'0' + ((frac / d) % 10) as u8) as char);
+            d /= 10;
+        }
+    }
+}
+
+/// Header of `timeseries.csv` for a model and hypotheses.
+pub fn timeseries_header(model: &Model, hypotheses: &[String]) -> String {
+    let mut h = String::from("t,mode,collision,body");
+    for n in &model.dof_names {
+        h.push_str(",tau_ext.");
+        h.push_str(n);
+    }
+    for n in hypotheses {
+        for q in ["f", "filt", "b", "fdis", "fc"] {
+            for a in ["x", "y", "z"] {
+                h.push_str(&format!(",{n}.{q}{a}"));
+            }
+        }
+        h.push_str(&format!(",{n}.phase,{n}.epsilon,{n}.fc,{n}.rank_deficient"));
+    }
+    h
+}
+
+fn norm(f: &[f64; 3]) -> f64 {
+    (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt()
+}
+
+/// Runs the pipeline over one log; with `timeseries`, writes one CSV row per tick; `progress`
+/// is called every 8192 ticks with the log time and the rows read.
+pub fn run_log(
+    mut reader: LogReader,
+    model: &Model,
+    cfg: &PipelineConfig,
+    opts: &RunOptions,
+    mut timeseries: Option<(&mut dyn Write, &str)>,
+    progress: &mut dyn FnMut(f64, u64),
+) -> Result<LogResult, RunError> {
+    let mut s = reader.new_sample(model);
+    let mut pipe = Pipeline::new(cfg, model)?;
+    let has_mode = reader.has_mode();
+    let has_gt = reader.has_ground_truth();
+    let mut gt = GtIntervals::new(opts.gt_threshold, opts.gt_merge);
+    let mut events = Vec::new();
+    let names: Vec<String> = cfg.wrench.hypotheses.iter().map(|h| h.name.clone()).collect();
+    let nh = names.len();
+    let write_err = |file: &str, source: std::io::Error| RunError::Write { file: file.into(), source };
+    if let Some((w, file)) = timeseries.as_mut() {
+        writeln!(w, "{}", timeseries_header(model, &names)).map_err(|e| write_err(file, e))?;
+    }
+    let mut trace = (opts.trace_ticks > 0).then(|| Trace {
+        force: vec![Vec::new(); nh],
+        fc: vec![Vec::new(); nh],
+        filtered: vec![Default::default(); nh],
+        threshold: vec![Default::default(); nh],
+        hypotheses: names.clone(),
+        ..Default::default()
+    });
+    let mut noise: [Welford; 3] = Default::default();
+    let mut t0 = None;
+    let mut last_gt_active = f64::NEG_INFINITY;
+    let mut step_ns = 0u64;
+    let mut row = String::with_capacity(4096);
+    let mut pending_start: Option<f64> = None;
+    let mut n = 0u64;
+    while reader.next_into(&mut s)? {
+        n += 1;
+        if n % 8192 == 0 {
+            progress(s.t, n);
+        }
+        // The log's mode column, or the configured rule (contacts, arm commands) without one.
+        let mode = match s.mode {
+            bumper_io::Mode::ArmMotion => Some(PMode::ArmMotion),
+            bumper_io::Mode::Trot => Some(PMode::Trot),
+            bumper_io::Mode::Stance => Some(PMode::Stance),
+            bumper_io::Mode::Unknown if has_mode => Some(PMode::Stance),
+            bumper_io::Mode::Unknown => None,
+        };
+        let clock = Instant::now();
+        pipe.step(&TickInput {
+            t: s.t,
+            q: &s.q,
+            v: &s.v,
+            tau: &s.tau,
+            vdes: if s.has_vdes { &s.vdes } else { &[] },
+            contact: &s.contact,
+            mode,
+            ft: s.ft.as_ref(),
+            gap: s.flags.gap,
+        });
+        step_ns += clock.elapsed().as_nanos() as u64;
+        let gt_mag = s.gt.as_ref().map_or(f64::NAN, |g| norm(&g.force));
+        if gt_mag >= opts.gt_threshold {
+            last_gt_active = s.t;
+        }
+        let t_start = *t0.get_or_insert(s.t);
+        let out = pipe.outputs();
+        if s.t - t_start >= opts.noise_skip && s.t - last_gt_active > opts.noise_quiet && !s.flags.nonfinite {
+            if let Some(o) = out.first() {
+                for (w, x) in noise.iter_mut().zip(o.force) {
+                    w.push(x);
+                }
+            }
+        }
+        if let Some(tr) = trace.as_mut().filter(|tr| tr.t.len() < opts.trace_ticks) {
+            tr.t.push(s.t);
+            tr.gt.push(gt_mag as f32);
+            tr.collision.push(out.iter().any(|o| o.detection.collision));
+            tr.isolated.push(pipe.isolated_body().map_or(-1, |b| pipe.group_hypothesis(b) as i8));
+            for (h, o) in out.iter().enumerate() {
+                tr.force[h].push(norm(&o.force) as f32);
+                tr.fc[h].push(if pipe.ongoing().is_some() { o.identification.magnitude as f32 } else { f32::NAN });
+                for j in 0..3 {
+                    tr.filtered[h][j].push(o.filtered[j] as f32);
+                    tr.threshold[h][j].push(o.threshold[j] as f32);
+                }
+            }
+        }
+        if let Some((w, file)) = timeseries.as_mut() {
+            row.clear();
+            push_fixed(&mut row, s.t, 4);
+            row.push(',');
+            row.push_str(pipe.mode().name());
+            row.push_str(if out.iter().any(|o| o.detection.collision) { ",1," } else { ",0," });
+            row.push_str(pipe.isolated_body().map_or("", |b| pipe.body_names()[b].as_str()));
+            for x in pipe.tau_ext().iter() {
+                row.push(',');
+                push_fixed(&mut row, *x, 4);
+            }
+            for o in out {
+                let id = &o.identification;
+                for v in o.force.iter().chain(&o.filtered).chain(&o.threshold).chain(&id.f_dis).chain(&id.f_c) {
+                    row.push(',');
+                    push_fixed(&mut row, *v, 4);
+                }
+                row.push(',');
+                row.push((b'0' + o.detection.phase.min(9)) as char);
+                row.push(',');
+                push_fixed(&mut row, o.detection.epsilon, 4);
+                row.push(',');
+                push_fixed(&mut row, id.magnitude, 4);
+                row.push_str(if o.rank_deficient { ",1" } else { ",0" });
+            }
+            row.push('\n');
+            w.write_all(row.as_bytes()).map_err(|e| write_err(file, e))?;
+        }
+        if pipe.take_start().is_some() {
+            pending_start = Some(gt_mag);
+        }
+        if let Some(e) = pipe.take_event() {
+            events.push(DetectedEvent {
+                body: pipe.body_names()[e.body].clone(),
+                event: e,
+                gt_force_at_start: pending_start.take().unwrap_or(f64::NAN),
+            });
+        }
+        if let Some(g) = &s.gt {
+            gt.push(s.t, g);
+        }
+    }
+    if let Some(e) = pipe.ongoing() {
+        events.push(DetectedEvent {
+            body: pipe.body_names()[e.body].clone(),
+            event: e,
+            gt_force_at_start: pending_start.take().unwrap_or(f64::NAN),
+        });
+    }
+    let st = pipe.stats();
+    Ok(LogResult {
+        file: reader.file().to_string(),
+        events,
+        ground_truth: has_gt.then(|| gt.finish()),
+        bodies: pipe.body_names().to_vec(),
+        ticks: reader.stats().rows,
+        skipped: st.skipped_nonfinite,
+        gaps: st.gaps,
+        rank_deficient: st.rank_deficient,
+        noise,
+        step_ns,
+        trace,
+    })
+}
+
+/// `events.json` entries of a log: `{"file", "start", "end", "body", "peak_force", "direction"}`.
+pub fn events_json(r: &LogResult) -> Vec<serde_json::Value> {
+    r.events
+        .iter()
+        .map(|e| {
+            serde_json::json!({
+                "file": r.file,
+                "start": e.event.start,
+                "end": e.event.end,
+                "body": e.body,
+                "peak_force": e.event.peak_force,
+                "direction": e.event.direction,
+                "peak_force_raw": e.event.peak_raw,
+            })
+        })
+        .collect()
+}

@@ -1,0 +1,122 @@
+//! The metrics on hand-built cases whose values are worked out by hand, and the statistics
+//! against direct formulas.
+
+use bumper_dynamics::{Model, RootJoint};
+use bumper_eval::runner::{DetectedEvent, LogResult};
+use bumper_eval::stats::{Summary, Welford, quantile};
+use bumper_eval::{BodyMap, evaluate};
+use bumper_io::GtCollision;
+use bumper_pipeline::PipelineConfig;
+use bumper_pipeline::pipeline::CollisionEvent;
+
+fn anymal() -> Model {
+    let urdf = include_str!("../../../robots/anymal_kinova/anymal-kinova.urdf");
+    Model::from_urdf_str(urdf, "anymal-kinova.urdf", RootJoint::Floating).expect("model")
+}
+
+fn gt(start: f64, end: f64, peak: f64, link: &str, label: &str) -> GtCollision {
+    GtCollision { start, end, peak, link: link.into(), label: label.into() }
+}
+
+fn ev(start: f64, end: f64, peak: f64, raw: f64, body: &str, gt_at_start: f64) -> DetectedEvent {
+    DetectedEvent {
+        event: CollisionEvent { start, end, body: 0, peak_force: peak, direction: [1.0, 0.0, 0.0], peak_raw: raw },
+        body: body.into(),
+        gt_force_at_start: gt_at_start,
+    }
+}
+
+fn log(file: &str, events: Vec<DetectedEvent>, gts: Vec<GtCollision>) -> LogResult {
+    LogResult {
+        file: file.into(),
+        events,
+        ground_truth: Some(gts),
+        bodies: vec!["arm".into(), "base".into()],
+        ticks: 1000,
+        skipped: 0,
+        gaps: 0,
+        rank_deficient: 0,
+        noise: Default::default(),
+        step_ns: 5_000_000,
+        trace: None,
+    }
+}
+
+#[test]
+fn matching_and_metrics_by_hand() {
+    let model = anymal();
+    let cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
+    let bodies = BodyMap::new(&model, &cfg.isolation);
+    // The chain rule's body groups: a forearm link is on the arm, the base and a foot are base.
+    assert_eq!(bodies.group_of("j2s6s200_link_3"), Some("arm"));
+    assert_eq!(bodies.group_of("base"), Some("base"));
+    assert_eq!(bodies.group_of("LF_FOOT"), Some("base"));
+    assert_eq!(bodies.group_of("no_such_link"), None);
+    let a = log(
+        "stance__r00.csv.gz",
+        vec![
+            // Collision 1 (2.0-3.0 s, 40 N on the forearm): detected 100 ms late, ends 0.2 s early,
+            // identified 36 N (10 %), raw 30 N (25 %), gt had risen to 10 N (25 %); on the arm.
+            ev(2.1, 2.8, 36.0, 30.0, "arm", 10.0),
+            // Collision 2 (5.0-7.0 s, 50 N on the base) split in two events, isolated to the arm:
+            // delay 200 ms, span 5.2..7.5 = 2.3 s vs 2 s (15 %), peak max(45, 55) = 55 N (10 %).
+            ev(5.2, 6.0, 45.0, 60.0, "arm", 20.0),
+            ev(6.1, 7.5, 55.0, 40.0, "base", 5.0),
+            // A false positive.
+            ev(9.0, 9.5, 12.0, 12.0, "base", 0.0),
+        ],
+        vec![gt(2.0, 3.0, 40.0, "j2s6s200_link_3", "stance/r00-c0"), gt(5.0, 7.0, 50.0, "base", "stance/r00-c1")],
+    );
+    // Another scenario with one missed collision and nothing detected.
+    let b = log("trot__r00.csv.gz", vec![], vec![gt(1.0, 2.0, 80.0, "base", "trot/r00-c0")]);
+    let e = evaluate(&[a, b], &bodies);
+    let s = &e.scenarios["stance"];
+    assert_eq!((s.collisions, s.detected, s.false_positives, s.false_negatives), (2, 2, 1, 0));
+    assert_eq!(s.success_rate, Some(1.0));
+    assert_eq!(s.precision, Some(2.0 / 3.0));
+    assert_eq!(s.precision_tp, Some(3.0 / 4.0));
+    let close = |x: Option<f64>, y: f64| assert!((x.expect("value") - y).abs() < 1e-9, "{x:?} vs {y}");
+    close(s.delay_ms.median, 150.0);
+    close(s.delay_ms.mean, 150.0);
+    close(s.delay_ms.p90, 190.0);
+    close(s.force_error_pct.median, 10.0);
+    close(s.raw_force_error_pct.mean, (25.0 + 20.0) / 2.0);
+    close(s.time_span_error_pct.mean, (30.0 + 15.0) / 2.0);
+    close(s.force_rise_pct.mean, (25.0 + 40.0) / 2.0);
+    close(s.isolation_accuracy, 0.5);
+    close(s.cpu_us_per_tick, 5.0);
+    let t = &e.scenarios["trot"];
+    assert_eq!((t.collisions, t.detected, t.false_negatives), (1, 0, 1));
+    assert_eq!(t.success_rate, Some(0.0));
+    assert_eq!(t.delay_ms.median, None);
+    let o = &e.overall;
+    assert_eq!((o.collisions, o.detected, o.false_positives), (3, 2, 1));
+    close(o.success_rate, 2.0 / 3.0);
+    close(o.precision, 3.0 / 4.0);
+    assert_eq!(e.false_positives.len(), 1);
+    assert_eq!(e.collisions.iter().filter(|c| !c.detected).count(), 1);
+    // The JSON has the documented shape.
+    let j = serde_json::to_value(&e).expect("json");
+    assert!(j["overall"]["delay_ms"]["p90"].is_f64() && j["scenarios"]["trot"]["delay_ms"]["median"].is_null());
+}
+
+#[test]
+fn welford_and_quantiles_match_direct_formulas() {
+    let xs: Vec<f64> = (0..10_000).map(|k| 1e3 + ((k * 7919) % 1000) as f64 * 0.01).collect();
+    let mean = xs.iter().sum::<f64>() / xs.len() as f64;
+    let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (xs.len() - 1) as f64;
+    let (mut a, mut b) = (Welford::default(), Welford::default());
+    for (k, x) in xs.iter().enumerate() {
+        if k % 3 == 0 { a.push(*x) } else { b.push(*x) }
+    }
+    a.merge(&b);
+    assert!((a.std() - var.sqrt()).abs() < 1e-9 * var.sqrt());
+    assert!((a.mean() - mean).abs() < 1e-9);
+    // NumPy's linear quantiles of [1, 2, 3, 4]: median 2.5, p90 3.7.
+    let v = [1.0, 2.0, 3.0, 4.0];
+    assert_eq!(quantile(&v, 0.5), Some(2.5));
+    assert!((quantile(&v, 0.9).expect("q") - 3.7).abs() < 1e-12);
+    let s = Summary::of(&[4.0, f64::NAN, 1.0, 3.0, 2.0]);
+    assert_eq!((s.median, s.mean), (Some(2.5), Some(2.5)));
+    assert_eq!(Summary::of(&[]).median, None);
+}
