@@ -31,6 +31,19 @@ pub fn coriolis_matrix<'a>(
     Ok(&data.c)
 }
 
+/// `M(q)`, `C(q, v)` and `g(q)` in one pass (into `data.m`, `data.c`, `data.g`), for the
+/// momentum observers' per-tick terms: the Coriolis recursion already forms the subtree
+/// composite inertias `Ic` and the world Jacobian columns `S`, so `M[a, b] = S_bᵀ Ic S_a` (a in
+/// the subtree of b, the world-frame CRBA) and `g_k = S_kᵀ Ic a_g` (every body's spatial
+/// acceleration at rest is the world's `a_g = (-gravity, 0)`) come almost free. Results equal
+/// [`crate::crba`], [`coriolis_matrix`] and [`crate::gravity`] called one after the other.
+pub fn mass_coriolis_gravity(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> Result<(), DynamicsError> {
+    check(model, data, Some(q), Some(v), None)?;
+    data.m.as_mut_slice().fill(0.0);
+    coriolis_pass(model, data, q, v, true);
+    Ok(())
+}
+
 /// `C(q, v)^T v` (dim nv) in `data.ctv` (computes [`coriolis_matrix`] first).
 pub fn coriolis_transpose_times_v<'a>(
     model: &Model,
@@ -64,6 +77,10 @@ pub fn mass_matrix_dot<'a>(
 }
 
 fn coriolis_impl(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
+    coriolis_pass(model, data, q, v, false);
+}
+
+fn coriolis_pass(model: &Model, data: &mut Data, q: &[f64], v: &[f64], with_m_g: bool) {
     // Forward pass: placements, world twists, world inertias, B operators, S and dS columns.
     for (i, j) in model.joints.iter().enumerate().skip(1) {
         let li = joint_placement(j, q);
@@ -104,6 +121,8 @@ fn coriolis_impl(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
     let nv = model.nv;
     let cm = data.c.as_mut_slice(); // column-major nv x nv
     cm.fill(0.0);
+    let mm = data.m.as_mut_slice();
+    let a_g = crate::spatial::Motion::new(-model.gravity, nalgebra::Vector3::zeros());
     for i in (1..model.njoints()).rev() {
         let j = &model.joints[i];
         let yc = data.o_ycrb[i];
@@ -128,7 +147,24 @@ fn coriolis_impl(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
             let mut p = model.dof_parent[j.idx_v];
             while let Some(b) = p {
                 cm[a + b * nv] = r1.dot_motion(&data.ds_world[b]) + r2.dot(&data.s_world[b].ang);
+                if with_m_g {
+                    let x = r1.dot_motion(&data.s_world[b]);
+                    mm[a + b * nv] = x;
+                    mm[b + a * nv] = x;
+                }
                 p = model.dof_parent[b];
+            }
+            if with_m_g {
+                // Within the joint (the free flyer's 6 x 6 block).
+                for b in j.idx_v..j.idx_v + j.nv {
+                    mm[a + b * nv] = r1.dot_motion(&data.s_world[b]);
+                }
+            }
+        }
+        if with_m_g {
+            let fg = yc.mul_motion(&a_g);
+            for k in j.idx_v..j.idx_v + j.nv {
+                data.g[k] = data.s_world[k].dot(&fg);
             }
         }
         if j.parent > 0 {

@@ -51,7 +51,7 @@ pub mod rnea;
 pub mod spatial;
 pub mod urdf;
 
-pub use coriolis::{coriolis_matrix, coriolis_transpose_times_v, mass_matrix_dot};
+pub use coriolis::{coriolis_matrix, coriolis_transpose_times_v, mass_coriolis_gravity, mass_matrix_dot};
 pub use crba::crba;
 pub use data::{Data, Matrix6xX};
 pub use error::{DynamicsError, Location, UrdfError};

@@ -129,6 +129,16 @@ fn run(name: &str) {
                 close(&format!("{name} state {si} C[{i},{j}]"), c[(p[i], p[j])], s.coriolis[i][j]);
             }
         }
+        // The fused per-tick pass (M, C, g at once) against the same Pinocchio values.
+        let mut fused = Data::new(model);
+        bumper_dynamics::mass_coriolis_gravity(model, &mut fused, &q, &v).expect("fused");
+        for (i, row) in s.mass_matrix.iter().enumerate() {
+            for (j, &w) in row.iter().enumerate() {
+                close(&format!("{name} state {si} fused M[{i},{j}]"), fused.m[(p[i], p[j])], w);
+                close(&format!("{name} state {si} fused C[{i},{j}]"), fused.c[(p[i], p[j])], s.coriolis[i][j]);
+            }
+            close(&format!("{name} state {si} fused g[{i}]"), fused.g[p[i]], s.gravity[i]);
+        }
         let h = nonlinear_effects(model, &mut data, &q, &v).expect("nle").clone();
         let g = gravity(model, &mut data, &q).expect("g").clone();
         let tau = rnea(model, &mut data, &q, &v, &a).expect("rnea").clone();

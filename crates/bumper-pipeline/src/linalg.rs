@@ -22,42 +22,57 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     s
 }
 
-/// In-place Cholesky (lower, row-major m x m); false if not positive definite.
+/// In-place Cholesky factorisation `A = Uᵀ U` of the symmetric positive definite row-major
+/// m x m `a`; false if it is not positive definite.
+///
+/// The factor is stored as `U = Lᵀ` in the upper triangle with its *reciprocal* diagonal
+/// (`1 / U[i][i]`), so that divisions (serial, ~15 cycles each) become multiplications and every
+/// inner loop runs over a contiguous row with independent updates. The strict lower triangle is
+/// scratch afterwards. Only [`chol_solve`] reads the factor.
 pub(crate) fn cholesky(a: &mut [f64], m: usize) -> bool {
     cholesky_rows(a, m, 0, m)
 }
 
-/// Row-oriented Cholesky–Banachiewicz (row stride m) that assumes rows `0..from` already hold
-/// their factor (the feet block, shared by the hypotheses) and factors rows `from..to` in place.
+/// The factorisation of [`cholesky`] continued: assumes the leading `from` x `from` block of `a`
+/// already holds its factor (the feet block shared by the wrench hypotheses, whose remaining
+/// rows and columns still hold the original matrix) and factors rows/columns `from..to`.
 pub(crate) fn cholesky_rows(a: &mut [f64], m: usize, from: usize, to: usize) -> bool {
     for i in from..to {
-        for j in 0..=i {
-            let (ri, rj) = (&a[i * m..i * m + j], &a[j * m..j * m + j]);
-            let s = a[i * m + j] - dot(ri, rj);
-            if i == j {
-                if s.is_nan() || s <= 0.0 || !s.is_finite() {
-                    return false;
-                }
-                a[i * m + i] = s.sqrt();
-            } else {
-                a[i * m + j] = s / a[j * m + j];
+        // Row i's lower part (still the original A[i][..=i]) is the working vector r.
+        let (done, rest) = a.split_at_mut(i * m);
+        let r = &mut rest[..=i];
+        for j in 0..i {
+            let uj = &mut done[j * m..(j + 1) * m];
+            let lij = r[j] * uj[j];
+            uj[i] = lij;
+            for (rk, ujk) in r[j + 1..=i].iter_mut().zip(&uj[j + 1..=i]) {
+                *rk -= lij * ujk;
             }
         }
+        let d = r[i];
+        if d.is_nan() || d <= 0.0 || !d.is_finite() {
+            return false;
+        }
+        r[i] = 1.0 / d.sqrt();
     }
     true
 }
 
-/// Solves `L Lᵀ x = b` in place.
-pub(crate) fn chol_solve(l: &[f64], m: usize, x: &mut [f64]) {
-    for i in 0..m {
-        let s = x[i] - dot(&l[i * m..i * m + i], &x[..i]);
-        x[i] = s / l[i * m + i];
-    }
-    for i in (0..m).rev() {
-        let mut s = x[i];
-        for k in i + 1..m {
-            s -= l[k * m + i] * x[k];
+/// Solves `A x = b` in place with the factor of [`cholesky`] / [`cholesky_rows`].
+pub(crate) fn chol_solve(u: &[f64], m: usize, x: &mut [f64]) {
+    // Uᵀ y = b, axpy form over the rows of U.
+    for k in 0..m {
+        let row = &u[k * m..(k + 1) * m];
+        let yk = x[k] * row[k];
+        x[k] = yk;
+        for (xi, uki) in x[k + 1..m].iter_mut().zip(&row[k + 1..m]) {
+            *xi -= uki * yk;
         }
-        x[i] = s / l[i * m + i];
+    }
+    // U x = y, dot form over the rows of U.
+    for i in (0..m).rev() {
+        let row = &u[i * m..(i + 1) * m];
+        let s = x[i] - dot(&row[i + 1..m], &x[i + 1..m]);
+        x[i] = s * row[i];
     }
 }

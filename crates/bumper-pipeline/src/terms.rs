@@ -5,7 +5,7 @@
 //! (MBKO's `R = M Q_q̇ Mᵀ`, Eq. (D-5)) and, for direct estimation, `h = C v + g`. [`Terms::update`]
 //! computes them once per tick from the dynamics crate; every estimator reads them.
 
-use bumper_dynamics::{Data, DynamicsError, Model, coriolis_matrix, crba, gravity};
+use bumper_dynamics::{Data, DynamicsError, Model, mass_coriolis_gravity};
 use nalgebra::{DMatrix, DVector, DVectorView};
 
 /// The dynamics terms of one tick (all dims nv; frames and units of bumper-dynamics).
@@ -43,12 +43,14 @@ impl Terms {
 
     /// Computes the terms at `(q, v)` (dims nq, nv); allocation-free.
     pub fn update(&mut self, model: &Model, q: &[f64], v: &[f64]) -> Result<(), DynamicsError> {
-        self.m.copy_from(crba(model, &mut self.data, q)?);
+        // M, C and g in one pass over the tree (one forward kinematics).
+        mass_coriolis_gravity(model, &mut self.data, q, v)?;
+        self.m.copy_from(&self.data.m);
         let vv = DVectorView::from_slice(v, v.len());
         self.v.copy_from(&vv);
         self.m.mul_to(&vv, &mut self.p);
-        self.g.copy_from(gravity(model, &mut self.data, q)?);
-        let c = coriolis_matrix(model, &mut self.data, q, v)?;
+        self.g.copy_from(&self.data.g);
+        let c = &self.data.c;
         c.tr_mul_to(&vv, &mut self.n); // Cᵀ v
         c.mul_to(&vv, &mut self.h); // C v
         self.n.neg_mut();

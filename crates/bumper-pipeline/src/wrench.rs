@@ -119,9 +119,9 @@ pub struct WrenchEstimator {
     l_feet: Vec<f64>,
     feet_ok: bool,
     /// Supporting velocity entries per column group (feet, then hypotheses).
-    groups: Vec<Vec<usize>>,
-    /// `inter[g1][g2]`: entries both groups depend on.
-    inter: Vec<Vec<Vec<usize>>>,
+    groups: Vec<Vec<(usize, usize)>>,
+    /// `inter[g1][g2]`: entries both groups depend on, as contiguous ranges.
+    inter: Vec<Vec<Vec<(usize, usize)>>>,
     b: Vec<f64>,
     x: Vec<f64>,
     y: Vec<f64>,
@@ -196,10 +196,13 @@ impl WrenchEstimator {
         // groups, the velocity entries both depend on (common ancestors in the tree).
         let mut groups: Vec<Vec<usize>> = feet.iter().map(|&f| support(f)).collect();
         groups.extend(hyps.iter().map(|h| h.support.clone()));
-        let inter: Vec<Vec<Vec<usize>>> = groups
+        let inter: Vec<Vec<Vec<(usize, usize)>>> = groups
             .iter()
-            .map(|g1| groups.iter().map(|g2| g1.iter().copied().filter(|k| g2.contains(k)).collect()).collect())
+            .map(|g1| {
+                groups.iter().map(|g2| ranges(&g1.iter().copied().filter(|k| g2.contains(k)).collect::<Vec<_>>())).collect()
+            })
             .collect();
+        let groups: Vec<Vec<(usize, usize)>> = groups.iter().map(|g| ranges(g)).collect();
         let out = cfg
             .hypotheses
             .iter()
@@ -394,20 +397,23 @@ impl WrenchEstimator {
     }
 }
 
-/// `Σ_k a[k] b[k]` over the listed entries (the others are structurally zero in `a`).
+/// Sorted indices as maximal contiguous ranges `[start, end)` (a chain's velocity entries are a
+/// few runs: the base's six, then each joint group's).
+fn ranges(idx: &[usize]) -> Vec<(usize, usize)> {
+    let mut out: Vec<(usize, usize)> = Vec::new();
+    for &k in idx {
+        match out.last_mut() {
+            Some((_, e)) if *e == k => *e = k + 1,
+            _ => out.push((k, k + 1)),
+        }
+    }
+    out
+}
+
+/// `Σ_k a[k] b[k]` over the listed ranges (the other entries are structurally zero in `a`).
 #[inline]
-fn dot_on(a: &[f64], b: &[f64], idx: &[usize]) -> f64 {
-    let mut acc = [0.0; 2];
-    let mut it = idx.chunks_exact(2);
-    for k in &mut it {
-        acc[0] += a[k[0]] * b[k[0]];
-        acc[1] += a[k[1]] * b[k[1]];
-    }
-    let mut s = acc[0] + acc[1];
-    for &k in it.remainder() {
-        s += a[k] * b[k];
-    }
-    s
+fn dot_on(a: &[f64], b: &[f64], ranges: &[(usize, usize)]) -> f64 {
+    ranges.iter().map(|&(s, e)| dot(&a[s..e], &b[s..e])).sum()
 }
 
 /// Power/inverse iterations per tick once warm (σ estimates track a slowly moving robot).
