@@ -199,7 +199,10 @@ impl WrenchEstimator {
         let inter: Vec<Vec<Vec<(usize, usize)>>> = groups
             .iter()
             .map(|g1| {
-                groups.iter().map(|g2| ranges(&g1.iter().copied().filter(|k| g2.contains(k)).collect::<Vec<_>>())).collect()
+                groups
+                    .iter()
+                    .map(|g2| ranges(&g1.iter().copied().filter(|k| g2.contains(k)).collect::<Vec<_>>()))
+                    .collect()
             })
             .collect();
         let groups: Vec<Vec<(usize, usize)>> = groups.iter().map(|g| ranges(g)).collect();
