@@ -15,9 +15,13 @@
 //! - with `damping λ > 0`, damped least squares `(G + λ² I)⁻¹ Aᵀ τ̂` instead.
 //!
 //! Diagnostics per tick: σ_min and σ_max of A (inverse and power iteration on G: converged on the
-//! first tick, then two iterations per tick warm-started from the previous tick's vectors,
-//! which tracks a robot moving at control rate), condition number, rank (m unless flagged, else
-//! the exact count of σ_i above the tolerance from the eigen-decomposition).
+//! first tick and whenever the contact set changes, then refreshed every 4th tick with two
+//! iterations warm-started from the previous vectors, which tracks a robot moving at control
+//! rate; in between, every Cholesky pivot — an upper bound of λ_min(G) — is checked at every tick,
+//! so a collapse of the smallest singular value is flagged at once), condition number, rank (m
+//! unless flagged, else the exact count of σ_i above the tolerance from the eigen-decomposition).
+//! `G = AᵀA` is formed by rank-1 updates over the velocity entries the feet and the hypothesis
+//! link depend on (their supporting joints), skipping structural zeros.
 
 use crate::error::ConfigError;
 use crate::linalg::{chol_solve, cholesky, cholesky_rows, dot};
@@ -94,6 +98,10 @@ pub struct WrenchStats {
 struct Hyp {
     /// Column count the eigenvector estimates belong to (0: none yet).
     warm: usize,
+    /// Ticks since σ_min² / σ_max² were refreshed, and their last values.
+    since_refresh: usize,
+    lmin: f64,
+    lmax: f64,
     /// Velocity entries on which the link's Jacobian can be non-zero (its supporting joints).
     support: Vec<usize>,
     frame: usize,
@@ -113,15 +121,16 @@ pub struct WrenchEstimator {
     damping: f64,
     nv: usize,
     // Scratch (m_max = 3 feet + 6).
-    a: Vec<f64>,
     g: Vec<f64>,
     l: Vec<f64>,
     l_feet: Vec<f64>,
     feet_ok: bool,
-    /// Supporting velocity entries per column group (feet, then hypotheses).
-    groups: Vec<Vec<(usize, usize)>>,
-    /// `inter[g1][g2]`: entries both groups depend on, as contiguous ranges.
-    inter: Vec<Vec<Vec<(usize, usize)>>>,
+    /// Velocity entries any foot's Jacobian depends on (sorted).
+    feet_rows: Vec<usize>,
+    /// Row stride of `at` (3 x feet + 6).
+    m_max: usize,
+    /// A row-major, nv x m_max.
+    at: Vec<f64>,
     b: Vec<f64>,
     x: Vec<f64>,
     y: Vec<f64>,
@@ -184,6 +193,9 @@ impl WrenchEstimator {
             v0[0] = 1.0;
             hyps.push(Hyp {
                 warm: 0,
+                since_refresh: 0,
+                lmin: 0.0,
+                lmax: 0.0,
                 support: support(f),
                 frame: f,
                 offset: Vector3::from(h.offset),
@@ -192,20 +204,10 @@ impl WrenchEstimator {
                 v_max: v0,
             });
         }
-        // Sparsity of the stacked Jacobian: column groups (feet, then hypotheses) and, per pair of
-        // groups, the velocity entries both depend on (common ancestors in the tree).
-        let mut groups: Vec<Vec<usize>> = feet.iter().map(|&f| support(f)).collect();
-        groups.extend(hyps.iter().map(|h| h.support.clone()));
-        let inter: Vec<Vec<Vec<(usize, usize)>>> = groups
-            .iter()
-            .map(|g1| {
-                groups
-                    .iter()
-                    .map(|g2| ranges(&g1.iter().copied().filter(|k| g2.contains(k)).collect::<Vec<_>>()))
-                    .collect()
-            })
-            .collect();
-        let groups: Vec<Vec<(usize, usize)>> = groups.iter().map(|g| ranges(g)).collect();
+        // Sparsity of the stacked Jacobian: the rows any foot can touch (the feet's supports).
+        let mut feet_rows: Vec<usize> = feet.iter().flat_map(|&f| support(f)).collect();
+        feet_rows.sort_unstable();
+        feet_rows.dedup();
         let out = cfg
             .hypotheses
             .iter()
@@ -218,13 +220,13 @@ impl WrenchEstimator {
             tol: cfg.rank_tolerance,
             damping: cfg.damping,
             nv,
-            a: vec![0.0; nv * m_max],
             g: vec![0.0; m_max * m_max],
             l: vec![0.0; m_max * m_max],
             l_feet: vec![0.0; m_max * m_max],
             feet_ok: true,
-            groups,
-            inter,
+            feet_rows,
+            m_max,
+            at: vec![0.0; nv * m_max],
             b: vec![0.0; m_max],
             x: vec![0.0; m_max],
             y: vec![0.0; m_max],
@@ -258,26 +260,44 @@ impl WrenchEstimator {
         let nv = self.nv;
         let c = self.cols.len();
         let m = 3 * c + 6;
-        for (k, &j) in self.cols.iter().enumerate() {
-            let jac = &self.foot_jac[j];
-            for r in 0..3 {
-                for i in 0..nv {
-                    self.a[(3 * k + r) * nv + i] = jac[(r, i)];
+        // A row-major (nv rows, stride m_max): row i holds the i-th velocity entry of every column
+        // (feet's translational Jacobian rows, then the hypothesis's six, filled per hypothesis).
+        // G = AᵀA by rank-1 updates over the rows that can be non-zero, skipping zero entries:
+        // contiguous, independent multiply-adds (the foot block is shared by all hypotheses).
+        let mm = self.m_max;
+        let f = 3 * c;
+        for i in 0..nv {
+            let row = &mut self.at[i * mm..i * mm + f];
+            for (k, &j) in self.cols.iter().enumerate() {
+                let jac = &self.foot_jac[j];
+                row[3 * k] = jac[(0, i)];
+                row[3 * k + 1] = jac[(1, i)];
+                row[3 * k + 2] = jac[(2, i)];
+            }
+        }
+        for p in 0..f {
+            self.g[p * m..p * m + f].fill(0.0);
+        }
+        self.b[..m].fill(0.0);
+        for &i in &self.feet_rows {
+            let row = &self.at[i * mm..i * mm + f];
+            let ti = tau_hat[i];
+            for p in 0..f {
+                let x = row[p];
+                if x != 0.0 {
+                    self.b[p] += x * ti;
+                    for (gq, rq) in self.g[p * m + p..p * m + f].iter_mut().zip(&row[p..f]) {
+                        *gq += x * rq;
+                    }
                 }
             }
         }
-        for p in 0..3 * c {
-            let gp = self.cols[p / 3];
-            let ap = &self.a[p * nv..(p + 1) * nv];
-            self.b[p] = dot_on(ap, tau_hat, &self.groups[gp]);
-            for q in 0..=p {
-                let s = dot_on(ap, &self.a[q * nv..(q + 1) * nv], &self.inter[gp][self.cols[q / 3]]);
-                self.g[p * m + q] = s;
-                self.g[q * m + p] = s;
+        for p in 0..f {
+            for q in 0..p {
+                self.g[p * m + q] = self.g[q * m + p];
             }
         }
         // Factor the feet block once (rows 0..3c of L); each hypothesis continues from there.
-        let f = 3 * c;
         self.l_feet[..m * m].fill(0.0);
         for p in 0..f {
             self.l_feet[p * m..p * m + f].copy_from_slice(&self.g[p * m..p * m + f]);
@@ -305,31 +325,59 @@ impl WrenchEstimator {
         let nv = self.nv;
         let c = self.cols.len();
         let m = 3 * c + 6;
-        // A (nv x m, column-major): foot translational rows transposed (filled by `step`), then
-        // the link's 6 rows; G = AᵀA and b = Aᵀτ for the link's columns.
+        // The hypothesis's columns of A (its 6 Jacobian rows) and its blocks of G and b.
+        let mm = self.m_max;
+        let f = 3 * c;
         let hj = &self.hyps[hi].jac;
-        for r in 0..6 {
-            for i in 0..nv {
-                self.a[(3 * c + r) * nv + i] = hj[(r, i)];
+        for i in 0..nv {
+            for r in 0..6 {
+                self.at[i * mm + f + r] = hj[(r, i)];
             }
         }
-        let gh = self.feet.len() + hi;
-        for p in 3 * c..m {
-            let ap = &self.a[p * nv..(p + 1) * nv];
-            self.b[p] = dot_on(ap, tau, &self.groups[gh]);
-            for q in 0..=p {
-                let gq = if q < 3 * c { self.cols[q / 3] } else { gh };
-                let s = dot_on(ap, &self.a[q * nv..(q + 1) * nv], &self.inter[gh][gq]);
-                self.g[p * m + q] = s;
-                self.g[q * m + p] = s;
+        for p in 0..f {
+            self.g[p * m + f..p * m + m].fill(0.0);
+        }
+        for p in f..m {
+            self.g[p * m..p * m + m].fill(0.0);
+            self.b[p] = 0.0;
+        }
+        for &i in &self.hyps[hi].support {
+            let row = &self.at[i * mm..i * mm + m];
+            let ti = tau[i];
+            for h in 0..6 {
+                let y = row[f + h];
+                if y == 0.0 {
+                    continue;
+                }
+                self.b[f + h] += y * ti;
+                for (p, rp) in row[..f].iter().enumerate() {
+                    self.g[p * m + f + h] += rp * y;
+                }
+                for (gq, rq) in self.g[(f + h) * m + f + h..(f + h) * m + m].iter_mut().zip(&row[f + h..m]) {
+                    *gq += y * rq;
+                }
             }
         }
-        // σ_max² by power iteration (warm start).
-        // Cold start (first tick, or the column count changed): iterate to convergence; warm
-        // ticks start from the previous vectors and take a few iterations.
-        let iters = if self.hyps[hi].warm == m { WARM_ITERATIONS } else { 500 };
-        self.hyps[hi].warm = m;
-        let lmax = power_iteration(&self.g[..m * m], m, &mut self.hyps[hi].v_max[..m], &mut self.y[..m], iters);
+        for p in f..m {
+            for q in 0..p {
+                self.g[p * m + q] = self.g[q * m + p];
+            }
+        }
+        // σ² are refreshed every DIAGNOSTICS_EVERY ticks (and at once when the columns change);
+        // between refreshes the factor's pivots still flag a collapse at every tick.
+        let h = &mut self.hyps[hi];
+        let cold = h.warm != m;
+        let refresh = cold || h.since_refresh + 1 >= DIAGNOSTICS_EVERY;
+        h.since_refresh = if refresh { 0 } else { h.since_refresh + 1 };
+        let iters = if cold { 500 } else { WARM_ITERATIONS };
+        h.warm = m;
+        let lmax = if refresh {
+            let l = power_iteration(&self.g[..m * m], m, &mut h.v_max[..m], &mut self.y[..m], iters);
+            h.lmax = l;
+            l
+        } else {
+            h.lmax
+        };
         let lambda2 = self.damping * self.damping;
         let mut deficient = true;
         let mut lmin = 0.0;
@@ -339,7 +387,13 @@ impl WrenchEstimator {
             self.l[p * m..p * m + f].copy_from_slice(&self.l_feet[p * m..p * m + f]);
         }
         if self.feet_ok && cholesky_rows(&mut self.l[..m * m], m, f, m) {
-            lmin = inverse_iteration(&self.l[..m * m], m, &mut self.hyps[hi].v_min[..m], &mut self.y[..m], iters);
+            let h = &mut self.hyps[hi];
+            if refresh {
+                h.lmin = inverse_iteration(&self.l[..m * m], m, &mut h.v_min[..m], &mut self.y[..m], iters);
+            }
+            // Every pivot U_ii² (a Schur complement's diagonal) bounds λ_min from above.
+            let pivot_min = (0..m).map(|i| 1.0 / (self.l[i * m + i] * self.l[i * m + i])).fold(f64::INFINITY, f64::min);
+            lmin = h.lmin.min(pivot_min);
             deficient = lmin < (self.tol * self.tol) * lmax;
         }
         let est = &mut self.out[hi];
@@ -400,26 +454,10 @@ impl WrenchEstimator {
     }
 }
 
-/// Sorted indices as maximal contiguous ranges `[start, end)` (a chain's velocity entries are a
-/// few runs: the base's six, then each joint group's).
-fn ranges(idx: &[usize]) -> Vec<(usize, usize)> {
-    let mut out: Vec<(usize, usize)> = Vec::new();
-    for &k in idx {
-        match out.last_mut() {
-            Some((_, e)) if *e == k => *e = k + 1,
-            _ => out.push((k, k + 1)),
-        }
-    }
-    out
-}
+/// Ticks between refreshes of σ_min, σ_max (power and inverse iteration).
+const DIAGNOSTICS_EVERY: usize = 4;
 
-/// `Σ_k a[k] b[k]` over the listed ranges (the other entries are structurally zero in `a`).
-#[inline]
-fn dot_on(a: &[f64], b: &[f64], ranges: &[(usize, usize)]) -> f64 {
-    ranges.iter().map(|&(s, e)| dot(&a[s..e], &b[s..e])).sum()
-}
-
-/// Power/inverse iterations per tick once warm (σ estimates track a slowly moving robot).
+/// Power/inverse iterations per refresh once warm (σ estimates track a slowly moving robot).
 const WARM_ITERATIONS: usize = 2;
 
 fn normalize(v: &mut [f64]) -> f64 {
