@@ -58,6 +58,17 @@ enum Command {
         than 0.1 s merged; a detection matches a collision when their intervals overlap. metrics.json:\n\
         {\"overall\":{M},\"scenarios\":{\"<label prefix>\":{M}}} (see docs/evaluation.md).")]
     Eval(EvalArgs),
+    /// Tune the detection and isolation thresholds on logs with ground truth (lowest values without
+    /// false positives, times a margin) and report the result on held-apart validation logs.
+    #[command(after_help = "Examples:\n  \
+        bumper tune --out tuned.toml suite/*.csv.gz\n  \
+        bumper tune --urdf my.urdf --floating-base --config my.toml --margin 1.5 --validation-every 4 --out tuned.toml logs/*.csv\n\n\
+        Every --validation-every-th log (in the order given) is held apart for validation; the others tune.\n\
+        Per mode and force component: threshold = margin x the largest |F'| on collision-free ticks (outside\n\
+        each true collision, 0.3 s before to 2.5 s after); isolation thresholds: those maximising the balanced\n\
+        arm/base isolation accuracy on the tuning collisions. The tuned file is the input configuration with these\n\
+        values; its header records what was chosen and the validation metrics.")]
+    Tune(TuneArgs),
     /// Per-stage median and p99 time per tick on this machine for a robot (size your control loop).
     #[command(after_help = "Examples:\n  bumper bench\n  bumper bench --urdf builtin:panda --config panda.toml --json")]
     Bench(BenchArgs),
@@ -122,6 +133,34 @@ struct EvalArgs {
     /// Do not write the per-tick CSVs.
     #[arg(long)]
     no_timeseries: bool,
+}
+
+#[derive(clap::Args)]
+struct TuneArgs {
+    /// Logs with ground truth.
+    #[arg(required = true, value_name = "LOG")]
+    logs: Vec<String>,
+    /// Output TOML file.
+    #[arg(long, value_name = "tuned.toml")]
+    out: String,
+    /// URDF file, or builtin:NAME (default builtin:anymal-kinova).
+    #[arg(long, value_name = "PATH", default_value = DEFAULT_ROBOT)]
+    urdf: String,
+    /// Attach the URDF root with a free-flyer joint (bundled robots use their own default).
+    #[arg(long)]
+    floating_base: bool,
+    /// Starting configuration (default: the thesis's for the bundled robot).
+    #[arg(long, value_name = "C.toml")]
+    config: Option<String>,
+    /// Factor on the largest collision-free filtered force.
+    #[arg(long, default_value_t = 1.25)]
+    margin: f64,
+    /// Hold every N-th log apart for validation (0: none).
+    #[arg(long, default_value_t = 3, value_name = "N")]
+    validation_every: usize,
+    /// Refuse dropouts and time gaps.
+    #[arg(long)]
+    strict: bool,
 }
 
 #[derive(clap::Args)]
@@ -261,6 +300,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Demo { out } => cmd_demo(&out),
         Command::Eval(args) => cmd_eval(&args),
         Command::Bench(args) => cmd_bench(&args),
+        Command::Tune(args) => cmd_tune(&args),
     }
 }
 
@@ -623,6 +663,160 @@ fn cmd_demo(out_dir: &str) -> Result<ExitCode> {
         o.false_positives
     );
     println!("wrote {out_dir}/report.md, metrics.json, events.json and figures in {out_dir}/plots/");
+    Ok(ExitCode::SUCCESS)
+}
+
+fn load_config_file(path: Option<&str>, model: &bumper_dynamics::Model) -> Result<bumper_io::config::ConfigFile> {
+    match path {
+        None => bumper_io::config::ConfigFile::default_for(model).ok_or_else(|| {
+            anyhow::anyhow!(
+                "no configuration for robot '{}': propose one with `bumper config init --urdf URDF > bumper.toml` and pass --config",
+                model.name
+            )
+        }),
+        Some(file) => {
+            let text = std::fs::read_to_string(file).with_context(|| format!("{file}: cannot read configuration"))?;
+            Ok(bumper_io::config::ConfigFile::from_toml(&text, file)?)
+        }
+    }
+}
+
+fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
+    if !(args.margin.is_finite() && args.margin >= 1.0) {
+        eprintln!("error: --margin {}: must be a finite number >= 1", args.margin);
+        return Ok(ExitCode::from(2));
+    }
+    let (model, _) = load_robot(&args.urdf, args.floating_base)?;
+    let base = load_config_file(args.config.as_deref(), &model)?;
+    let cfg = base.to_pipeline(&model, args.config.as_deref().unwrap_or("(default configuration)"))?;
+    if base.thresholds.kind != bumper_io::config::ThresholdKind::Constant {
+        bail!("tune: thresholds.kind must be \"constant\" (the dynamic thresholds' parameters are not tuned)");
+    }
+    let k = args.validation_every;
+    let (mut tuning, mut validation) = (Vec::new(), Vec::new());
+    for (i, l) in args.logs.iter().enumerate() {
+        if k > 1 && i % k == k - 1 { validation.push(l.as_str()) } else { tuning.push(l.as_str()) }
+    }
+    let read = bumper_io::ReadOptions { strict: args.strict };
+    let opts = bumper_eval::tune::TuneOptions { margin: args.margin, ..Default::default() };
+    let bodies = bumper_eval::BodyMap::new(&model, &cfg.isolation);
+    let default = bodies.default_group().to_string();
+    let is_default = |link: &str| bodies.group_of(link) == Some(default.as_str());
+    let sources: Vec<LogSource> = tuning.iter().map(|p| LogSource::File(p)).collect();
+    let stats = bumper_eval::batch::par_map(&sources, 0, |s| {
+        bumper_eval::tune::collect(s, &model, &cfg, read, &opts, &is_default)
+    });
+    let mut ok = Vec::new();
+    let mut failures = 0;
+    for (s, r) in sources.iter().zip(stats) {
+        match r {
+            Ok(st) => ok.push(st),
+            Err(e) => {
+                eprintln!("error: {}: {e}", s.name());
+                failures += 1;
+            }
+        }
+    }
+    if ok.is_empty() {
+        bail!("no tuning log could be read");
+    }
+    let tuned = bumper_eval::tune::choose(&ok, &opts, &cfg.isolation.thresholds);
+    let mut file = base.clone();
+    let modes = ["stance", "arm motion", "trot"];
+    let mut notes = vec![format!(
+        "tuned by `bumper tune` on {} logs (margin {}), validated on {} held-apart logs",
+        ok.len(),
+        args.margin,
+        validation.len()
+    )];
+    for (m, name) in modes.iter().enumerate() {
+        let slot = match m {
+            0 => &mut file.thresholds.stance,
+            1 => &mut file.thresholds.arm_motion,
+            _ => &mut file.thresholds.trot,
+        };
+        match tuned.thresholds[m] {
+            Some(b) => {
+                notes.push(format!(
+                    "{name}: [{:.2}, {:.2}, {:.2}] N (largest collision-free |F'| [{:.2}, {:.2}, {:.2}] N over {} ticks; was [{}, {}, {}])",
+                    b[0], b[1], b[2], tuned.stats.quiet_max[m][0], tuned.stats.quiet_max[m][1], tuned.stats.quiet_max[m][2],
+                    tuned.stats.quiet_ticks[m], slot[0], slot[1], slot[2]
+                ));
+                *slot = b.map(|x| (x * 100.0).round() / 100.0);
+            }
+            None => notes.push(format!(
+                "{name}: not enough collision-free ticks in the logs, kept [{}, {}, {}]",
+                slot[0], slot[1], slot[2]
+            )),
+        }
+    }
+    match &tuned.isolation {
+        Some(iso) => {
+            let mut k = 0;
+            for g in file.isolation.group.iter_mut() {
+                for t in g.thresholds.iter_mut() {
+                    *t = (iso[k] * 1000.0).round() / 1000.0;
+                    k += 1;
+                }
+            }
+            notes.push(format!(
+                "isolation: {:?} N m (balanced accuracy on {} tuning collisions, {} on '{}': {:.1} % -> {:.1} %)",
+                file.isolation.group.iter().flat_map(|g| g.thresholds.clone()).collect::<Vec<_>>(),
+                tuned.stats.iso_peaks.len(),
+                tuned.stats.default_collisions,
+                default,
+                100.0 * tuned.isolation_accuracy.0,
+                100.0 * tuned.isolation_accuracy.1
+            ));
+        }
+        None => notes.push(format!("isolation: no collision on '{default}' in the tuning logs, thresholds kept")),
+    }
+    // Validate.
+    let tuned_cfg = file.to_pipeline(&model, &args.out)?;
+    let eval_on = |logs: &[&str], cfg: &bumper_pipeline::PipelineConfig| -> Result<bumper_eval::Evaluation> {
+        let sources: Vec<LogSource> = logs.iter().map(|p| LogSource::File(p)).collect();
+        let res: Vec<bumper_eval::LogResult> =
+            run_all(&sources, &model, cfg, &BatchOptions { read, ..Default::default() })
+                .into_iter()
+                .filter_map(|r| r.ok())
+                .collect();
+        Ok(bumper_eval::evaluate(&res, &bumper_eval::BodyMap::new(&model, &cfg.isolation)))
+    };
+    let mut text = String::new();
+    for (what, logs) in [("tuning", &tuning), ("validation", &validation)] {
+        if logs.is_empty() {
+            continue;
+        }
+        let before = eval_on(logs, &cfg)?;
+        let after = eval_on(logs, &tuned_cfg)?;
+        for (label, e) in [("before", &before), ("after", &after)] {
+            let o = &e.overall;
+            notes.push(format!(
+                "{what} logs, {label}: {} collisions, success {:.1} %, precision {:.1} %, {} false positives, delay median {:.0} ms, isolation {:.1} %",
+                o.collisions,
+                100.0 * o.success_rate.unwrap_or(0.0),
+                100.0 * o.precision.unwrap_or(0.0),
+                o.false_positives,
+                o.delay_ms.median.unwrap_or(f64::NAN),
+                100.0 * o.isolation_accuracy.unwrap_or(0.0)
+            ));
+        }
+        text.push_str(&format!("\n{what} logs, tuned thresholds:\n{}", bumper_eval::report::text_table(&after)));
+    }
+    let mut toml = String::new();
+    for n in &notes {
+        toml.push_str(&format!("# {n}\n"));
+        println!("{n}");
+    }
+    toml.push('\n');
+    toml.push_str(&file.to_commented_toml());
+    std::fs::write(&args.out, toml).with_context(|| format!("{}: cannot write", args.out))?;
+    print!("{text}");
+    println!("wrote {}", args.out);
+    if failures > 0 {
+        eprintln!("{failures} of {} tuning logs failed", tuning.len());
+        return Ok(ExitCode::from(1));
+    }
     Ok(ExitCode::SUCCESS)
 }
 

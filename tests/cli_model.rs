@@ -363,3 +363,23 @@ fn bench_prints_every_stage_as_json() {
     }
     assert!(String::from_utf8_lossy(&bumper(&["bench", "--help"]).stdout).contains("Example"));
 }
+
+#[test]
+fn tune_writes_a_valid_configuration_with_its_reasons() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/bumper-io/data/demo");
+    let logs: Vec<String> = ["stance_noload__r00", "gripper_stance__r00", "armmotion_noload__r00"]
+        .iter()
+        .map(|n| dir.join(format!("{n}.csv.gz")).to_string_lossy().to_string())
+        .collect();
+    let out = std::env::temp_dir().join(format!("bumper-tuned-{}.toml", std::process::id()));
+    let mut args = vec!["tune", "--out", out.to_str().expect("utf8")];
+    args.extend(logs.iter().map(String::as_str));
+    let o = bumper(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&out).expect("tuned");
+    assert!(text.contains("# tuned by `bumper tune` on 2 logs") && text.contains("# validation logs, after"), "{text}");
+    let c = bumper(&["config", "check", out.to_str().expect("utf8")]);
+    assert!(c.status.success(), "{}", String::from_utf8_lossy(&c.stderr));
+    fails(&["tune", "--margin", "0.5", "--out", "/tmp/x.toml", "a.csv"], 2, &["--margin"]);
+    assert!(String::from_utf8_lossy(&bumper(&["tune", "--help"]).stdout).contains("Example"));
+}

@@ -29,7 +29,8 @@ impl LogSource<'_> {
         }
     }
 
-    fn open(&self, model: &Model, opts: ReadOptions) -> Result<LogReader, RunError> {
+    /// A streaming reader of the log.
+    pub fn open(&self, model: &Model, opts: ReadOptions) -> Result<LogReader, RunError> {
         Ok(match self {
             LogSource::File(p) => LogReader::open(p, model, opts)?,
             LogSource::Demo(d) => d.reader(model)?,
@@ -149,4 +150,37 @@ pub fn run_all(
             })
         })
         .collect()
+}
+
+/// `f` over `items` on up to `workers` threads (0: all cores), results in order.
+pub fn par_map<T: Sync, R: Send>(items: &[T], workers: usize, f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let workers = if workers == 0 { cores } else { workers }.min(items.len()).max(1);
+    let next = AtomicUsize::new(0);
+    let mut slots: Vec<Option<R>> = (0..items.len()).map(|_| None).collect();
+    std::thread::scope(|sc| {
+        let handles: Vec<_> = (0..workers)
+            .map(|_| {
+                sc.spawn(|| {
+                    let mut mine = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        if i >= items.len() {
+                            break;
+                        }
+                        mine.push((i, f(&items[i])));
+                    }
+                    mine
+                })
+            })
+            .collect();
+        for h in handles {
+            if let Ok(list) = h.join() {
+                for (i, r) in list {
+                    slots[i] = Some(r);
+                }
+            }
+        }
+    });
+    slots.into_iter().flatten().collect()
 }

@@ -21,6 +21,7 @@ pub mod plot;
 pub mod report;
 pub mod runner;
 pub mod stats;
+pub mod tune;
 
 pub use metrics::{BodyMap, Evaluation, Metrics, evaluate};
 pub use runner::{DetectedEvent, LogResult, RunError, RunOptions, Trace, run_log};

@@ -120,3 +120,32 @@ fn welford_and_quantiles_match_direct_formulas() {
     assert_eq!((s.median, s.mean), (Some(2.5), Some(2.5)));
     assert_eq!(Summary::of(&[]).median, None);
 }
+
+#[test]
+fn tuning_picks_the_largest_quiet_force_times_the_margin_and_separates_arm_from_base() {
+    use bumper_eval::tune::{TuneOptions, TuneStats, choose};
+    let mut a = TuneStats::default();
+    a.quiet_max[0] = [1.0, 2.0, 3.0];
+    a.quiet_ticks[0] = 1000;
+    a.quiet_max[2] = [10.0, 10.0, 10.0];
+    a.quiet_ticks[2] = 10; // too few trotting ticks: kept
+    // Base pushes move joint 0 up to 2 N m and joint 1 up to 0.1; arm pushes move joint 1 by 1 N m.
+    a.iso_peaks =
+        vec![(true, vec![2.0, 0.1]), (true, vec![1.5, 0.05]), (false, vec![0.5, 1.0]), (false, vec![0.3, 0.8])];
+    a.iso_default_max = vec![2.0, 0.1];
+    a.default_collisions = 2;
+    let mut b = TuneStats::default();
+    b.quiet_max[0] = [1.5, 1.0, 2.0];
+    b.quiet_ticks[0] = 500;
+    let opts = TuneOptions { margin: 1.25, ..Default::default() };
+    let t = choose(&[a, b], &opts, &[0.2, 0.2]);
+    assert_eq!(t.thresholds[0], Some([1.5 * 1.25, 2.0 * 1.25, 3.0 * 1.25]));
+    assert_eq!(t.thresholds[1], None);
+    assert_eq!(t.thresholds[2], None);
+    // Start: 0.2 / 0.2 puts everything on the arm (50 % balanced); tuned: joint 0 never decides
+    // (base pushes reach it), joint 1's threshold sits between 0.1 and 0.8.
+    let iso = t.isolation.expect("tuned");
+    assert!(iso[1] > 0.1 && iso[1] < 0.8, "{iso:?}");
+    assert!(iso[0] >= 2.0, "{iso:?}");
+    assert_eq!(t.isolation_accuracy, (0.5, 1.0));
+}

@@ -1,0 +1,270 @@
+//! `bumper tune`: thresholds chosen from data instead of by hand.
+//!
+//! The thesis tunes its thresholds by hand, "as low as possible with no false positives or
+//! negatives" on a tuning set (Appendix D-4-2/D-4-3). Automatically, per mode and force
+//! component: the lowest constant threshold that the filtered force `F'` of any hypothesis never
+//! reaches on the tuning logs' collision-free ticks — the largest |F'_i| there — times a margin
+//! (default 1.25). Collision-free: outside every ground-truth collision widened by `pre` before
+//! and `post` after (the band-pass rings for ~T_no2peaks after a push, which the time-span
+//! detector already treats as the same collision), and after the detector's warm-up.
+//! Isolation thresholds: the thesis sets them "such that none of the base pushes are detected"
+//! (D-4-3) as arm collisions; when base pushes are much stronger than arm pushes (as in bumper's
+//! world) that leaves no arm collision isolated, so instead the thresholds maximise the balanced
+//! isolation accuracy (mean of base and arm accuracy) over the tuning collisions' peak
+//! band-passed |τ̂'_j|, by coordinate search over the observed peaks (times the margin).
+
+use crate::batch::LogSource;
+use crate::runner::RunError;
+use crate::stats::Welford;
+use bumper_dynamics::Model;
+use bumper_io::{GtIntervals, ReadOptions};
+use bumper_pipeline::detect::BandPass;
+use bumper_pipeline::pipeline::{Mode, Pipeline, PipelineConfig, TickInput};
+use serde::Serialize;
+
+/// Options of the tuning.
+#[derive(Clone, Debug)]
+pub struct TuneOptions {
+    /// Factor on the largest collision-free |F'| (> 1).
+    pub margin: f64,
+    /// Excluded before a true collision's start (s).
+    pub pre: f64,
+    /// Excluded after a true collision's end (s).
+    pub post: f64,
+    /// Ground truth threshold (N).
+    pub gt_threshold: f64,
+    /// Minimum threshold (N), so that a mode barely seen in the logs is not tuned to ~0.
+    pub floor: f64,
+}
+
+impl Default for TuneOptions {
+    fn default() -> Self {
+        TuneOptions { margin: 1.25, pre: 0.3, post: 2.5, gt_threshold: 1.0, floor: 0.3 }
+    }
+}
+
+/// What the tuning logs showed, per mode (stance, arm motion, trot) and component.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct TuneStats {
+    /// Largest collision-free |F'| over the hypotheses (N).
+    pub quiet_max: [[f64; 3]; 3],
+    /// Collision-free ticks seen.
+    pub quiet_ticks: [u64; 3],
+    /// Std of F' on collision-free ticks (N), for the report.
+    #[serde(skip)]
+    pub quiet_std: [[Welford; 3]; 3],
+    /// Per isolation joint: largest band-passed |τ̂'| during collisions on the default group.
+    pub iso_default_max: Vec<f64>,
+    /// Collisions on the default group seen.
+    pub default_collisions: usize,
+    /// Per true collision with a known body group: (on the default group, peak band-passed |τ̂'|
+    /// per isolation joint from its start to 0.5 s after its end).
+    #[serde(skip)]
+    pub iso_peaks: Vec<(bool, Vec<f64>)>,
+}
+
+impl TuneStats {
+    fn merge(&mut self, o: &TuneStats) {
+        for m in 0..3 {
+            for j in 0..3 {
+                self.quiet_max[m][j] = self.quiet_max[m][j].max(o.quiet_max[m][j]);
+                self.quiet_std[m][j].merge(&o.quiet_std[m][j]);
+            }
+            self.quiet_ticks[m] += o.quiet_ticks[m];
+        }
+        if self.iso_default_max.len() < o.iso_default_max.len() {
+            self.iso_default_max.resize(o.iso_default_max.len(), 0.0);
+        }
+        for (a, b) in self.iso_default_max.iter_mut().zip(&o.iso_default_max) {
+            *a = a.max(*b);
+        }
+        self.default_collisions += o.default_collisions;
+        self.iso_peaks.extend(o.iso_peaks.iter().cloned());
+    }
+}
+
+fn mode_index(m: Mode) -> usize {
+    match m {
+        Mode::Stance => 0,
+        Mode::ArmMotion => 1,
+        Mode::Trot => 2,
+    }
+}
+
+/// Collects the statistics of one log (two passes: ground-truth intervals first, then the
+/// pipeline; both streaming).
+pub fn collect(
+    src: &LogSource,
+    model: &Model,
+    cfg: &PipelineConfig,
+    read: ReadOptions,
+    opts: &TuneOptions,
+    default_group_links: &dyn Fn(&str) -> bool,
+) -> Result<TuneStats, RunError> {
+    // Pass 1: the true collisions.
+    let mut r = src.open(model, read)?;
+    let mut s = r.new_sample(model);
+    let mut gt = GtIntervals::new(opts.gt_threshold, 0.1);
+    while r.next_into(&mut s)? {
+        if let Some(g) = &s.gt {
+            gt.push(s.t, g);
+        }
+    }
+    let gts = gt.finish();
+    // Pass 2: the pipeline's filtered forces and the band-passed isolation torques.
+    let mut r = src.open(model, read)?;
+    let has_mode = r.has_mode();
+    let mut pipe = Pipeline::new(cfg, model)?;
+    let iso_dofs: Vec<usize> = cfg
+        .isolation
+        .groups
+        .iter()
+        .flat_map(|g| &g.joints)
+        .filter_map(|j| model.joint_id(j).map(|id| model.joints[id].idx_v))
+        .collect();
+    let mut iso_bp = iso_dofs.iter().map(|_| BandPass::<1>::new(&cfg.isolation.band)).collect::<Result<Vec<_>, _>>()?;
+    let mut st = TuneStats { iso_default_max: vec![0.0; iso_dofs.len()], ..Default::default() };
+    let mut t0 = None;
+    let default_gts: Vec<bool> = gts.iter().map(|g| default_group_links(&g.link)).collect();
+    let mut peaks: Vec<Vec<f64>> = gts.iter().map(|_| vec![0.0; iso_dofs.len()]).collect();
+    st.default_collisions = default_gts.iter().filter(|d| **d).count();
+    let mut gi = 0;
+    while r.next_into(&mut s)? {
+        let mode = match s.mode {
+            bumper_io::Mode::ArmMotion => Some(Mode::ArmMotion),
+            bumper_io::Mode::Trot => Some(Mode::Trot),
+            bumper_io::Mode::Stance => Some(Mode::Stance),
+            bumper_io::Mode::Unknown if has_mode => Some(Mode::Stance),
+            bumper_io::Mode::Unknown => None,
+        };
+        pipe.step(&TickInput {
+            t: s.t,
+            q: &s.q,
+            v: &s.v,
+            tau: &s.tau,
+            vdes: if s.has_vdes { &s.vdes } else { &[] },
+            contact: &s.contact,
+            mode,
+            ft: s.ft.as_ref(),
+            gap: s.flags.gap,
+        });
+        let t = s.t;
+        let start = *t0.get_or_insert(t);
+        while gi < gts.len() && gts[gi].end + opts.post < t {
+            gi += 1;
+        }
+        // Inside (or near) a true collision?
+        let near = gts[gi.min(gts.len())..].iter().take(2).any(|g| t >= g.start - opts.pre && t <= g.end + opts.post);
+        let inside_default =
+            gts.iter().zip(&default_gts).skip(gi).take(2).any(|(g, d)| *d && t >= g.start && t <= g.end + 0.5);
+        let tau = pipe.tau_ext();
+        let inside: Vec<usize> =
+            (gi..gts.len().min(gi + 2)).filter(|&c| t >= gts[c].start && t <= gts[c].end + 0.5).collect();
+        for (n, ((bp, &k), mx)) in iso_bp.iter_mut().zip(&iso_dofs).zip(st.iso_default_max.iter_mut()).enumerate() {
+            let y = bp.step(&[tau[k]])[0].abs();
+            if inside_default {
+                *mx = mx.max(y);
+            }
+            for &c in &inside {
+                peaks[c][n] = peaks[c][n].max(y);
+            }
+        }
+        if near || t - start < cfg.detector.warmup || s.flags.nonfinite {
+            continue;
+        }
+        let m = mode_index(pipe.mode());
+        st.quiet_ticks[m] += 1;
+        for o in pipe.outputs() {
+            for j in 0..3 {
+                let x = o.filtered[j];
+                if x.is_finite() {
+                    st.quiet_max[m][j] = st.quiet_max[m][j].max(x.abs());
+                    st.quiet_std[m][j].push(x);
+                }
+            }
+        }
+    }
+    st.iso_peaks = gts
+        .iter()
+        .zip(default_gts)
+        .zip(peaks)
+        .filter(|((g, _), _)| !g.link.is_empty())
+        .map(|((_, d), p)| (d, p))
+        .collect();
+    Ok(st)
+}
+
+/// Isolation accuracy of thresholds `thr` on the collisions' peaks: a collision is put on the
+/// arm groups when any joint's peak exceeds its threshold, else on the default group.
+fn iso_accuracy(peaks: &[(bool, Vec<f64>)], thr: &[f64]) -> f64 {
+    let ok = peaks.iter().filter(|(on_default, p)| p.iter().zip(thr).any(|(x, t)| x > t) != *on_default).count();
+    ok as f64 / peaks.len().max(1) as f64
+}
+
+/// Thresholds maximising the isolation accuracy (balanced over default-group and other
+/// collisions), by coordinate search over the observed peaks, from `start`.
+fn tune_isolation(peaks: &[(bool, Vec<f64>)], start: &[f64], margin: f64) -> Vec<f64> {
+    let (def, other): (Vec<_>, Vec<_>) = peaks.iter().cloned().partition(|(d, _)| *d);
+    let score = |thr: &[f64]| {
+        if def.is_empty() || other.is_empty() {
+            iso_accuracy(peaks, thr)
+        } else {
+            0.5 * (iso_accuracy(&def, thr) + iso_accuracy(&other, thr))
+        }
+    };
+    let mut thr = start.to_vec();
+    let mut best = score(&thr);
+    for _round in 0..4 {
+        let mut improved = false;
+        for j in 0..thr.len() {
+            let mut cands: Vec<f64> = peaks.iter().map(|(_, p)| p[j] * margin).collect();
+            cands.push(f64::INFINITY);
+            for c in cands {
+                let old = thr[j];
+                thr[j] = c;
+                let s = score(&thr);
+                if s > best + 1e-12 {
+                    best = s;
+                    improved = true;
+                } else {
+                    thr[j] = old;
+                }
+            }
+        }
+        if !improved {
+            break;
+        }
+    }
+    // An "infinite" threshold (joint never used) is written as a large finite value.
+    thr.iter().map(|t| if t.is_finite() { *t } else { 1e6 }).collect()
+}
+
+/// The tuned values.
+#[derive(Clone, Debug, Serialize)]
+pub struct Tuned {
+    /// Thresholds per mode (stance, arm motion, trot), x/y/z (N); `None`: mode not seen, kept.
+    pub thresholds: [Option<[f64; 3]>; 3],
+    /// Isolation thresholds in configuration order; `None` when no default-group collision was
+    /// seen (kept).
+    pub isolation: Option<Vec<f64>>,
+    /// Isolation accuracy on the tuning collisions before and after (balanced).
+    pub isolation_accuracy: (f64, f64),
+    /// The statistics they come from.
+    pub stats: TuneStats,
+}
+
+/// Merges per-log statistics and applies the rule; `iso_start` are the configured isolation
+/// thresholds.
+pub fn choose(stats: &[TuneStats], opts: &TuneOptions, iso_start: &[f64]) -> Tuned {
+    let mut all = TuneStats::default();
+    for s in stats {
+        all.merge(s);
+    }
+    let thresholds = [0, 1, 2]
+        .map(|m| (all.quiet_ticks[m] > 400).then(|| all.quiet_max[m].map(|x| (x * opts.margin).max(opts.floor))));
+    let before = iso_accuracy(&all.iso_peaks, iso_start);
+    let isolation = (all.default_collisions > 0 && all.iso_peaks.len() > all.default_collisions)
+        .then(|| tune_isolation(&all.iso_peaks, iso_start, opts.margin));
+    let after = isolation.as_ref().map_or(before, |t| iso_accuracy(&all.iso_peaks, t));
+    Tuned { thresholds, isolation, isolation_accuracy: (before, after), stats: all }
+}
