@@ -69,6 +69,15 @@ enum Command {
         arm/base isolation accuracy on the tuning collisions. The tuned file is the input configuration with these\n\
         values; its header records what was chosen and the validation metrics.")]
     Tune(TuneArgs),
+    /// Compare the thesis's method choices on the same logs: every torque estimator, band-pass vs
+    /// frequency-domain filter (rectangular, half-Hann), constant vs dynamic thresholds, conventional
+    /// vs time-span detector, identification vs raw observer force. DIR/compare.md, compare.json, plots.
+    #[command(after_help = "Examples:\n  \
+        bumper compare --out cmp/ suite/*.csv.gz\n  \
+        bumper compare --urdf my.urdf --floating-base --config my.toml --validation-every 4 --out cmp/ logs/*.csv\n\n\
+        Each variant's constant thresholds are tuned by the rule of `bumper tune` on the tuning logs; the metrics\n\
+        are on the held-apart validation logs (every --validation-every-th log), so methods compete on equal terms.")]
+    Compare(CompareArgs),
     /// Per-stage median and p99 time per tick on this machine for a robot (size your control loop).
     #[command(after_help = "Examples:\n  bumper bench\n  bumper bench --urdf builtin:panda --config panda.toml --json")]
     Bench(BenchArgs),
@@ -161,6 +170,31 @@ struct TuneArgs {
     /// Refuse dropouts and time gaps.
     #[arg(long)]
     strict: bool,
+}
+
+#[derive(clap::Args)]
+struct CompareArgs {
+    /// Logs with ground truth.
+    #[arg(required = true, value_name = "LOG")]
+    logs: Vec<String>,
+    /// Output directory.
+    #[arg(long, value_name = "DIR")]
+    out: String,
+    /// URDF file, or builtin:NAME (default builtin:anymal-kinova).
+    #[arg(long, value_name = "PATH", default_value = DEFAULT_ROBOT)]
+    urdf: String,
+    /// Attach the URDF root with a free-flyer joint (bundled robots use their own default).
+    #[arg(long)]
+    floating_base: bool,
+    /// Base configuration (default: the thesis's for the bundled robot).
+    #[arg(long, value_name = "C.toml")]
+    config: Option<String>,
+    /// Margin of the threshold tuning.
+    #[arg(long, default_value_t = 1.5)]
+    margin: f64,
+    /// Hold every N-th log apart for validation (0 or 1: tune and evaluate on all logs).
+    #[arg(long, default_value_t = 3, value_name = "N")]
+    validation_every: usize,
 }
 
 #[derive(clap::Args)]
@@ -301,6 +335,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Eval(args) => cmd_eval(&args),
         Command::Bench(args) => cmd_bench(&args),
         Command::Tune(args) => cmd_tune(&args),
+        Command::Compare(args) => cmd_compare(&args),
     }
 }
 
@@ -681,6 +716,67 @@ fn load_config_file(path: Option<&str>, model: &bumper_dynamics::Model) -> Resul
     }
 }
 
+/// Writes tuned thresholds into `file`; one note per decision.
+fn apply_tuning(
+    file: &mut bumper_io::config::ConfigFile,
+    tuned: &bumper_eval::tune::Tuned,
+    default: &str,
+) -> Vec<String> {
+    let mut notes = Vec::new();
+    let modes = ["stance", "arm motion", "trot"];
+    for (m, name) in modes.iter().enumerate() {
+        let slot = match m {
+            0 => &mut file.thresholds.stance,
+            1 => &mut file.thresholds.arm_motion,
+            _ => &mut file.thresholds.trot,
+        };
+        match tuned.thresholds[m] {
+            Some(b) => {
+                notes.push(format!(
+                    "{name}: [{:.2}, {:.2}, {:.2}] N (largest collision-free |F'| [{:.2}, {:.2}, {:.2}] N over {} ticks; was [{}, {}, {}])",
+                    b[0],
+                    b[1],
+                    b[2],
+                    tuned.stats.quiet_max[m][0],
+                    tuned.stats.quiet_max[m][1],
+                    tuned.stats.quiet_max[m][2],
+                    tuned.stats.quiet_ticks[m],
+                    slot[0],
+                    slot[1],
+                    slot[2]
+                ));
+                *slot = b.map(|x| (x * 100.0).round() / 100.0);
+            }
+            None => notes.push(format!(
+                "{name}: not enough collision-free ticks in the logs, kept [{}, {}, {}]",
+                slot[0], slot[1], slot[2]
+            )),
+        }
+    }
+    match &tuned.isolation {
+        Some(iso) => {
+            let mut k = 0;
+            for g in file.isolation.group.iter_mut() {
+                for t in g.thresholds.iter_mut() {
+                    *t = (iso[k] * 1000.0).round() / 1000.0;
+                    k += 1;
+                }
+            }
+            notes.push(format!(
+                "isolation: {:?} N m (balanced accuracy on {} tuning collisions, {} on '{}': {:.1} % -> {:.1} %)",
+                file.isolation.group.iter().flat_map(|g| g.thresholds.clone()).collect::<Vec<_>>(),
+                tuned.stats.iso_peaks.len(),
+                tuned.stats.default_collisions,
+                default,
+                100.0 * tuned.isolation_accuracy.0,
+                100.0 * tuned.isolation_accuracy.1
+            ));
+        }
+        None => notes.push(format!("isolation: no collision on '{default}' in the tuning logs, thresholds kept")),
+    }
+    notes
+}
+
 fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
     if !(args.margin.is_finite() && args.margin >= 1.0) {
         eprintln!("error: --margin {}: must be a finite number >= 1", args.margin);
@@ -722,55 +818,13 @@ fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
     }
     let tuned = bumper_eval::tune::choose(&ok, &opts, &cfg.isolation.thresholds);
     let mut file = base.clone();
-    let modes = ["stance", "arm motion", "trot"];
     let mut notes = vec![format!(
         "tuned by `bumper tune` on {} logs (margin {}), validated on {} held-apart logs",
         ok.len(),
         args.margin,
         validation.len()
     )];
-    for (m, name) in modes.iter().enumerate() {
-        let slot = match m {
-            0 => &mut file.thresholds.stance,
-            1 => &mut file.thresholds.arm_motion,
-            _ => &mut file.thresholds.trot,
-        };
-        match tuned.thresholds[m] {
-            Some(b) => {
-                notes.push(format!(
-                    "{name}: [{:.2}, {:.2}, {:.2}] N (largest collision-free |F'| [{:.2}, {:.2}, {:.2}] N over {} ticks; was [{}, {}, {}])",
-                    b[0], b[1], b[2], tuned.stats.quiet_max[m][0], tuned.stats.quiet_max[m][1], tuned.stats.quiet_max[m][2],
-                    tuned.stats.quiet_ticks[m], slot[0], slot[1], slot[2]
-                ));
-                *slot = b.map(|x| (x * 100.0).round() / 100.0);
-            }
-            None => notes.push(format!(
-                "{name}: not enough collision-free ticks in the logs, kept [{}, {}, {}]",
-                slot[0], slot[1], slot[2]
-            )),
-        }
-    }
-    match &tuned.isolation {
-        Some(iso) => {
-            let mut k = 0;
-            for g in file.isolation.group.iter_mut() {
-                for t in g.thresholds.iter_mut() {
-                    *t = (iso[k] * 1000.0).round() / 1000.0;
-                    k += 1;
-                }
-            }
-            notes.push(format!(
-                "isolation: {:?} N m (balanced accuracy on {} tuning collisions, {} on '{}': {:.1} % -> {:.1} %)",
-                file.isolation.group.iter().flat_map(|g| g.thresholds.clone()).collect::<Vec<_>>(),
-                tuned.stats.iso_peaks.len(),
-                tuned.stats.default_collisions,
-                default,
-                100.0 * tuned.isolation_accuracy.0,
-                100.0 * tuned.isolation_accuracy.1
-            ));
-        }
-        None => notes.push(format!("isolation: no collision on '{default}' in the tuning logs, thresholds kept")),
-    }
+    notes.extend(apply_tuning(&mut file, &tuned, &default));
     // Validate.
     let tuned_cfg = file.to_pipeline(&model, &args.out)?;
     let eval_on = |logs: &[&str], cfg: &bumper_pipeline::PipelineConfig| -> Result<bumper_eval::Evaluation> {
@@ -817,6 +871,180 @@ fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
         eprintln!("{failures} of {} tuning logs failed", tuning.len());
         return Ok(ExitCode::from(1));
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
+    use bumper_eval::plot::{BoxGroup, Series};
+    if !(args.margin.is_finite() && args.margin >= 1.0) {
+        eprintln!("error: --margin {}: must be a finite number >= 1", args.margin);
+        return Ok(ExitCode::from(2));
+    }
+    let (model, _) = load_robot(&args.urdf, args.floating_base)?;
+    let base = load_config_file(args.config.as_deref(), &model)?;
+    base.to_pipeline(&model, args.config.as_deref().unwrap_or("(default configuration)"))?;
+    let out = std::path::Path::new(&args.out);
+    let pdir = out.join("plots");
+    std::fs::create_dir_all(&pdir).with_context(|| format!("{}: cannot create", pdir.display()))?;
+    let k = args.validation_every;
+    let (mut tuning, mut validation) = (Vec::new(), Vec::new());
+    for (i, l) in args.logs.iter().enumerate() {
+        if k > 1 && i % k == k - 1 { validation.push(l.as_str()) } else { tuning.push(l.as_str()) }
+    }
+    if validation.is_empty() {
+        validation = tuning.clone();
+    }
+    let read = bumper_io::ReadOptions::default();
+    let opts = bumper_eval::tune::TuneOptions { margin: args.margin, ..Default::default() };
+    let tsrc: Vec<LogSource> = tuning.iter().map(|p| LogSource::File(p)).collect();
+    let vsrc: Vec<LogSource> = validation.iter().map(|p| LogSource::File(p)).collect();
+    let mut evals = Vec::new();
+    let mut traces: Vec<(String, bumper_eval::Trace)> = Vec::new();
+    let mut first_gt: Option<bumper_io::GtCollision> = None;
+    let mut gt_trace: Option<bumper_eval::Trace> = None;
+    for v in bumper_eval::compare::variants(&base) {
+        let clock = std::time::Instant::now();
+        let mut file = v.file.clone();
+        let cfg0 = file.to_pipeline(&model, &v.name)?;
+        if v.tune {
+            let bodies = bumper_eval::BodyMap::new(&model, &cfg0.isolation);
+            let default = bodies.default_group().to_string();
+            let is_default = |link: &str| bodies.group_of(link) == Some(default.as_str());
+            let stats: Vec<_> = bumper_eval::batch::par_map(&tsrc, 0, |s| {
+                bumper_eval::tune::collect(s, &model, &cfg0, read, &opts, &is_default)
+            })
+            .into_iter()
+            .filter_map(|r| r.ok())
+            .collect();
+            let tuned = bumper_eval::tune::choose(&stats, &opts, &cfg0.isolation.thresholds);
+            apply_tuning(&mut file, &tuned, &default);
+        }
+        let cfg = file.to_pipeline(&model, &v.name)?;
+        let trace_first = v.group == "estimator";
+        let run = bumper_eval::RunOptions::default();
+        let mut res: Vec<bumper_eval::LogResult> =
+            run_all(&vsrc, &model, &cfg, &BatchOptions { run, read, ..Default::default() })
+                .into_iter()
+                .filter_map(|r| r.ok())
+                .collect();
+        if trace_first {
+            if let Some(src) = vsrc.first() {
+                let traced = run_all(
+                    std::slice::from_ref(src),
+                    &model,
+                    &cfg,
+                    &BatchOptions {
+                        run: bumper_eval::RunOptions { trace_ticks: 400_000, ..Default::default() },
+                        read,
+                        ..Default::default()
+                    },
+                );
+                if let Some(Ok(r)) = traced.into_iter().next() {
+                    if first_gt.is_none() {
+                        first_gt = r.ground_truth.as_ref().and_then(|g| g.first().cloned());
+                        gt_trace = r.trace.clone();
+                    }
+                    if let Some(t) = r.trace {
+                        traces.push((v.name.clone(), t));
+                    }
+                }
+            }
+        }
+        let ev = bumper_eval::evaluate(&res, &bumper_eval::BodyMap::new(&model, &cfg.isolation));
+        res.clear();
+        println!(
+            "{:<34} success {:5.1} %  precision {:5.1} %  delay {:6.1} ms  id. error {:5.1} % (raw {:5.1} %)  ({:.1} s)",
+            v.name,
+            100.0 * ev.overall.success_rate.unwrap_or(0.0),
+            100.0 * ev.overall.precision.unwrap_or(0.0),
+            ev.overall.delay_ms.median.unwrap_or(f64::NAN),
+            ev.overall.force_error_pct.median.unwrap_or(f64::NAN),
+            ev.overall.raw_force_error_pct.median.unwrap_or(f64::NAN),
+            clock.elapsed().as_secs_f64()
+        );
+        evals.push((v, ev));
+    }
+    let methods: Vec<bumper_eval::report::MethodResult> =
+        evals.iter().map(|(v, e)| bumper_eval::report::MethodResult { name: v.name.clone(), eval: e }).collect();
+    let context = vec![
+        format!("robot: {} (nv = {}); base configuration: {}", model.name, model.nv, args.config.as_deref().unwrap_or("the thesis's default")),
+        format!(
+            "{} tuning logs, {} validation logs (every {}-th); constant thresholds of each variant tuned on the tuning logs (margin {}), metrics on the validation logs",
+            tuning.len(),
+            validation.len(),
+            k,
+            args.margin
+        ),
+        "dynamic thresholds keep their Table D-7/D-8 parameters (their trotting set is tuned like the constant ones would be: not at all)".into(),
+        "not compared here: detection on filtered joint torques instead of forces (Appendix E-1-2)".into(),
+    ];
+    let mut report = bumper_eval::report::compare_report(&methods, &context);
+    // Figures: boxplots per scenario and method (Figs. 6, 8, 9), estimator comparison (Fig. 7).
+    let boxes = |group: &str, f: fn(&bumper_eval::metrics::CollisionRecord) -> Option<f64>| -> Vec<BoxGroup> {
+        let mut out: Vec<BoxGroup> = Vec::new();
+        for (v, e) in
+            evals.iter().filter(|(v, _)| v.group == group || (group == "filter" && v.name == "continuous MBO"))
+        {
+            for c in &e.collisions {
+                let Some(x) = f(c) else { continue };
+                match out.iter_mut().find(|b| b.category == c.scenario && b.method == v.name) {
+                    Some(b) => b.values.push(x),
+                    None => {
+                        out.push(BoxGroup { category: c.scenario.clone(), method: v.name.clone(), values: vec![x] })
+                    }
+                }
+            }
+        }
+        out
+    };
+    bumper_eval::plot::boxplot_figure(
+        &pdir.join("delay_estimators"),
+        "Detection delay per estimator",
+        "delay (ms)",
+        &boxes("estimator", |c| c.delay_ms),
+    )?;
+    bumper_eval::plot::boxplot_figure(
+        &pdir.join("error_estimators"),
+        "Identification error per estimator",
+        "peak error (%)",
+        &boxes("estimator", |c| c.force_error_pct),
+    )?;
+    bumper_eval::plot::boxplot_figure(
+        &pdir.join("delay_filters"),
+        "Detection delay per filter / detector",
+        "delay (ms)",
+        &boxes("filter", |c| c.delay_ms),
+    )?;
+    bumper_eval::plot::boxplot_figure(
+        &pdir.join("time_span_filters"),
+        "Time-span error per filter / detector",
+        "time-span error (%)",
+        &boxes("filter", |c| c.time_span_error_pct),
+    )?;
+    let mut figures = vec!["delay_estimators", "error_estimators", "delay_filters", "time_span_filters"];
+    if let (Some(g), Some(gt)) = (&first_gt, &gt_trace) {
+        let mut series = vec![Series { name: "ground truth |F|", t: &gt.t, y: &gt.gt }];
+        for (name, t) in &traces {
+            series.push(Series { name, t: &t.t, y: &t.force[0] });
+        }
+        bumper_eval::plot::lines_figure(
+            &pdir.join("estimators"),
+            &format!("Estimated force magnitude per estimator ({})", g.label),
+            "|F_ext| of the arm hypothesis (N)",
+            &series,
+            (g.start - 1.0, g.end + 1.5),
+        )?;
+        figures.push("estimators");
+    }
+    report.push_str("\n## Figures\n\n");
+    for f in figures {
+        report.push_str(&format!("![{f}](plots/{f}.svg)\n\n"));
+    }
+    std::fs::write(out.join("compare.md"), report)?;
+    let json: serde_json::Map<String, serde_json::Value> =
+        evals.iter().map(|(v, e)| (v.name.clone(), serde_json::to_value(e).unwrap_or_default())).collect();
+    std::fs::write(out.join("compare.json"), serde_json::to_string_pretty(&json)?)?;
+    println!("wrote {}/compare.md, compare.json, plots/", args.out);
     Ok(ExitCode::SUCCESS)
 }
 

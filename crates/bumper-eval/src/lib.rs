@@ -16,6 +16,7 @@
 
 pub mod batch;
 pub mod bench;
+pub mod compare;
 pub mod metrics;
 pub mod plot;
 pub mod report;

@@ -370,7 +370,11 @@ pub fn lines_figure(
             .axis_desc_style(("sans-serif", 17))
             .light_line_style(WHITE.mix(0.0))
             .draw()?;
-        for (i, (s, pts)) in series.iter().zip(all).enumerate() {
+        // The reference (first series) is drawn last, on top.
+        let mut order: Vec<(usize, (&Series, Vec<(f64, f64)>))> = series.iter().zip(all).enumerate().collect();
+        let first = 1.min(order.len());
+        order.rotate_left(first);
+        for (i, (s, pts)) in order {
             let style = if i == 0 { GT.stroke_width(3) } else { PALETTE[(i - 1) % PALETTE.len()].stroke_width(2) };
             chart
                 .draw_series(LineSeries::new(pts, style))?
