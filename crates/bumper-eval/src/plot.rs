@@ -371,7 +371,7 @@ pub fn lines_figure(
             .light_line_style(WHITE.mix(0.0))
             .draw()?;
         // The reference (first series) is drawn last, on top.
-        let mut order: Vec<(usize, (&Series, Vec<(f64, f64)>))> = series.iter().zip(all).enumerate().collect();
+        let mut order: Vec<_> = series.iter().zip(all).enumerate().collect();
         let first = 1.min(order.len());
         order.rotate_left(first);
         for (i, (s, pts)) in order {
