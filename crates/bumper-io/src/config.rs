@@ -389,6 +389,10 @@ pub struct DetectorSection {
     pub t_rippling: f64,
     /// Warm-up after start (s).
     pub warmup: f64,
+    /// Release guard (bumper's addition, 0 = the thesis's detector): the second peak ends a
+    /// collision only once |F_c| fell below this fraction of its peak.
+    #[serde(default)]
+    pub release_fraction: f64,
 }
 
 /// `[mode]`: the rule for the mode when a log has no `mode` column.
@@ -510,7 +514,13 @@ impl ConfigFile {
                 velocity: VelocitySection::default(),
                 sigma: SigmaSection::default(),
             },
-            detector: DetectorSection { kind: DetectorKind::TimeSpan, t_no2peaks: 2.5, t_rippling: 0.6, warmup: 2.5 },
+            detector: DetectorSection {
+                kind: DetectorKind::TimeSpan,
+                t_no2peaks: 2.5,
+                t_rippling: 0.6,
+                warmup: 2.5,
+                release_fraction: 0.0,
+            },
             isolation: IsolationSection {
                 default_group: "base".into(),
                 group: vec![GroupSection {
@@ -595,7 +605,8 @@ impl ConfigFile {
             ),
             (
                 "[detector]",
-                "# Detector: kind = time_span (Paper 2 Sec. III-A) | conventional; T_no2peaks, T_rippling, warm-up (s).",
+                "# Detector: kind = time_span (Paper 2 Sec. III-A) | conventional; T_no2peaks, T_rippling, warm-up (s);\n\
+                 # release_fraction > 0: the second peak ends a collision only once |F_c| < fraction x its peak (0: thesis).",
             ),
             (
                 "[isolation]",
@@ -825,6 +836,7 @@ impl ConfigFile {
                 t_no2peaks: self.detector.t_no2peaks,
                 t_rippling: self.detector.t_rippling,
                 warmup: self.detector.warmup,
+                release_fraction: self.detector.release_fraction,
             },
             isolation: IsolationConfig {
                 band,

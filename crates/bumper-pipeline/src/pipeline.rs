@@ -279,6 +279,9 @@ enum HypDetector {
 }
 
 struct Hyp {
+    /// Release fraction of the time-span detector, and the peak |F_c| of the current collision.
+    release: f64,
+    peak_fc: f64,
     filter: HypFilter,
     trot_lp: LowPass<3>,
     detector: HypDetector,
@@ -316,6 +319,8 @@ impl Hyp {
             _ => None,
         };
         Ok(Hyp {
+            release: cfg.detector.release_fraction,
+            peak_fc: 0.0,
             filter,
             trot_lp: LowPass::new(cfg.ts, cfg.trot_lowpass_hz)?,
             detector,
@@ -449,7 +454,11 @@ impl EventStage {
                 _ => constant,
             };
             let det = match &mut h.detector {
-                HypDetector::TimeSpan(d) => d.step(&filtered, &b),
+                HypDetector::TimeSpan(d) => {
+                    // Release guard: |F_c| of the last tick against its peak in this collision.
+                    let released = h.release == 0.0 || o.identification.magnitude <= h.release * h.peak_fc;
+                    d.step_guarded(&filtered, &b, released)
+                }
                 HypDetector::Conventional(d) => d.step(&filtered, &b),
             };
             collision |= det.collision;
@@ -460,6 +469,7 @@ impl EventStage {
         }
         for (h, o) in self.hyps.iter_mut().zip(self.out.iter_mut()) {
             o.identification = h.identifier.step(&o.force, collision);
+            h.peak_fc = if collision { h.peak_fc.max(o.identification.magnitude) } else { 0.0 };
         }
         self.body = self.isolator.step(tau_hat, collision);
         // Events: peaks are tracked for every hypothesis; the event reports the isolated body's.

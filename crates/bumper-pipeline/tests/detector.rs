@@ -206,3 +206,37 @@ mod event_stage {
         }
     }
 }
+
+/// The release guard: a long push whose force dips mid-hold makes the band-passed force cross
+/// the opposite threshold while the push still holds; the thesis's detector ends the collision
+/// there, the guarded one at the release.
+#[test]
+fn the_release_guard_keeps_a_varying_push_as_one_collision_until_it_is_released() {
+    use bumper_pipeline::pipeline::{EventStage, Mode, PipelineConfig};
+    let model = common::anymal();
+    // 60 N push from 3 s, held to 7 s with a 25 N dip around 5 s, released by 7.3 s.
+    let force = |t: f64| {
+        let p = push(t, 3.0, 60.0, 0.3, 4.0, 0.3);
+        let dip = if (4.6..5.4).contains(&t) { 25.0 * (PI * (t - 4.6) / 0.8).sin() } else { 0.0 };
+        (p - dip).max(0.0)
+    };
+    let mut ends = Vec::new();
+    for release in [0.0, 0.3] {
+        let mut cfg = PipelineConfig::anymal_kinova(&model, TS).expect("cfg");
+        cfg.detector.warmup = 0.5;
+        cfg.detector.release_fraction = release;
+        let mut ev = EventStage::new(&cfg, &model).expect("stage");
+        let tau = vec![0.0; model.nv];
+        let mut first_end = None;
+        for k in 0..4400 {
+            let t = k as f64 * TS;
+            ev.step(t, Mode::Stance, &[[0.0, force(t), 0.0], [0.0; 3]], &tau, &[]);
+            if ev.outputs()[0].detection.edge == Some(Edge::End) && first_end.is_none() {
+                first_end = Some(t);
+            }
+        }
+        ends.push(first_end.expect("an end"));
+    }
+    assert!(ends[0] < 5.5, "the thesis's detector ends at the dip: {}", ends[0]);
+    assert!(ends[1] > 7.0 && ends[1] < 7.6, "the guarded one at the release: {}", ends[1]);
+}

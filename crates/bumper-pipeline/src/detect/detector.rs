@@ -32,12 +32,16 @@ pub struct TimeSpanConfig {
     pub t_rippling: f64,
     /// Warm-up after start (s); 1000 samples at 400 Hz in the author's code.
     pub warmup: f64,
+    /// Release guard (bumper's addition; 0 = the thesis's detector): the second peak ends a
+    /// collision only once the identified |F_c| has fallen below this fraction of its peak in the
+    /// collision (see [`TimeSpanDetector::step_guarded`]). In [0, 1).
+    pub release_fraction: f64,
 }
 
 impl TimeSpanConfig {
     /// The thesis's values at sampling time `ts`.
     pub fn thesis(ts: f64) -> Self {
-        TimeSpanConfig { ts, t_no2peaks: 2.5, t_rippling: 0.6, warmup: 1000.0 * ts }
+        TimeSpanConfig { ts, t_no2peaks: 2.5, t_rippling: 0.6, warmup: 1000.0 * ts, release_fraction: 0.0 }
     }
 }
 
@@ -111,6 +115,8 @@ pub struct TimeSpanDetector {
     axis: usize,
     sign: f64,
     inside: u64,
+    /// Phase 1: the opposite threshold was crossed, the end waits for the release.
+    crossed: bool,
 }
 
 impl TimeSpanDetector {
@@ -135,6 +141,7 @@ impl TimeSpanDetector {
             axis: 0,
             sign: 1.0,
             inside: 0,
+            crossed: false,
         })
     }
 
@@ -146,6 +153,15 @@ impl TimeSpanDetector {
     /// One tick with the filtered force `f` and the threshold `b` (N). A non-finite force keeps
     /// the state and reports the current phase.
     pub fn step(&mut self, f: &[f64; 3], b: &[f64; 3]) -> Detection {
+        self.step_guarded(f, b, true)
+    }
+
+    /// As [`TimeSpanDetector::step`], with the release guard: in phase 1 the opposite crossing
+    /// (the second peak) ends the collision at the first tick at which `released` holds — the
+    /// contact force has actually dropped. During a long push whose force varies, the
+    /// band-passed force can cross the opposite threshold while the push still holds; the thesis's
+    /// detector ends the collision there. `released = true` at every tick is the thesis's detector.
+    pub fn step_guarded(&mut self, f: &[f64; 3], b: &[f64; 3], released: bool) -> Detection {
         self.ticks += 1;
         let eps = crate::detect::threshold::epsilon(f, b);
         if !eps.is_finite() {
@@ -166,13 +182,15 @@ impl TimeSpanDetector {
                         self.axis = j;
                         self.sign = s;
                         self.inside = 0;
+                        self.crossed = false;
                         edge = Some(Edge::Start);
                     }
                 }
             }
             1 => {
                 let j = self.axis;
-                if self.sign * f[j] < -b[j] {
+                self.crossed |= self.sign * f[j] < -b[j];
+                if self.crossed && released {
                     // The second peak: the contact ended.
                     self.phase = 2;
                     self.inside = 0;
