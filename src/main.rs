@@ -441,6 +441,7 @@ fn run_batch(
     cfg: &bumper_pipeline::PipelineConfig,
     run: bumper_eval::RunOptions,
     timeseries: bool,
+    trace_logs: usize,
 ) -> Result<(Vec<bumper_eval::LogResult>, usize)> {
     let out = std::path::Path::new(&args.out);
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the output directory", args.out))?;
@@ -451,6 +452,7 @@ fn run_batch(
         timeseries_dir: timeseries.then(|| out.to_path_buf()),
         workers: 0,
         progress: !args.quiet,
+        trace_logs,
     };
     let results = run_all(&sources, model, cfg, &opts);
     let mut ok = Vec::new();
@@ -489,7 +491,7 @@ fn run_batch(
 
 fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
     let (model, cfg) = load_robot_and_config(&args.urdf, args.floating_base, args.config.as_deref())?;
-    let (_, failures) = run_batch(args, &model, &cfg, bumper_eval::RunOptions::default(), true)?;
+    let (_, failures) = run_batch(args, &model, &cfg, bumper_eval::RunOptions::default(), true, 0)?;
     if failures > 0 {
         eprintln!("{failures} of {} logs failed", args.logs.len());
         return Ok(ExitCode::from(1));
@@ -592,7 +594,7 @@ fn cmd_eval(args: &EvalArgs) -> Result<ExitCode> {
     let a = &args.run;
     let (model, cfg) = load_robot_and_config(&a.urdf, a.floating_base, a.config.as_deref())?;
     let run = bumper_eval::RunOptions { gt_threshold: args.gt_threshold, trace_ticks: 400_000, ..Default::default() };
-    let (results, mut failures) = run_batch(a, &model, &cfg, run, !args.no_timeseries)?;
+    let (results, mut failures) = run_batch(a, &model, &cfg, run, !args.no_timeseries, args.plots)?;
     for r in results.iter().filter(|r| r.ground_truth.is_none()) {
         eprintln!(
             "error: {}: no ground truth (columns gt.fx, gt.fy, gt.fz): it cannot be evaluated (use `bumper run`)",
@@ -634,6 +636,7 @@ fn cmd_demo(out_dir: &str) -> Result<ExitCode> {
     let opts = BatchOptions {
         run: bumper_eval::RunOptions { trace_ticks: 100_000, ..Default::default() },
         progress: false,
+        trace_logs: usize::MAX,
         ..Default::default()
     };
     let mut results = Vec::new();

@@ -57,6 +57,8 @@ pub struct BatchOptions {
     pub workers: usize,
     /// Show a progress line on stderr when it is a terminal.
     pub progress: bool,
+    /// Keep the plot trace (`run.trace_ticks`) for the first this-many logs only (memory).
+    pub trace_logs: usize,
 }
 
 /// Runs the pipeline over every log; results in the order of `logs`.
@@ -72,8 +74,12 @@ pub fn run_all(
     let done = AtomicUsize::new(0);
     let next = AtomicUsize::new(0);
     let single = logs.len() == 1;
-    let one = |src: &LogSource| -> Result<LogResult, RunError> {
+    let one = |i: usize, src: &LogSource| -> Result<LogResult, RunError> {
         let reader = src.open(model, opts.read)?;
+        let mut run = opts.run.clone();
+        if i >= opts.trace_logs {
+            run.trace_ticks = 0;
+        }
         let mut last = 0u64;
         let mut progress = |_t: f64, n: u64| {
             rows.fetch_add(n - last, Ordering::Relaxed);
@@ -89,11 +95,11 @@ pub fn run_all(
                 let name = path.display().to_string();
                 let f = std::fs::File::create(&path).map_err(|e| RunError::Write { file: name.clone(), source: e })?;
                 let mut w = std::io::BufWriter::with_capacity(1 << 16, f);
-                let r = run_log(reader, model, cfg, &opts.run, Some((&mut w, &name)), &mut progress)?;
+                let r = run_log(reader, model, cfg, &run, Some((&mut w, &name)), &mut progress)?;
                 w.flush().map_err(|e| RunError::Write { file: name, source: e })?;
                 r
             }
-            None => run_log(reader, model, cfg, &opts.run, None, &mut progress)?,
+            None => run_log(reader, model, cfg, &run, None, &mut progress)?,
         };
         rows.fetch_add(r.ticks.saturating_sub(last), Ordering::Relaxed);
         Ok(r)
@@ -110,7 +116,7 @@ pub fn run_all(
                         if i >= logs.len() {
                             break;
                         }
-                        mine.push((i, one(&logs[i])));
+                        mine.push((i, one(i, &logs[i])));
                         done.fetch_add(1, Ordering::Relaxed);
                     }
                     mine
