@@ -76,3 +76,43 @@ pub(crate) fn chol_solve(u: &[f64], m: usize, x: &mut [f64]) {
         x[i] = s * row[i];
     }
 }
+
+/// Solves `A Y = B` in place for the n x w row-major `x` (w right-hand sides side by side, rows
+/// contiguous), with the factor of [`cholesky`]: every step is an axpy over a whole row, so the
+/// work vectorises and has no chain of dependent additions.
+pub(crate) fn chol_solve_rows(u: &[f64], n: usize, x: &mut [f64], w: usize) {
+    // Uᵀ Z = B.
+    for k in 0..n {
+        let (head, tail) = x.split_at_mut((k + 1) * w);
+        let xk = &mut head[k * w..];
+        let inv = u[k * n + k];
+        for v in xk.iter_mut() {
+            *v *= inv;
+        }
+        for (i, xi) in (k + 1..n).zip(tail.chunks_exact_mut(w)) {
+            let uki = u[k * n + i];
+            if uki != 0.0 {
+                for (a, b) in xi.iter_mut().zip(xk.iter()) {
+                    *a -= uki * b;
+                }
+            }
+        }
+    }
+    // U Y = Z.
+    for i in (0..n).rev() {
+        let (head, tail) = x.split_at_mut((i + 1) * w);
+        let xi = &mut head[i * w..];
+        for (j, xj) in (i + 1..n).zip(tail.chunks_exact(w)) {
+            let uij = u[i * n + j];
+            if uij != 0.0 {
+                for (a, b) in xi.iter_mut().zip(xj) {
+                    *a -= uij * b;
+                }
+            }
+        }
+        let inv = u[i * n + i];
+        for v in xi.iter_mut() {
+            *v *= inv;
+        }
+    }
+}

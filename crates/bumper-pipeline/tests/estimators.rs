@@ -458,3 +458,69 @@ fn bad_configurations_are_refused_at_construction() {
         .expect_err("fc");
     assert!(e.to_string().contains("Nyquist"), "{e}");
 }
+
+/// The block-structured covariance update (prediction on the diagonal blocks, Kᵀ for all
+/// right-hand sides at once, the grouped Joseph products) equals the textbook dense 2N x 2N
+/// Kalman filter: P = A P Aᵀ + Q_d, K = P Cᵀ (C P Cᵀ + R_d)⁻¹, P = (I - K C) P (I - K C)ᵀ + K R_d Kᵀ.
+#[test]
+fn mbko_covariance_equals_the_dense_textbook_kalman_filter() {
+    let model = panda();
+    let n = model.nv;
+    let ts = 0.0025;
+    let cfg = MbkoConfig {
+        ts,
+        a_tau: vec![0.0; n],
+        q_p: (0..n).map(|i| 1.0 + i as f64).collect(),
+        q_tau: (0..n).map(|i| 500.0 * (1.0 + (i % 3) as f64)).collect(),
+        q_qdot: vec![2.5e-5; n],
+        trapezoidal_input: true,
+    };
+    let mut k = Mbko::new(&cfg, n).expect("mbko");
+    let mut terms = Terms::new(&model);
+    let mut q = model.neutral();
+    let v = vec![0.05; n];
+    let tau = vec![0.3; n];
+    // Dense reference state.
+    let nn = 2 * n;
+    let mut p = DMatrix::<f64>::identity(nn, nn);
+    let mut a = DMatrix::<f64>::identity(nn, nn);
+    let mut qd = DMatrix::<f64>::zeros(nn, nn);
+    for i in 0..n {
+        a[(i, n + i)] = ts;
+        let (qp, qt) = (cfg.q_p[i], cfg.q_tau[i]);
+        qd[(i, i)] = qp * ts + qt * ts.powi(3) / 3.0;
+        qd[(i, n + i)] = qt * ts * ts / 2.0;
+        qd[(n + i, i)] = qt * ts * ts / 2.0;
+        qd[(n + i, n + i)] = qt * ts;
+    }
+    let mut c = DMatrix::<f64>::zeros(n, nn);
+    for i in 0..n {
+        c[(i, i)] = 1.0;
+    }
+    for step in 0..6 {
+        q[0] += 0.01;
+        terms.update(&model, &q, &v).expect("terms");
+        k.step(&EstimatorInput { terms: &terms, tau: &tau, gap: false });
+        if step == 0 {
+            continue; // the first tick initialises the state, P stays the identity
+        }
+        let m = &terms.m;
+        let r = m * DMatrix::from_diagonal(&DVector::from_vec(cfg.q_qdot.clone())) * m.transpose() / ts;
+        p = &a * &p * a.transpose() + &qd;
+        let s = &c * &p * c.transpose() + &r;
+        let kk = &p * c.transpose() * s.try_inverse().expect("S invertible");
+        let l = DMatrix::<f64>::identity(nn, nn) - &kk * &c;
+        p = &l * &p * l.transpose() + &kk * &r * kk.transpose();
+    }
+    let (p11, p12, p22) = k.covariance();
+    let scale = p.amax();
+    let mut worst: f64 = 0.0;
+    for i in 0..n {
+        for j in 0..n {
+            worst = worst.max((p11[(i, j)] - p[(i, j)]).abs());
+            worst = worst.max((p12[(i, j)] - p[(i, n + j)]).abs());
+            worst = worst.max((p22[(i, j)] - p[(n + i, n + j)]).abs());
+        }
+    }
+    assert!(worst < 1e-9 * scale, "max |P_block - P_dense| = {worst:e} (scale {scale:e})");
+}

@@ -17,7 +17,7 @@
 
 use super::{EstimatorInput, EstimatorStats, TorqueEstimator};
 use crate::error::{ConfigError, check_len, check_ts};
-use crate::linalg::{chol_solve, cholesky, dot};
+use crate::linalg::{chol_solve_rows, cholesky, dot};
 use nalgebra::{DMatrix, DVector};
 
 /// Configuration of [`Mbko`] (Table D-6).
@@ -64,6 +64,8 @@ pub struct Mbko {
     mq: DMatrix<f64>,
     chol: DMatrix<f64>,
     kt: DMatrix<f64>,
+    /// K (2N x N, column-major): the rows of Kᵀ, solved together.
+    kc: DMatrix<f64>,
     x11: DMatrix<f64>,
     x21: DMatrix<f64>,
     x22: DMatrix<f64>,
@@ -176,6 +178,7 @@ impl Mbko {
             mq: DMatrix::zeros(n, n),
             chol: DMatrix::zeros(n, n),
             kt: DMatrix::zeros(n, 2 * n),
+            kc: DMatrix::zeros(2 * n, n),
             x11: DMatrix::zeros(n, n),
             x21: DMatrix::zeros(n, n),
             x22: DMatrix::zeros(n, n),
@@ -205,13 +208,19 @@ impl Mbko {
             self.xt[i] *= self.d22[i];
         }
         // P = A_d P A_dᵀ + Q_d with A_d = [[I, D12], [0, D22]], D diagonal.
+        let (d12, d22) = (self.d12.as_slice(), self.d22.as_slice());
+        let (p11, p12, p21, p22) =
+            (self.p11.as_mut_slice(), self.p12.as_mut_slice(), self.p21.as_slice(), self.p22.as_mut_slice());
         for b in 0..n {
+            let (d12b, d22b) = (d12[b], d22[b]);
+            let col = b * n..(b + 1) * n;
+            let (c11, c12, c21, c22) = (&mut p11[col.clone()], &mut p12[col.clone()], &p21[col.clone()], &mut p22[col]);
             for a in 0..n {
-                let (d12a, d12b, d22a, d22b) = (self.d12[a], self.d12[b], self.d22[a], self.d22[b]);
-                let (p11, p12, p21, p22) = (self.p11[(a, b)], self.p12[(a, b)], self.p21[(a, b)], self.p22[(a, b)]);
-                self.p11[(a, b)] = p11 + d12a * p21 + p12 * d12b + d12a * p22 * d12b;
-                self.p12[(a, b)] = (p12 + d12a * p22) * d22b;
-                self.p22[(a, b)] = d22a * p22 * d22b;
+                let (d12a, d22a) = (d12[a], d22[a]);
+                let (x11, x12, x21, x22) = (c11[a], c12[a], c21[a], c22[a]);
+                c11[a] = x11 + d12a * x21 + x12 * d12b + d12a * x22 * d12b;
+                c12[a] = (x12 + d12a * x22) * d22b;
+                c22[a] = d22a * x22 * d22b;
             }
         }
         for i in 0..n {
@@ -245,21 +254,31 @@ impl TorqueEstimator for Mbko {
         }
         self.predict(input.tau, &t.n);
         // R_d = M Q_q̇ Mᵀ / T_s (Eq. (D-5), (B-22)); M is symmetric.
-        for c in 0..n {
-            let s = self.q_qdot[c] / self.ts;
-            for r in 0..n {
-                self.mq[(r, c)] = t.m[(r, c)] * s;
+        for ((mqc, mc), q) in
+            self.mq.as_mut_slice().chunks_exact_mut(n).zip(t.m.as_slice().chunks_exact(n)).zip(self.q_qdot.iter())
+        {
+            let s = q / self.ts;
+            for (x, m) in mqc.iter_mut().zip(mc) {
+                *x = m * s;
             }
         }
         self.r.fill(0.0);
-        gemm_nn(self.r.as_mut_slice(), 1.0, self.mq.as_slice(), t.m.as_slice(), n);
+        gemm_nn_lower(self.r.as_mut_slice(), 1.0, self.mq.as_slice(), t.m.as_slice(), n);
+        mirror_lower(self.r.as_mut_slice(), n);
         // S = P11 + R_d; Kᵀ = S⁻¹ [P11 P12] (Eq. (B-26)).
         self.chol.copy_from(&self.p11);
         self.chol += &self.r;
-        self.kt.view_mut((0, 0), (n, n)).copy_from(&self.p11);
-        self.kt.view_mut((0, n), (n, n)).copy_from(&self.p12);
-        // S is symmetric, so its column-major buffer reads as row-major for the factorisation;
-        // the columns of Kᵀ (N x 2N, column-major) are solved one by one.
+        // S is symmetric, so its column-major buffer reads as row-major for the factorisation.
+        // Kᵀ = S⁻¹ B with B = [P11 P12] is solved for all 2N right-hand sides at once, row by
+        // row (contiguous rows of length 2N: vectorised axpys). Row i of B is
+        // [P11[:, i]; P21[:, i]] (P11 symmetric, P12 = P21ᵀ); row i of Kᵀ is column i of K.
+        {
+            let (p11, p21, kc) = (self.p11.as_slice(), self.p21.as_slice(), self.kc.as_mut_slice());
+            for i in 0..n {
+                kc[2 * n * i..2 * n * i + n].copy_from_slice(&p11[i * n..(i + 1) * n]);
+                kc[2 * n * i + n..2 * n * (i + 1)].copy_from_slice(&p21[i * n..(i + 1) * n]);
+            }
+        }
         if !cholesky(self.chol.as_mut_slice(), n) {
             // Not positive definite (cannot happen with exact arithmetic): skip the correction.
             self.stats.regularised += 1;
@@ -268,8 +287,16 @@ impl TorqueEstimator for Mbko {
             }
             return &self.xt;
         }
-        for col in self.kt.as_mut_slice().chunks_exact_mut(n) {
-            chol_solve(self.chol.as_slice(), n, col);
+        chol_solve_rows(self.chol.as_slice(), n, self.kc.as_mut_slice(), 2 * n);
+        {
+            // Kᵀ (N x 2N, column-major) for the correction: Kᵀ[i][c] = K[c][i] = kc[i][c].
+            let (kc, kt) = (self.kc.as_slice(), self.kt.as_mut_slice());
+            for i in 0..n {
+                let row = &kc[2 * n * i..2 * n * (i + 1)];
+                for (c, x) in row.iter().enumerate() {
+                    kt[c * n + i] = *x;
+                }
+            }
         }
         let nn = n * n;
         let (kt1, kt2) = self.kt.as_slice().split_at(nn);
@@ -284,8 +311,13 @@ impl TorqueEstimator for Mbko {
         }
         // K1 = kt1ᵀ, K2 = kt2ᵀ as explicit buffers so that every product below is a
         // column-major "A B" product (vectorised axpy form).
-        transpose(self.k1.as_mut_slice(), kt1, n);
-        transpose(self.k2.as_mut_slice(), kt2, n);
+        {
+            let (kc, k1, k2) = (self.kc.as_slice(), self.k1.as_mut_slice(), self.k2.as_mut_slice());
+            for i in 0..n {
+                k1[i * n..(i + 1) * n].copy_from_slice(&kc[2 * n * i..2 * n * i + n]);
+                k2[i * n..(i + 1) * n].copy_from_slice(&kc[2 * n * i + n..2 * n * (i + 1)]);
+            }
+        }
         let (k1, k2) = (self.k1.as_slice(), self.k2.as_slice());
         // Joseph form (Eq. (B-28)) with I - K C = [[I - K1, 0], [-K2, I]].
         let (p11, p12, p21, p22) =
@@ -299,32 +331,24 @@ impl TorqueEstimator for Mbko {
         gemm_nn(x21, -1.0, k2, p11, n);
         x22.copy_from_slice(p22);
         gemm_nn(x22, -1.0, k2, p12, n);
-        // P11 = X11 (I - K1)ᵀ + K1 R K1ᵀ
+        // With W1 = X11 - K1 R and W2 = X21 - K2 R (the same algebra, grouped: 6 products
+        // instead of 9 for the second half of the Joseph form):
+        // P11 = X11 (I - K1)ᵀ + K1 R K1ᵀ = X11 - W1 K1ᵀ
+        // P21 = X21 (I - K1)ᵀ + K2 R K1ᵀ = X21 - W2 K1ᵀ
+        // P22 = X22 - X21 K2ᵀ + K2 R K2ᵀ = X22 - W2 K2ᵀ
+        kr.copy_from_slice(x11);
+        gemm_nn(kr, -1.0, k1, r, n); // W1
         p11.copy_from_slice(x11);
-        gemm_nn(p11, -1.0, x11, kt1, n);
-        kr.fill(0.0);
-        gemm_nn(kr, 1.0, k1, r, n);
-        gemm_nn(p11, 1.0, kr, kt1, n);
-        // P21 = X21 (I - K1)ᵀ + K2 R K1ᵀ ; P22 = X22 - X21 K2ᵀ + K2 R K2ᵀ
+        gemm_nn_lower(p11, -1.0, kr, kt1, n); // symmetric: the lower triangle, mirrored below
+        kr.copy_from_slice(x21);
+        gemm_nn(kr, -1.0, k2, r, n); // W2
         p21.copy_from_slice(x21);
-        gemm_nn(p21, -1.0, x21, kt1, n);
+        gemm_nn(p21, -1.0, kr, kt1, n);
         p22.copy_from_slice(x22);
-        gemm_nn(p22, -1.0, x21, kt2, n);
-        kr.fill(0.0);
-        gemm_nn(kr, 1.0, k2, r, n);
-        gemm_nn(p21, 1.0, kr, kt1, n);
-        gemm_nn(p22, 1.0, kr, kt2, n);
+        gemm_nn_lower(p22, -1.0, kr, kt2, n);
         self.p12.tr_copy_from(&self.p21);
-        for b in 0..n {
-            for a in 0..b {
-                let s = 0.5 * (self.p11[(a, b)] + self.p11[(b, a)]);
-                self.p11[(a, b)] = s;
-                self.p11[(b, a)] = s;
-                let s = 0.5 * (self.p22[(a, b)] + self.p22[(b, a)]);
-                self.p22[(a, b)] = s;
-                self.p22[(b, a)] = s;
-            }
-        }
+        mirror_lower(self.p11.as_mut_slice(), n);
+        mirror_lower(self.p22.as_mut_slice(), n);
         for i in 0..n {
             self.u_prev[i] = input.tau[i] - t.n[i];
         }
@@ -347,6 +371,43 @@ impl TorqueEstimator for Mbko {
 
     fn stats(&self) -> EstimatorStats {
         self.stats
+    }
+}
+
+/// `c += alpha a b` on the lower triangle (rows >= column) only, for products known to be
+/// symmetric; the upper triangle of `c` is left as it was.
+fn gemm_nn_lower(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64], n: usize) {
+    for j in 0..n {
+        let cj = &mut c[j * n + j..(j + 1) * n];
+        let bj = &b[j * n..(j + 1) * n];
+        let mut k = 0;
+        while k + 4 <= n {
+            let (s0, s1, s2, s3) = (alpha * bj[k], alpha * bj[k + 1], alpha * bj[k + 2], alpha * bj[k + 3]);
+            let a0 = &a[k * n + j..(k + 1) * n];
+            let a1 = &a[(k + 1) * n + j..(k + 2) * n];
+            let a2 = &a[(k + 2) * n + j..(k + 3) * n];
+            let a3 = &a[(k + 3) * n + j..(k + 4) * n];
+            for ((((c, x0), x1), x2), x3) in cj.iter_mut().zip(a0).zip(a1).zip(a2).zip(a3) {
+                *c += s0 * x0 + s1 * x1 + s2 * x2 + s3 * x3;
+            }
+            k += 4;
+        }
+        while k < n {
+            let s = alpha * bj[k];
+            for (ci, ai) in cj.iter_mut().zip(&a[k * n + j..(k + 1) * n]) {
+                *ci += s * ai;
+            }
+            k += 1;
+        }
+    }
+}
+
+/// Copies the lower triangle of the column-major n x n `c` onto its upper triangle.
+fn mirror_lower(c: &mut [f64], n: usize) {
+    for j in 0..n {
+        for i in j + 1..n {
+            c[i * n + j] = c[j * n + i];
+        }
     }
 }
 
@@ -375,15 +436,6 @@ fn gemm_nn(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64], n: usize) {
                 *ci += s * ai;
             }
             k += 1;
-        }
-    }
-}
-
-/// `out = aᵀ` for n x n column-major matrices.
-fn transpose(out: &mut [f64], a: &[f64], n: usize) {
-    for j in 0..n {
-        for i in 0..n {
-            out[i * n + j] = a[j * n + i];
         }
     }
 }
