@@ -461,17 +461,14 @@ fn run_batch(
         match r {
             Ok(res) => {
                 if !args.quiet {
+                    let faults = res.stats.summary();
                     println!(
                         "{}: {} ticks, {} collisions detected{}{}",
                         res.file,
                         res.ticks,
                         res.events.len(),
                         res.ground_truth.as_ref().map_or(String::new(), |g| format!(" (ground truth: {})", g.len())),
-                        if res.skipped + res.gaps > 0 {
-                            format!("; {} ticks skipped, {} gaps", res.skipped, res.gaps)
-                        } else {
-                            String::new()
-                        }
+                        if faults.is_empty() { String::new() } else { format!("; {faults}") }
                     );
                 }
                 ok.push(res);

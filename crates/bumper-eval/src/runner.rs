@@ -105,6 +105,8 @@ pub struct LogResult {
     pub gaps: u64,
     /// Ticks with a rank-deficient hypothesis.
     pub rank_deficient: u64,
+    /// All of the pipeline's fault counters.
+    pub stats: bumper_pipeline::pipeline::PipelineStats,
     /// Std of the first hypothesis's F_ext components between collisions.
     pub noise: [Welford; 3],
     /// Wall time spent in `Pipeline::step` (ns).
@@ -343,6 +345,7 @@ pub fn run_log(
         skipped: st.skipped_nonfinite,
         gaps: st.gaps,
         rank_deficient: st.rank_deficient,
+        stats: st,
         noise,
         step_ns,
         trace,

@@ -36,6 +36,7 @@ fn log(file: &str, events: Vec<DetectedEvent>, gts: Vec<GtCollision>) -> LogResu
         skipped: 0,
         gaps: 0,
         rank_deficient: 0,
+        stats: Default::default(),
         noise: Default::default(),
         step_ns: 5_000_000,
         trace: None,

@@ -234,12 +234,42 @@ pub struct PipelineStats {
     pub ticks: u64,
     /// Ticks skipped for non-finite inputs.
     pub skipped_nonfinite: u64,
-    /// Ticks after a time gap.
+    /// Ticks after a time gap (flagged by the caller, or a time step above 1.5 T_s); the
+    /// integrating observers re-anchor there.
     pub gaps: u64,
+    /// Ticks with the same time as the previous one (skipped).
+    pub duplicates: u64,
+    /// Ticks with a time before the previous one (the stream restarts there: re-anchored).
+    pub time_backwards: u64,
+    /// Ticks whose F/T reading was not finite (the sensor is ignored for that tick).
+    pub ft_nonfinite: u64,
+    /// Ticks at which the contact set changed.
+    pub contact_changes: u64,
     /// Ticks with a rank-deficient hypothesis.
     pub rank_deficient: u64,
     /// Collisions detected.
     pub collisions: u64,
+}
+
+impl PipelineStats {
+    /// One line for humans: the non-zero counters.
+    pub fn summary(&self) -> String {
+        let mut parts = Vec::new();
+        for (n, v) in [
+            ("non-finite ticks skipped", self.skipped_nonfinite),
+            ("time gaps", self.gaps),
+            ("duplicated ticks", self.duplicates),
+            ("time jumps backwards", self.time_backwards),
+            ("non-finite F/T readings", self.ft_nonfinite),
+            ("contact changes", self.contact_changes),
+            ("rank-deficient ticks", self.rank_deficient),
+        ] {
+            if v > 0 {
+                parts.push(format!("{v} {n}"));
+            }
+        }
+        parts.join(", ")
+    }
 }
 
 /// One tick of input (model conventions, see bumper-dynamics).
@@ -526,6 +556,9 @@ pub struct Pipeline {
     events: EventStage,
     rule: ModeRule,
     mode: Mode,
+    ts: f64,
+    last_t: Option<f64>,
+    last_contact: Vec<bool>,
     stats: PipelineStats,
 }
 
@@ -565,6 +598,9 @@ impl Pipeline {
             events,
             rule,
             mode: Mode::Stance,
+            ts: cfg.ts,
+            last_t: None,
+            last_contact: vec![true; cfg.wrench.feet.len()],
             stats: PipelineStats::default(),
             model: model.clone(),
         })
@@ -609,7 +645,31 @@ impl Pipeline {
     /// available from [`Pipeline::take_event`], one that started from [`Pipeline::take_start`].
     pub fn step(&mut self, input: &TickInput) -> &[HypothesisOutput] {
         self.stats.ticks += 1;
-        self.stats.gaps += u64::from(input.gap);
+        // Time: duplicates are skipped; a jump backwards or a step above 1.5 T_s re-anchors.
+        let mut gap = input.gap;
+        if !input.t.is_finite() {
+            self.stats.skipped_nonfinite += 1;
+            return self.events.outputs();
+        }
+        if let Some(lt) = self.last_t {
+            let dt = input.t - lt;
+            if dt == 0.0 {
+                self.stats.duplicates += 1;
+                return self.events.outputs();
+            }
+            if dt < 0.0 {
+                self.stats.time_backwards += 1;
+                gap = true;
+            } else if dt > 1.5 * self.ts {
+                gap = true;
+            }
+        }
+        self.last_t = Some(input.t);
+        self.stats.gaps += u64::from(gap);
+        if input.contact.len() == self.last_contact.len() && input.contact != self.last_contact.as_slice() {
+            self.stats.contact_changes += 1;
+            self.last_contact.copy_from_slice(input.contact);
+        }
         // The mode rule sees every tick (its hold timers count ticks).
         let ruled = self.rule.step(input.contact, input.vdes);
         self.mode = input.mode.unwrap_or(ruled);
@@ -628,11 +688,14 @@ impl Pipeline {
         }
         self.tau.copy_from_slice(input.tau);
         if let (Some(ft), Some(raw)) = (self.ft.as_mut(), input.ft) {
-            let tft = ft.step(&self.model, self.terms.data(), raw);
-            self.tau += tft;
+            if raw.iter().all(|x| x.is_finite()) {
+                let tft = ft.step(&self.model, self.terms.data(), raw);
+                self.tau += tft;
+            } else {
+                self.stats.ft_nonfinite += 1;
+            }
         }
-        let tau_hat =
-            self.estimator.step(&EstimatorInput { terms: &self.terms, tau: self.tau.as_slice(), gap: input.gap });
+        let tau_hat = self.estimator.step(&EstimatorInput { terms: &self.terms, tau: self.tau.as_slice(), gap });
         let est = self.wrench.step(&self.model, self.terms.data(), tau_hat.as_slice(), input.contact);
         let mut rank_deficient = false;
         for ((f, r), e) in self.forces.iter_mut().zip(self.rank.iter_mut()).zip(est) {
