@@ -127,6 +127,9 @@ struct RunArgs {
     /// No per-file summary lines and no progress line.
     #[arg(long)]
     quiet: bool,
+    /// Worker threads, one log each (default: all cores). Results do not depend on it.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    jobs: usize,
 }
 
 #[derive(clap::Args)]
@@ -450,7 +453,7 @@ fn run_batch(
         run,
         read: bumper_io::ReadOptions { strict: args.strict },
         timeseries_dir: timeseries.then(|| out.to_path_buf()),
-        workers: 0,
+        workers: args.jobs,
         progress: !args.quiet,
         trace_logs,
     };

@@ -383,3 +383,25 @@ fn tune_writes_a_valid_configuration_with_its_reasons() {
     fails(&["tune", "--margin", "0.5", "--out", "/tmp/x.toml", "a.csv"], 2, &["--margin"]);
     assert!(String::from_utf8_lossy(&bumper(&["tune", "--help"]).stdout).contains("Example"));
 }
+
+/// The same logs and configuration give bit-identical outputs across runs and thread counts.
+#[test]
+fn outputs_are_bit_identical_across_runs_and_thread_counts() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/bumper-io/data/demo");
+    let a = dir.join("stance_noload__r00.csv.gz").to_string_lossy().to_string();
+    let b = dir.join("armmotion_noload__r00.csv.gz").to_string_lossy().to_string();
+    let mut outs = Vec::new();
+    for (k, jobs) in ["1", "2", "2"].iter().enumerate() {
+        let d = std::env::temp_dir().join(format!("bumper-det-{}-{k}", std::process::id()));
+        let o = bumper(&["run", "--quiet", "--jobs", jobs, "--out", d.to_str().expect("utf8"), &a, &b]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let read = |f: &str| std::fs::read(d.join(f)).expect(f);
+        outs.push((
+            read("events.json"),
+            read("stance_noload__r00.timeseries.csv"),
+            read("armmotion_noload__r00.timeseries.csv"),
+        ));
+    }
+    assert!(!outs[0].0.is_empty() && outs[0].1.len() > 100_000);
+    assert!(outs[0] == outs[1] && outs[1] == outs[2], "outputs differ between runs / thread counts");
+}

@@ -11,6 +11,7 @@
 
 pub mod config;
 pub mod demo;
+pub mod fuzz;
 pub mod info;
 pub mod log;
 pub mod propose;
