@@ -4,10 +4,10 @@
 //! `cargo run --release -p bumper-pipeline --example long_run -- [TICKS] [mbo|mbko]`
 
 use bumper_dynamics::{Data, Model, RootJoint, gravity};
+use bumper_pipeline::defaults;
 use bumper_pipeline::detect::{SpectralConfig, SpectralFilter};
 use bumper_pipeline::estimate::{Estimator, EstimatorConfig};
 use bumper_pipeline::pipeline::{Mode, Pipeline, PipelineConfig, TickInput};
-use bumper_pipeline::{TorqueEstimator, defaults};
 
 /// xorshift64* uniform in [0, 1), and a Box–Muller normal.
 struct Rng(u64);
@@ -36,7 +36,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         cfg.estimator = EstimatorConfig::Mbko(defaults::mbko(&defaults::anymal_roles(&model)?, ts));
     }
     let mut pipe = Pipeline::new(&cfg, &model)?;
-    let mut probe = Estimator::new(&cfg.estimator, model.nv)?; // the same estimator, to read its state
     let mut spectral = SpectralFilter::<3>::new(&SpectralConfig::thesis(ts))?;
     // The standing pose (the thesis's stand) and the torques that hold it.
     let mut q0 = model.neutral();
@@ -79,7 +78,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut last_window = 0.0_f64;
     let mut events = Vec::new();
     let window = 400_000u64.min(ticks / 4);
-    let mut terms = bumper_pipeline::Terms::new(&model);
     let (mut cov0, mut cov1) = (0.0, 0.0);
     let mut spec_max = 0.0_f64;
     let clock = std::time::Instant::now();
@@ -118,10 +116,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         if let Some(e) = pipe.take_event() {
             events.push(e);
         }
-        if kind == "mbko" && (k == 1000 || k == ticks - 1) {
-            terms.update(&model, &q, &v)?;
-            let _ = probe.step(&bumper_pipeline::EstimatorInput { terms: &terms, tau: &tau, gap: false });
-            if let Estimator::Mbko(m) = &probe {
+        if k == 1000 || k == ticks - 1 {
+            if let Estimator::Mbko(m) = pipe.estimator() {
                 let (p11, _, p22) = m.covariance();
                 let tr = p11.trace() + p22.trace();
                 if k == 1000 { cov0 = tr } else { cov1 = tr }
@@ -142,7 +138,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     println!("largest |DFT filter output| over the run: {spec_max:.3} N");
     if kind == "mbko" {
-        println!("Kalman covariance trace: {cov0:.6e} after 1000 ticks, {cov1:.6e} at the end (probe estimator)");
+        println!("Kalman covariance trace: {cov0:.6e} after 1000 ticks, {cov1:.6e} at the end");
     }
     println!("collisions detected (all false): {}; counters: {:?}", events.len(), st);
     Ok(())

@@ -616,6 +616,11 @@ impl Pipeline {
         PipelineStats { collisions: self.events.collisions, ..self.stats }
     }
 
+    /// The torque estimator (its state, e.g. the Kalman covariance).
+    pub fn estimator(&self) -> &Estimator {
+        &self.estimator
+    }
+
     /// The current estimate `τ̂_ext` (nv, N / N·m in the model's velocity coordinates).
     pub fn tau_ext(&self) -> &DVector<f64> {
         self.estimator.estimate()

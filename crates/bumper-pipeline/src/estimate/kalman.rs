@@ -375,31 +375,10 @@ impl TorqueEstimator for Mbko {
 }
 
 /// `c += alpha a b` on the lower triangle (rows >= column) only, for products known to be
-/// symmetric; the upper triangle of `c` is left as it was.
+/// symmetric; entries above the diagonal may be overwritten with their own values of the product
+/// (within an 8-row block) — callers mirror the lower triangle afterwards.
 fn gemm_nn_lower(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64], n: usize) {
-    for j in 0..n {
-        let cj = &mut c[j * n + j..(j + 1) * n];
-        let bj = &b[j * n..(j + 1) * n];
-        let mut k = 0;
-        while k + 4 <= n {
-            let (s0, s1, s2, s3) = (alpha * bj[k], alpha * bj[k + 1], alpha * bj[k + 2], alpha * bj[k + 3]);
-            let a0 = &a[k * n + j..(k + 1) * n];
-            let a1 = &a[(k + 1) * n + j..(k + 2) * n];
-            let a2 = &a[(k + 2) * n + j..(k + 3) * n];
-            let a3 = &a[(k + 3) * n + j..(k + 4) * n];
-            for ((((c, x0), x1), x2), x3) in cj.iter_mut().zip(a0).zip(a1).zip(a2).zip(a3) {
-                *c += s0 * x0 + s1 * x1 + s2 * x2 + s3 * x3;
-            }
-            k += 4;
-        }
-        while k < n {
-            let s = alpha * bj[k];
-            for (ci, ai) in cj.iter_mut().zip(&a[k * n + j..(k + 1) * n]) {
-                *ci += s * ai;
-            }
-            k += 1;
-        }
-    }
+    gemm_kernel(c, alpha, a, b, n, true);
 }
 
 /// Copies the lower triangle of the column-major n x n `c` onto its upper triangle.
@@ -412,30 +391,48 @@ fn mirror_lower(c: &mut [f64], n: usize) {
 }
 
 /// `c += alpha a b` for n x n column-major matrices (allocation-free; nalgebra's gemm packs
-/// through a heap buffer at these sizes). Four columns of `a` per pass over a column of `c`.
+/// through a heap buffer at these sizes).
 fn gemm_nn(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64], n: usize) {
-    for j in 0..n {
-        let cj = &mut c[j * n..(j + 1) * n];
-        let bj = &b[j * n..(j + 1) * n];
-        let mut k = 0;
-        while k + 4 <= n {
-            let (s0, s1, s2, s3) = (alpha * bj[k], alpha * bj[k + 1], alpha * bj[k + 2], alpha * bj[k + 3]);
-            let a0 = &a[k * n..(k + 1) * n];
-            let a1 = &a[(k + 1) * n..(k + 2) * n];
-            let a2 = &a[(k + 2) * n..(k + 3) * n];
-            let a3 = &a[(k + 3) * n..(k + 4) * n];
-            for ((((c, x0), x1), x2), x3) in cj.iter_mut().zip(a0).zip(a1).zip(a2).zip(a3) {
-                *c += s0 * x0 + s1 * x1 + s2 * x2 + s3 * x3;
+    gemm_kernel(c, alpha, a, b, n, false);
+}
+
+/// The product kernel: blocks of 8 rows of `c` held in registers over the whole inner
+/// dimension (one column of `b` broadcast, 8 contiguous entries of a column of `a` per step),
+/// then the remaining rows one by one. With `lower`, only the blocks that meet the lower
+/// triangle are computed.
+fn gemm_kernel(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64], n: usize, lower: bool) {
+    const R: usize = 8;
+    let mut r0 = 0;
+    while r0 + R <= n {
+        let jmax = if lower { (r0 + R).min(n) } else { n };
+        for j in 0..jmax {
+            let bj = &b[j * n..(j + 1) * n];
+            let mut acc = [0.0f64; R];
+            for (k, s) in bj.iter().enumerate() {
+                let ak: &[f64; R] = match a[k * n + r0..k * n + r0 + R].try_into() {
+                    Ok(x) => x,
+                    Err(_) => continue,
+                };
+                for t in 0..R {
+                    acc[t] += s * ak[t];
+                }
             }
-            k += 4;
+            let cj = &mut c[j * n + r0..j * n + r0 + R];
+            for t in 0..R {
+                cj[t] += alpha * acc[t];
+            }
         }
-        while k < n {
-            let s = alpha * bj[k];
-            let ak = &a[k * n..(k + 1) * n];
-            for (ci, ai) in cj.iter_mut().zip(ak) {
-                *ci += s * ai;
+        r0 += R;
+    }
+    for r in r0..n {
+        let jmax = if lower { r + 1 } else { n };
+        for j in 0..jmax {
+            let bj = &b[j * n..(j + 1) * n];
+            let mut s = 0.0;
+            for (k, bk) in bj.iter().enumerate() {
+                s += a[k * n + r] * bk;
             }
-            k += 1;
+            c[j * n + r] += alpha * s;
         }
     }
 }
