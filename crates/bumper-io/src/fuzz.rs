@@ -38,6 +38,8 @@ pub struct FuzzReport {
     pub slowest: Duration,
 }
 
+static LAST_PANIC: std::sync::Mutex<String> = std::sync::Mutex::new(String::new());
+
 struct Rng(u64);
 
 impl Rng {
@@ -136,7 +138,11 @@ pub fn run(target: Target, n: u64, seed_value: u64) -> FuzzReport {
     let mut rng = Rng(seed_value | 1);
     let mut rep = FuzzReport::default();
     let prev = std::panic::take_hook();
-    std::panic::set_hook(Box::new(|_| {}));
+    std::panic::set_hook(Box::new(|info| {
+        if let Ok(mut m) = LAST_PANIC.lock() {
+            *m = info.to_string();
+        }
+    }));
     for _ in 0..n {
         let input = mutate(&mut rng, base);
         let clock = Instant::now();
@@ -179,7 +185,14 @@ pub fn run(target: Target, n: u64, seed_value: u64) -> FuzzReport {
             Ok(ok) => rep.accepted += u64::from(ok),
             Err(_) => {
                 if rep.panics.len() < 5 {
-                    rep.panics.push(String::from_utf8_lossy(&input).chars().take(2000).collect());
+                    let msg = LAST_PANIC.lock().map(|m| m.clone()).unwrap_or_default();
+                    // The input's difference from the seed: the first differing region.
+                    let text = String::from_utf8_lossy(&input);
+                    let seed_text = String::from_utf8_lossy(base);
+                    let at = text.chars().zip(seed_text.chars()).take_while(|(a, b)| a == b).count();
+                    let from = at.saturating_sub(80);
+                    let region: String = text.chars().skip(from).take(240).collect();
+                    rep.panics.push(format!("{msg}\n  input near char {at}: {region:?}"));
                 } else {
                     rep.panics.push(String::new());
                 }

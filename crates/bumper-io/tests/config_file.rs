@@ -94,6 +94,16 @@ fn every_combination_of_kinds_builds() {
     assert!(e.contains("kalman") && e.contains("line"), "{e}");
     let e = err(&base.replace("window_s = 1.0", "window_s = 0.001"));
     assert!(e.contains("window_s"), "{e}");
+    // Found by the fuzzer: absurd windows are refused instead of allocating without bound.
+    let e = err(&base.replace("window_s = 1.0", "window_s = 1.1e308"));
+    assert!(e.contains("N_σ") && e.contains("4194304"), "{e}");
+    let e = err(&base.replace("resolution_hz = 0.78", "resolution_hz = 1e-300"));
+    assert!(e.contains("N_w"), "{e}");
+    let e = err(&base.replace(
+        "higher_order_gains = [5.0, 15.0, 45.0]",
+        &format!("higher_order_gains = [{}]", vec!["1.0"; 40].join(", ")),
+    ));
+    assert!(e.contains("order r"), "{e}");
 }
 
 #[test]

@@ -155,11 +155,11 @@ impl<const N: usize> SpectralFilter<N> {
         if cfg.power_of_two && nw > 0 {
             nw = 1 << (usize::BITS - 1 - nw.leading_zeros());
         }
-        if nw < 4 {
+        if !(4..=1 << 22).contains(&nw) {
             return Err(ConfigError::OutOfRange {
                 what: "frequency-domain filter: window N_w (samples)".into(),
                 value: nw as f64,
-                requirement: "must be at least 4: a finer resolution Δω is needed".into(),
+                requirement: "must lie in [4, 4194304]: choose the resolution Δω accordingly".into(),
             });
         }
         if !(cfg.f_min_hz >= 0.0 && cfg.f_max_hz > cfg.f_min_hz && cfg.f_max_hz < nyq) {

@@ -142,13 +142,13 @@ pub struct RollingStats<const N: usize> {
 }
 
 impl<const N: usize> RollingStats<N> {
-    /// Window of `n >= 2` samples.
+    /// Window of `n` samples, 2 <= n <= 2²² (about 3 h at 400 Hz).
     pub fn new(n: usize) -> Result<Self, ConfigError> {
-        if n < 2 {
+        if !(2..=1 << 22).contains(&n) {
             return Err(ConfigError::OutOfRange {
                 what: "rolling standard deviation: window N_σ (samples)".into(),
                 value: n as f64,
-                requirement: "must be at least 2".into(),
+                requirement: "must lie in [2, 4194304]".into(),
             });
         }
         Ok(RollingStats { n, buf: vec![[0.0; N]; n], head: 0, count: 0, mean: [0.0; N], m2: [0.0; N], var: [0.0; N] })

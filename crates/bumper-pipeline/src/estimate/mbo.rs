@@ -301,11 +301,11 @@ impl HigherOrderMbo {
     pub fn new(cfg: &HigherOrderMboConfig, nv: usize) -> Result<Self, ConfigError> {
         check_ts(cfg.ts)?;
         let r = cfg.gains.len();
-        if r == 0 {
+        if !(1..=16).contains(&r) {
             return Err(ConfigError::OutOfRange {
                 what: "higher-order MBO order r".into(),
-                value: 0.0,
-                requirement: "needs at least one gain vector (r >= 1)".into(),
+                value: r as f64,
+                requirement: "must lie in [1, 16] (one gain vector per order)".into(),
             });
         }
         for (h, g) in cfg.gains.iter().enumerate() {
