@@ -537,36 +537,22 @@ fn write_evaluation(
             figures.push(format!("plots/{stem}.force.svg"));
             figures.push(format!("plots/{stem}.filtered.svg"));
         }
+        use bumper_eval::plot::{boxplot_figure, push_by_scenario};
         let by_scenario = |f: fn(&bumper_eval::metrics::CollisionRecord) -> Option<f64>, method: &str| {
-            let mut boxes: Vec<bumper_eval::plot::BoxGroup> = Vec::new();
-            for c in &ev.collisions {
-                let Some(v) = f(c) else { continue };
-                match boxes.iter_mut().find(|b| b.category == c.scenario) {
-                    Some(b) => b.values.push(v),
-                    None => boxes.push(bumper_eval::plot::BoxGroup {
-                        category: c.scenario.clone(),
-                        method: method.into(),
-                        values: vec![v],
-                    }),
-                }
-            }
+            let mut boxes = Vec::new();
+            push_by_scenario(&mut boxes, &ev.collisions, method, f);
             boxes
         };
-        bumper_eval::plot::boxplot_figure(
+        boxplot_figure(
             &pdir.join("delay"),
             "Detection delay per scenario",
             "delay (ms)",
             &by_scenario(|c| c.delay_ms, "bumper"),
         )?;
         let mut id = by_scenario(|c| c.force_error_pct, "identification (F_c)");
-        id.extend(by_scenario(|c| c.raw_force_error_pct, "raw observer (F_ext)"));
-        bumper_eval::plot::boxplot_figure(
-            &pdir.join("force_error"),
-            "Collision-force peak error per scenario",
-            "peak error (%)",
-            &id,
-        )?;
-        bumper_eval::plot::boxplot_figure(
+        push_by_scenario(&mut id, &ev.collisions, "raw observer (F_ext)", |c| c.raw_force_error_pct);
+        boxplot_figure(&pdir.join("force_error"), "Collision-force peak error per scenario", "peak error (%)", &id)?;
+        boxplot_figure(
             &pdir.join("time_span_error"),
             "Time-span error per scenario",
             "time-span error (%)",
@@ -808,7 +794,12 @@ fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
     let mut ok = Vec::new();
     let mut failures = 0;
     for (s, r) in sources.iter().zip(stats) {
-        match r {
+        match r.unwrap_or_else(|| {
+            Err(bumper_eval::RunError::Write {
+                file: s.name().into(),
+                source: std::io::Error::other("worker thread failed"),
+            })
+        }) {
             Ok(st) => ok.push(st),
             Err(e) => {
                 eprintln!("error: {}: {e}", s.name());
@@ -917,6 +908,7 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
                 bumper_eval::tune::collect(s, &model, &cfg0, read, &opts, &is_default)
             })
             .into_iter()
+            .flatten()
             .filter_map(|r| r.ok())
             .collect();
             let tuned = bumper_eval::tune::choose(&stats, &opts, &cfg0.isolation.thresholds);
@@ -988,42 +980,24 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
         for (v, e) in
             evals.iter().filter(|(v, _)| v.group == group || (group == "filter" && v.name == "continuous MBO"))
         {
-            for c in &e.collisions {
-                let Some(x) = f(c) else { continue };
-                match out.iter_mut().find(|b| b.category == c.scenario && b.method == v.name) {
-                    Some(b) => b.values.push(x),
-                    None => {
-                        out.push(BoxGroup { category: c.scenario.clone(), method: v.name.clone(), values: vec![x] })
-                    }
-                }
-            }
+            bumper_eval::plot::push_by_scenario(&mut out, &e.collisions, &v.name, f);
         }
         out
     };
-    bumper_eval::plot::boxplot_figure(
-        &pdir.join("delay_estimators"),
-        "Detection delay per estimator",
-        "delay (ms)",
-        &boxes("estimator", |c| c.delay_ms),
-    )?;
-    bumper_eval::plot::boxplot_figure(
-        &pdir.join("error_estimators"),
-        "Identification error per estimator",
-        "peak error (%)",
-        &boxes("estimator", |c| c.force_error_pct),
-    )?;
-    bumper_eval::plot::boxplot_figure(
-        &pdir.join("delay_filters"),
-        "Detection delay per filter / detector",
-        "delay (ms)",
-        &boxes("filter", |c| c.delay_ms),
-    )?;
-    bumper_eval::plot::boxplot_figure(
-        &pdir.join("time_span_filters"),
-        "Time-span error per filter / detector",
-        "time-span error (%)",
-        &boxes("filter", |c| c.time_span_error_pct),
-    )?;
+    type Pick = fn(&bumper_eval::metrics::CollisionRecord) -> Option<f64>;
+    let specs: [(&str, &str, &str, &str, Pick); 4] = [
+        ("delay_estimators", "Detection delay per estimator", "delay (ms)", "estimator", |c| c.delay_ms),
+        ("error_estimators", "Identification error per estimator", "peak error (%)", "estimator", |c| {
+            c.force_error_pct
+        }),
+        ("delay_filters", "Detection delay per filter / detector", "delay (ms)", "filter", |c| c.delay_ms),
+        ("time_span_filters", "Time-span error per filter / detector", "time-span error (%)", "filter", |c| {
+            c.time_span_error_pct
+        }),
+    ];
+    for (file, title, y, group, f) in specs {
+        bumper_eval::plot::boxplot_figure(&pdir.join(file), title, y, &boxes(group, f))?;
+    }
     let mut figures = vec!["delay_estimators", "error_estimators", "delay_filters", "time_span_filters"];
     if let (Some(g), Some(gt)) = (&first_gt, &gt_trace) {
         let mut series = vec![Series { name: "ground truth |F|", t: &gt.t, y: &gt.gt }];

@@ -72,7 +72,6 @@ pub fn run_all(
     let workers = if opts.workers == 0 { cores } else { opts.workers }.min(logs.len()).max(1);
     let rows = AtomicU64::new(0);
     let done = AtomicUsize::new(0);
-    let next = AtomicUsize::new(0);
     let single = logs.len() == 1;
     let one = |i: usize, src: &LogSource| -> Result<LogResult, RunError> {
         let reader = src.open(model, opts.read)?;
@@ -105,61 +104,50 @@ pub fn run_all(
         Ok(r)
     };
     let show = opts.progress && std::io::stderr().is_terminal();
-    let mut slots: Vec<Option<Result<LogResult, RunError>>> = (0..logs.len()).map(|_| None).collect();
+    let indexed: Vec<(usize, &LogSource)> = logs.iter().enumerate().collect();
     std::thread::scope(|sc| {
-        let handles: Vec<_> = (0..workers)
-            .map(|_| {
-                sc.spawn(|| {
-                    let mut mine = Vec::new();
-                    loop {
-                        let i = next.fetch_add(1, Ordering::Relaxed);
-                        if i >= logs.len() {
-                            break;
-                        }
-                        mine.push((i, one(i, &logs[i])));
-                        done.fetch_add(1, Ordering::Relaxed);
-                    }
-                    mine
+        if show {
+            sc.spawn(|| {
+                let start = Instant::now();
+                while done.load(Ordering::Relaxed) < logs.len() {
+                    std::thread::sleep(Duration::from_millis(200));
+                    let n = rows.load(Ordering::Relaxed);
+                    let el = start.elapsed().as_secs_f64().max(1e-3);
+                    eprint!(
+                        "\r{} of {} logs done, {} ticks ({:.0} ticks/s)   ",
+                        done.load(Ordering::Relaxed),
+                        logs.len(),
+                        n,
+                        n as f64 / el
+                    );
+                }
+                eprint!("\r{:70}\r", "");
+            });
+        }
+        let out = par_map(&indexed, workers, |(i, src)| {
+            let r = one(*i, src);
+            done.fetch_add(1, Ordering::Relaxed);
+            r
+        });
+        // Count every log as done even if one failed to report, so the progress thread ends.
+        done.store(logs.len(), Ordering::Relaxed);
+        out.into_iter()
+            .zip(logs)
+            .map(|(r, src)| {
+                r.unwrap_or_else(|| {
+                    Err(RunError::Write {
+                        file: src.name().into(),
+                        source: std::io::Error::other("worker thread failed"),
+                    })
                 })
             })
-            .collect();
-        if show {
-            let start = Instant::now();
-            while done.load(Ordering::Relaxed) < logs.len() && !handles.iter().all(|h| h.is_finished()) {
-                std::thread::sleep(Duration::from_millis(200));
-                let n = rows.load(Ordering::Relaxed);
-                let el = start.elapsed().as_secs_f64().max(1e-3);
-                eprint!(
-                    "\r{} of {} logs done, {} ticks ({:.0} ticks/s)   ",
-                    done.load(Ordering::Relaxed),
-                    logs.len(),
-                    n,
-                    n as f64 / el
-                );
-            }
-            eprint!("\r{:70}\r", "");
-        }
-        for h in handles {
-            if let Ok(list) = h.join() {
-                for (i, r) in list {
-                    slots[i] = Some(r);
-                }
-            }
-        }
-    });
-    slots
-        .into_iter()
-        .zip(logs)
-        .map(|(s, src)| {
-            s.unwrap_or_else(|| {
-                Err(RunError::Write { file: src.name().into(), source: std::io::Error::other("worker thread failed") })
-            })
-        })
-        .collect()
+            .collect()
+    })
 }
 
-/// `f` over `items` on up to `workers` threads (0: all cores), results in order.
-pub fn par_map<T: Sync, R: Send>(items: &[T], workers: usize, f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+/// `f` over `items` on up to `workers` threads (0: all cores), results in order (`None` where a
+/// worker thread died).
+pub fn par_map<T: Sync, R: Send>(items: &[T], workers: usize, f: impl Fn(&T) -> R + Sync) -> Vec<Option<R>> {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let workers = if workers == 0 { cores } else { workers }.min(items.len()).max(1);
     let next = AtomicUsize::new(0);
@@ -188,5 +176,5 @@ pub fn par_map<T: Sync, R: Send>(items: &[T], workers: usize, f: impl Fn(&T) -> 
             }
         }
     });
-    slots.into_iter().flatten().collect()
+    slots
 }

@@ -403,6 +403,23 @@ pub struct BoxGroup {
     pub values: Vec<f64>,
 }
 
+/// Appends `f(record)` of every record to the box of its scenario for `method` (created when
+/// missing), skipping records where `f` gives `None`.
+pub fn push_by_scenario(
+    boxes: &mut Vec<BoxGroup>,
+    records: &[crate::metrics::CollisionRecord],
+    method: &str,
+    f: fn(&crate::metrics::CollisionRecord) -> Option<f64>,
+) {
+    for c in records {
+        let Some(x) = f(c) else { continue };
+        match boxes.iter_mut().find(|b| b.category == c.scenario && b.method == method) {
+            Some(b) => b.values.push(x),
+            None => boxes.push(BoxGroup { category: c.scenario.clone(), method: method.into(), values: vec![x] }),
+        }
+    }
+}
+
 /// Figs. 6, 8, 9: boxplots (quartiles; whiskers to the most extreme data within 1.5 IQR;
 /// outliers as circles) per category, one colour per method.
 pub fn boxplot_figure(stem: &Path, title: &str, y_desc: &str, boxes: &[BoxGroup]) -> Result<(), PlotError> {

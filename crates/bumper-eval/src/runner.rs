@@ -192,6 +192,18 @@ pub fn timeseries_header(model: &Model, hypotheses: &[String]) -> String {
     h
 }
 
+/// The pipeline's mode of a tick: the log's `mode` column (a blank entry in a log that has the
+/// column counts as stance), or `None` — the configured mode rule decides — without the column.
+pub fn log_mode(mode: bumper_io::Mode, has_mode_column: bool) -> Option<PMode> {
+    match mode {
+        bumper_io::Mode::ArmMotion => Some(PMode::ArmMotion),
+        bumper_io::Mode::Trot => Some(PMode::Trot),
+        bumper_io::Mode::Stance => Some(PMode::Stance),
+        bumper_io::Mode::Unknown if has_mode_column => Some(PMode::Stance),
+        bumper_io::Mode::Unknown => None,
+    }
+}
+
 fn norm(f: &[f64; 3]) -> f64 {
     (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt()
 }
@@ -238,14 +250,7 @@ pub fn run_log(
         if n % 8192 == 0 {
             progress(s.t, n);
         }
-        // The log's mode column, or the configured rule (contacts, arm commands) without one.
-        let mode = match s.mode {
-            bumper_io::Mode::ArmMotion => Some(PMode::ArmMotion),
-            bumper_io::Mode::Trot => Some(PMode::Trot),
-            bumper_io::Mode::Stance => Some(PMode::Stance),
-            bumper_io::Mode::Unknown if has_mode => Some(PMode::Stance),
-            bumper_io::Mode::Unknown => None,
-        };
+        let mode = log_mode(s.mode, has_mode);
         let clock = Instant::now();
         pipe.step(&TickInput {
             t: s.t,

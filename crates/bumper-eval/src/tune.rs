@@ -130,13 +130,7 @@ pub fn collect(
     st.default_collisions = default_gts.iter().filter(|d| **d).count();
     let mut gi = 0;
     while r.next_into(&mut s)? {
-        let mode = match s.mode {
-            bumper_io::Mode::ArmMotion => Some(Mode::ArmMotion),
-            bumper_io::Mode::Trot => Some(Mode::Trot),
-            bumper_io::Mode::Stance => Some(Mode::Stance),
-            bumper_io::Mode::Unknown if has_mode => Some(Mode::Stance),
-            bumper_io::Mode::Unknown => None,
-        };
+        let mode = crate::runner::log_mode(s.mode, has_mode);
         pipe.step(&TickInput {
             t: s.t,
             q: &s.q,

@@ -536,6 +536,31 @@ impl ConfigFile {
         }
     }
 
+    /// Every estimator x (filter, detector) x threshold combination of the kinds that go together
+    /// (6 x 3 x 3 = 54; the frequency-domain filter only with the conventional detector), derived
+    /// from this file, with a label "estimator/filter/threshold/detector".
+    pub fn kind_combinations(&self) -> Vec<(String, ConfigFile)> {
+        use EstimatorKind as E;
+        let mut out = Vec::new();
+        for est in [E::Mbo, E::DiscreteMbo, E::HigherOrder, E::Mbko, E::Direct, E::Static] {
+            for (filter, detector) in [
+                (FilterKind::BandPass, DetectorKind::TimeSpan),
+                (FilterKind::BandPass, DetectorKind::Conventional),
+                (FilterKind::Spectral, DetectorKind::Conventional),
+            ] {
+                for thr in [ThresholdKind::Constant, ThresholdKind::Velocity, ThresholdKind::Sigma] {
+                    let mut c = self.clone();
+                    c.estimator.kind = est;
+                    c.filter.kind = filter;
+                    c.detector.kind = detector;
+                    c.thresholds.kind = thr;
+                    out.push((format!("{est:?}/{filter:?}/{thr:?}/{detector:?}"), c));
+                }
+            }
+        }
+        out
+    }
+
     /// True when `model` is the bundled anymal-kinova (by its URDF robot name and the link and
     /// joint names the default configuration uses), wherever its file lives.
     pub fn is_anymal_kinova(model: &Model) -> bool {

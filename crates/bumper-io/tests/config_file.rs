@@ -69,22 +69,20 @@ fn every_combination_of_kinds_builds() {
     let model = anymal();
     let base = ConfigFile::anymal_kinova().to_commented_toml();
     let mut built = 0;
-    for est in ["mbo", "discrete_mbo", "higher_order", "mbko", "direct", "static"] {
-        for (filter, detector) in
-            [("band_pass", "time_span"), ("band_pass", "conventional"), ("spectral", "conventional")]
-        {
-            for thr in ["constant", "velocity", "sigma"] {
-                let text = base
-                    .replace("kind = \"mbo\"", &format!("kind = \"{est}\""))
-                    .replace("kind = \"band_pass\"", &format!("kind = \"{filter}\""))
-                    .replace("kind = \"constant\"", &format!("kind = \"{thr}\""))
-                    .replace("kind = \"time_span\"", &format!("kind = \"{detector}\""));
-                let c = ConfigFile::from_toml(&text, "combo.toml").expect("parses");
-                let p = c.to_pipeline(&model, "combo.toml").unwrap_or_else(|e| panic!("{est}/{filter}/{thr}: {e}"));
-                assert_eq!(p.estimator.name().replace("mbo_r3", "higher_order"), est);
-                built += 1;
-            }
-        }
+    for (label, c) in ConfigFile::anymal_kinova().kind_combinations() {
+        // Through the text, as a user's file would be.
+        let c = ConfigFile::from_toml(&c.to_commented_toml(), "combo.toml").expect("parses");
+        let p = c.to_pipeline(&model, "combo.toml").unwrap_or_else(|e| panic!("{label}: {e}"));
+        let want = match label.split('/').next() {
+            Some("Mbo") => "mbo",
+            Some("DiscreteMbo") => "discrete_mbo",
+            Some("HigherOrder") => "mbo_r3",
+            Some("Mbko") => "mbko",
+            Some("Direct") => "direct",
+            _ => "static",
+        };
+        assert_eq!(p.estimator.name(), want, "{label}");
+        built += 1;
     }
     assert_eq!(built, 54);
     // The time-span detector needs the signed band-passed force.

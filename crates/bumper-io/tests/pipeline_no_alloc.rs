@@ -38,53 +38,42 @@ fn every_configuration_steps_without_allocating() {
             contact: s.contact.clone(),
         });
     }
-    let base = ConfigFile::anymal_kinova().to_commented_toml().replace("warmup = 2.5", "warmup = 0.2");
+    let mut base = ConfigFile::anymal_kinova();
+    base.detector.warmup = 0.2;
     let mut checked = 0;
-    for est in ["mbo", "discrete_mbo", "higher_order", "mbko", "direct", "static"] {
-        for (filter, detector) in
-            [("band_pass", "time_span"), ("band_pass", "conventional"), ("spectral", "conventional")]
-        {
-            for thr in ["constant", "velocity", "sigma"] {
-                let text = base
-                    .replace("kind = \"mbo\"", &format!("kind = \"{est}\""))
-                    .replace("kind = \"band_pass\"", &format!("kind = \"{filter}\""))
-                    .replace("kind = \"constant\"", &format!("kind = \"{thr}\""))
-                    .replace("kind = \"time_span\"", &format!("kind = \"{detector}\""));
-                let cfg =
-                    ConfigFile::from_toml(&text, "c.toml").expect("toml").to_pipeline(&model, "c.toml").expect("cfg");
-                let mut pipe = Pipeline::new(&cfg, &model).expect("pipeline");
-                let step = |pipe: &mut Pipeline, row: &Row, k: usize| {
-                    let out = pipe.step(&TickInput {
-                        t: row.t,
-                        q: &row.q,
-                        v: &row.v,
-                        tau: &row.tau,
-                        vdes: &row.vdes,
-                        contact: &row.contact,
-                        mode: None,
-                        ft: None,
-                        gap: k == 900,
-                    });
-                    let ok = out.iter().all(|o| {
-                        o.force.iter().chain(&o.filtered).chain(&o.threshold).all(|x| x.is_finite())
-                            && o.detection.epsilon.is_finite()
-                    });
-                    let _ = pipe.take_event();
-                    let _ = pipe.take_start();
-                    ok && pipe.tau_ext().iter().all(|x| x.is_finite())
-                };
-                for (k, row) in rows.iter().enumerate().take(100) {
-                    assert!(step(&mut pipe, row, k));
-                }
-                let before = bumper_alloc_counter::allocations();
-                for (k, row) in rows.iter().enumerate().skip(100) {
-                    assert!(step(&mut pipe, row, k), "{est}/{filter}/{thr}/{detector}: non-finite output at tick {k}");
-                }
-                let allocs = bumper_alloc_counter::allocations() - before;
-                assert_eq!(allocs, 0, "{est}/{filter}/{thr}/{detector}: {allocs} allocations");
-                checked += 1;
-            }
+    for (label, c) in base.kind_combinations() {
+        let cfg = c.to_pipeline(&model, "c.toml").expect("cfg");
+        let mut pipe = Pipeline::new(&cfg, &model).expect("pipeline");
+        let step = |pipe: &mut Pipeline, row: &Row, k: usize| {
+            let out = pipe.step(&TickInput {
+                t: row.t,
+                q: &row.q,
+                v: &row.v,
+                tau: &row.tau,
+                vdes: &row.vdes,
+                contact: &row.contact,
+                mode: None,
+                ft: None,
+                gap: k == 900,
+            });
+            let ok = out.iter().all(|o| {
+                o.force.iter().chain(&o.filtered).chain(&o.threshold).all(|x| x.is_finite())
+                    && o.detection.epsilon.is_finite()
+            });
+            let _ = pipe.take_event();
+            let _ = pipe.take_start();
+            ok && pipe.tau_ext().iter().all(|x| x.is_finite())
+        };
+        for (k, row) in rows.iter().enumerate().take(100) {
+            assert!(step(&mut pipe, row, k));
         }
+        let before = bumper_alloc_counter::allocations();
+        for (k, row) in rows.iter().enumerate().skip(100) {
+            assert!(step(&mut pipe, row, k), "{label}: non-finite output at tick {k}");
+        }
+        let allocs = bumper_alloc_counter::allocations() - before;
+        assert_eq!(allocs, 0, "{label}: {allocs} allocations");
+        checked += 1;
     }
     assert_eq!(checked, 54);
 }
