@@ -305,7 +305,7 @@ impl HigherOrderMbo {
             return Err(ConfigError::OutOfRange {
                 what: "higher-order MBO order r".into(),
                 value: r as f64,
-                requirement: "must lie in [1, 16] (one gain vector per order)".into(),
+                requirement: "needs r >= 1 and r <= 16 (one gain vector per order)".into(),
             });
         }
         for (h, g) in cfg.gains.iter().enumerate() {
