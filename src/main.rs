@@ -463,6 +463,13 @@ fn run_batch(
     for r in results {
         match r {
             Ok(res) => {
+                if !res.feet_without_contact.is_empty() {
+                    eprintln!(
+                        "warning: {}: no contact.* column for the configured feet {} (counted as always in contact)",
+                        res.file,
+                        res.feet_without_contact.join(", ")
+                    );
+                }
                 if !args.quiet {
                     let faults = res.stats.summary();
                     println!(

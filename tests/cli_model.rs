@@ -405,3 +405,58 @@ fn outputs_are_bit_identical_across_runs_and_thread_counts() {
     assert!(!outs[0].0.is_empty() && outs[0].1.len() > 100_000);
     assert!(outs[0] == outs[1] && outs[1] == outs[2], "outputs differ between runs / thread counts");
 }
+
+/// Contact flags are matched to the configured feet by name, not by column order.
+#[test]
+fn contact_columns_are_matched_by_name() {
+    let log = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/bumper-io/tests/data/mujoco_trot.csv.gz");
+    let mut text = String::new();
+    std::io::Read::read_to_string(
+        &mut flate2::read::GzDecoder::new(std::fs::File::open(&log).expect("log")),
+        &mut text,
+    )
+    .expect("gunzip");
+    let header: Vec<&str> = text.lines().next().expect("header").split(',').collect();
+    let lf = header.iter().position(|c| *c == "contact.LF_FOOT").expect("LF");
+    let lh = header.iter().position(|c| *c == "contact.LH_FOOT").expect("LH");
+    // Swap the two columns (names and data; LF and LH belong to different trotting pairs, so
+    // their flags differ): the same log, another column order.
+    let swapped: String = text
+        .lines()
+        .map(|l| {
+            let mut f: Vec<&str> = l.split(',').collect();
+            f.swap(lf, lh);
+            f.join(",") + "\n"
+        })
+        .collect();
+    let a = tmp("trot_a.csv", &text);
+    let b = tmp("trot_b.csv", &swapped);
+    let mut events = Vec::new();
+    for (k, p) in [a, b].iter().enumerate() {
+        let d = std::env::temp_dir().join(format!("bumper-contact-{}-{k}", std::process::id()));
+        let o = bumper(&["run", "--quiet", "--out", d.to_str().expect("utf8"), p.to_str().expect("utf8")]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let ts = std::fs::read_to_string(d.join("timeseries.csv")).expect("timeseries");
+        events.push(ts);
+    }
+    assert_eq!(events[0], events[1], "swapping contact columns changed the outputs");
+    // The two flags do differ in this log (otherwise the swap would prove nothing).
+    let differ = text.lines().skip(1).any(|l| {
+        let f: Vec<&str> = l.split(',').collect();
+        f[lf] != f[lh]
+    });
+    assert!(differ);
+    // A contact column for a frame that is not a configured foot: a warning naming the foot
+    // without a column; for a frame the URDF does not have: an error naming file and column.
+    let c = tmp("trot_c.csv", &text.replacen("contact.LF_FOOT", "contact.LF_SHANK", 1));
+    let d = std::env::temp_dir().join(format!("bumper-contact-{}-c", std::process::id()));
+    let o = bumper(&["run", "--quiet", "--out", d.to_str().expect("utf8"), c.to_str().expect("utf8")]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success() && err.contains("LF_FOOT") && err.contains("warning"), "{err}");
+    let e = tmp("trot_e.csv", &text.replacen("contact.LF_FOOT", "contact.LEFT_FRONT", 1));
+    fails(
+        &["run", "--quiet", "--out", d.to_str().expect("utf8"), e.to_str().expect("utf8")],
+        1,
+        &["trot_e.csv", "line 1", "contact.LEFT_FRONT"],
+    );
+}

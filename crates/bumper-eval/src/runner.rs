@@ -113,6 +113,9 @@ pub struct LogResult {
     pub step_ns: u64,
     /// Plot trace, when asked for.
     pub trace: Option<Trace>,
+    /// Configured feet without a `contact.*` column although the log has such columns (a naming
+    /// mismatch, most likely; they counted as always in contact).
+    pub feet_without_contact: Vec<String>,
 }
 
 impl LogResult {
@@ -192,6 +195,38 @@ pub fn timeseries_header(model: &Model, hypotheses: &[String]) -> String {
     h
 }
 
+/// Maps a log's `contact.FRAME` columns (in the log's order) onto the configured feet (in the
+/// wrench configuration's order), by name: a foot without a column counts as in contact, a column
+/// for a frame that is not a configured foot is ignored.
+#[derive(Clone, Debug)]
+pub struct ContactMap {
+    /// For each configured foot, the index of its column in `Sample::contact`.
+    cols: Vec<Option<usize>>,
+    out: Vec<bool>,
+}
+
+impl ContactMap {
+    /// For `reader`'s columns and `cfg`'s feet.
+    pub fn new(reader: &LogReader, cfg: &PipelineConfig) -> ContactMap {
+        let frames: Vec<&str> = reader.contact_frames().collect();
+        let cols = cfg.wrench.feet.iter().map(|f| frames.iter().position(|c| c == f)).collect();
+        ContactMap { cols, out: vec![true; cfg.wrench.feet.len()] }
+    }
+
+    /// Configured feet without a `contact.*` column (they count as always in contact).
+    pub fn missing<'a>(&self, cfg: &'a PipelineConfig) -> Vec<&'a str> {
+        cfg.wrench.feet.iter().zip(&self.cols).filter(|(_, c)| c.is_none()).map(|(f, _)| f.as_str()).collect()
+    }
+
+    /// The flags of one sample in the feet's order.
+    pub fn apply(&mut self, contact: &[bool]) -> &[bool] {
+        for (o, c) in self.out.iter_mut().zip(&self.cols) {
+            *o = c.and_then(|k| contact.get(k).copied()).unwrap_or(true);
+        }
+        &self.out
+    }
+}
+
 /// The pipeline's mode of a tick: the log's `mode` column (a blank entry in a log that has the
 /// column counts as stance), or `None` — the configured mode rule decides — without the column.
 pub fn log_mode(mode: bumper_io::Mode, has_mode_column: bool) -> Option<PMode> {
@@ -222,6 +257,12 @@ pub fn run_log(
     let mut pipe = Pipeline::new(cfg, model)?;
     let has_mode = reader.has_mode();
     let has_gt = reader.has_ground_truth();
+    let mut contacts = ContactMap::new(&reader, cfg);
+    let feet_without_contact: Vec<String> = if reader.contact_frames().next().is_some() {
+        contacts.missing(cfg).iter().map(|f| f.to_string()).collect()
+    } else {
+        Vec::new()
+    };
     let mut gt = GtIntervals::new(opts.gt_threshold, opts.gt_merge);
     let mut events = Vec::new();
     let names: Vec<String> = cfg.wrench.hypotheses.iter().map(|h| h.name.clone()).collect();
@@ -251,6 +292,7 @@ pub fn run_log(
             progress(s.t, n);
         }
         let mode = log_mode(s.mode, has_mode);
+        let contact = contacts.apply(&s.contact);
         let clock = Instant::now();
         pipe.step(&TickInput {
             t: s.t,
@@ -258,7 +300,7 @@ pub fn run_log(
             v: &s.v,
             tau: &s.tau,
             vdes: if s.has_vdes { &s.vdes } else { &[] },
-            contact: &s.contact,
+            contact,
             mode,
             ft: s.ft.as_ref(),
             gap: s.flags.gap,
@@ -354,6 +396,7 @@ pub fn run_log(
         noise,
         step_ns,
         trace,
+        feet_without_contact,
     })
 }
 

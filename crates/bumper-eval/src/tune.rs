@@ -115,6 +115,7 @@ pub fn collect(
     let mut r = src.open(model, read)?;
     let has_mode = r.has_mode();
     let mut pipe = Pipeline::new(cfg, model)?;
+    let mut contacts = crate::runner::ContactMap::new(&r, cfg);
     let iso_dofs: Vec<usize> = cfg
         .isolation
         .groups
@@ -131,13 +132,14 @@ pub fn collect(
     let mut gi = 0;
     while r.next_into(&mut s)? {
         let mode = crate::runner::log_mode(s.mode, has_mode);
+        let contact = contacts.apply(&s.contact);
         pipe.step(&TickInput {
             t: s.t,
             q: &s.q,
             v: &s.v,
             tau: &s.tau,
             vdes: if s.has_vdes { &s.vdes } else { &[] },
-            contact: &s.contact,
+            contact,
             mode,
             ft: s.ft.as_ref(),
             gap: s.flags.gap,

@@ -40,6 +40,7 @@ fn log(file: &str, events: Vec<DetectedEvent>, gts: Vec<GtCollision>) -> LogResu
         noise: Default::default(),
         step_ns: 5_000_000,
         trace: None,
+        feet_without_contact: Vec::new(),
     }
 }
 
