@@ -330,7 +330,7 @@ impl TorqueEstimator for Mbko {
         x21.copy_from_slice(p21);
         gemm_nn(x21, -1.0, k2, p11, n);
         x22.copy_from_slice(p22);
-        gemm_nn(x22, -1.0, k2, p12, n);
+        gemm_nn_lower(x22, -1.0, k2, p12, n); // only P22's lower triangle is formed from it
         // With W1 = X11 - K1 R and W2 = X21 - K2 R (the same algebra, grouped: 6 products
         // instead of 9 for the second half of the Joseph form):
         // P11 = X11 (I - K1)ᵀ + K1 R K1ᵀ = X11 - W1 K1ᵀ
