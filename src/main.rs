@@ -902,6 +902,7 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
     let mut evals = Vec::new();
     let mut traces: Vec<(String, bumper_eval::Trace)> = Vec::new();
     let mut first_gt: Option<bumper_io::GtCollision> = None;
+    let mut base_tuned: Option<bumper_pipeline::PipelineConfig> = None;
     let mut gt_trace: Option<bumper_eval::Trace> = None;
     for v in bumper_eval::compare::variants(&base) {
         let clock = std::time::Instant::now();
@@ -922,6 +923,9 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
             apply_tuning(&mut file, &tuned, &default);
         }
         let cfg = file.to_pipeline(&model, &v.name)?;
+        if v.name == "continuous MBO" {
+            base_tuned = Some(cfg.clone());
+        }
         let trace_first = v.group == "estimator";
         let run = bumper_eval::RunOptions::default();
         let mut res: Vec<bumper_eval::LogResult> =
@@ -966,8 +970,44 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
         );
         evals.push((v, ev));
     }
-    let methods: Vec<bumper_eval::report::MethodResult> =
-        evals.iter().map(|(v, e)| bumper_eval::report::MethodResult { name: v.name.clone(), eval: e }).collect();
+    // Appendix E-1-2: detection on forces vs on the arm's joint torques, on the arm collisions.
+    let mut extra: Vec<(String, bumper_eval::Evaluation)> = Vec::new();
+    if let Some(cfg) = &base_tuned {
+        let bodies = bumper_eval::BodyMap::new(&model, &cfg.isolation);
+        let run = bumper_eval::RunOptions::default();
+        let mut forces: Vec<bumper_eval::LogResult> =
+            run_all(&vsrc, &model, cfg, &BatchOptions { run: run.clone(), read, ..Default::default() })
+                .into_iter()
+                .filter_map(|r| r.ok())
+                .collect();
+        let mut torques: Vec<bumper_eval::LogResult> =
+            bumper_eval::batch::par_map(&vsrc, 0, |s| bumper_eval::compare::torque_detection(s, &model, cfg, &run))
+                .into_iter()
+                .flatten()
+                .filter_map(|r| r.ok())
+                .collect();
+        for r in forces.iter_mut().chain(torques.iter_mut()) {
+            bumper_eval::compare::restrict_to_group(r, &bodies, "arm");
+        }
+        for (name, res) in
+            [("arm collisions: detection on forces", &forces), ("arm collisions: detection on joint torques", &torques)]
+        {
+            let ev = bumper_eval::evaluate(res, &bodies);
+            println!(
+                "{:<44} success {:5.1} %  precision {:5.1} %  delay {:6.1} ms",
+                name,
+                100.0 * ev.overall.success_rate.unwrap_or(0.0),
+                100.0 * ev.overall.precision.unwrap_or(0.0),
+                ev.overall.delay_ms.median.unwrap_or(f64::NAN)
+            );
+            extra.push((name.to_string(), ev));
+        }
+    }
+    let methods: Vec<bumper_eval::report::MethodResult> = evals
+        .iter()
+        .map(|(v, e)| bumper_eval::report::MethodResult { name: v.name.clone(), eval: e })
+        .chain(extra.iter().map(|(n, e)| bumper_eval::report::MethodResult { name: n.clone(), eval: e }))
+        .collect();
     let context = vec![
         format!("robot: {} (nv = {}); base configuration: {}", model.name, model.nv, args.config.as_deref().unwrap_or("the thesis's default")),
         format!(
@@ -978,7 +1018,7 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
             args.margin
         ),
         "dynamic thresholds keep their Table D-7/D-8 parameters (their trotting set is tuned like the constant ones would be: not at all)".into(),
-        "not compared here: detection on filtered joint torques instead of forces (Appendix E-1-2)".into(),
+        "the last two rows (Appendix E-1-2): on the arm collisions only, the tuned thesis pipeline's detection on forces vs a conventional detector on the band-passed arm joint torques with the tuned isolation thresholds".into(),
     ];
     let mut report = bumper_eval::report::compare_report(&methods, &context);
     // Figures: boxplots per scenario and method (Figs. 6, 8, 9), estimator comparison (Fig. 7).
@@ -1025,8 +1065,12 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
         report.push_str(&format!("![{f}](plots/{f}.svg)\n\n"));
     }
     std::fs::write(out.join("compare.md"), report)?;
-    let json: serde_json::Map<String, serde_json::Value> =
-        evals.iter().map(|(v, e)| (v.name.clone(), serde_json::to_value(e).unwrap_or_default())).collect();
+    let json: serde_json::Map<String, serde_json::Value> = evals
+        .iter()
+        .map(|(v, e)| (v.name.clone(), e))
+        .chain(extra.iter().map(|(n, e)| (n.clone(), e)))
+        .map(|(n, e)| (n, serde_json::to_value(e).unwrap_or_default()))
+        .collect();
     std::fs::write(out.join("compare.json"), serde_json::to_string_pretty(&json)?)?;
     println!("wrote {}/compare.md, compare.json, plots/", args.out);
     Ok(ExitCode::SUCCESS)

@@ -59,3 +59,118 @@ pub fn variants(base: &ConfigFile) -> Vec<Variant> {
     out.push(mk("threshold", "dynamic on σ (Eq. 16)", &|f| f.thresholds.kind = ThresholdKind::Sigma));
     out
 }
+
+/// Appendix E-1-2: detection on the band-passed estimated *joint torques* of the isolation joints
+/// (the arm's) instead of on the wrench forces — a collision while any |τ̂'_j| exceeds its
+/// isolation threshold (conventional detector, the detection band, the detector's warm-up).
+/// Returns the log's result with these events (body "arm"; peak: the arm hypothesis's |F_c|).
+pub fn torque_detection(
+    src: &crate::batch::LogSource,
+    model: &bumper_dynamics::Model,
+    cfg: &bumper_pipeline::PipelineConfig,
+    opts: &crate::runner::RunOptions,
+) -> Result<crate::runner::LogResult, crate::runner::RunError> {
+    use bumper_pipeline::detect::BandPass;
+    use bumper_pipeline::pipeline::{CollisionEvent, Pipeline, TickInput};
+    let mut reader = src.open(model, bumper_io::ReadOptions::default())?;
+    let mut s = reader.new_sample(model);
+    let mut pipe = Pipeline::new(cfg, model)?;
+    let has_mode = reader.has_mode();
+    let has_gt = reader.has_ground_truth();
+    let mut contacts = crate::runner::ContactMap::new(&reader, cfg);
+    let dofs: Vec<usize> = cfg
+        .isolation
+        .groups
+        .iter()
+        .flat_map(|g| &g.joints)
+        .filter_map(|j| model.joint_id(j).map(|id| model.joints[id].idx_v))
+        .collect();
+    let mut bps = dofs.iter().map(|_| BandPass::<1>::new(&cfg.isolation.band)).collect::<Result<Vec<_>, _>>()?;
+    let thr = cfg.isolation.thresholds.clone();
+    let mut gt = bumper_io::GtIntervals::new(opts.gt_threshold, opts.gt_merge);
+    let mut events = Vec::new();
+    let mut current: Option<(CollisionEvent, f64)> = None;
+    let mut t0 = None;
+    while reader.next_into(&mut s)? {
+        let contact = contacts.apply(&s.contact);
+        let out = pipe.step(&TickInput {
+            t: s.t,
+            q: &s.q,
+            v: &s.v,
+            tau: &s.tau,
+            vdes: if s.has_vdes { &s.vdes } else { &[] },
+            contact,
+            mode: crate::runner::log_mode(s.mode, has_mode),
+            ft: s.ft.as_ref(),
+            gap: s.flags.gap,
+        });
+        let fc = out.first().map_or(0.0, |o| {
+            let f = o.force;
+            (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt()
+        });
+        let tau = pipe.tau_ext();
+        let mut hit = false;
+        for ((bp, &k), b) in bps.iter_mut().zip(&dofs).zip(&thr) {
+            hit |= bp.step(&[tau[k]])[0].abs() > *b;
+        }
+        let start = *t0.get_or_insert(s.t);
+        hit &= s.t - start >= cfg.detector.warmup;
+        let gt_mag =
+            s.gt.as_ref().map_or(f64::NAN, |g| (g.force[0].powi(2) + g.force[1].powi(2) + g.force[2].powi(2)).sqrt());
+        match (&mut current, hit) {
+            (None, true) => {
+                current = Some((
+                    CollisionEvent { start: s.t, end: s.t, peak_force: fc, peak_raw: fc, ..Default::default() },
+                    gt_mag,
+                ))
+            }
+            (Some((e, _)), true) => {
+                e.end = s.t;
+                e.peak_force = e.peak_force.max(fc);
+                e.peak_raw = e.peak_force;
+            }
+            (Some(_), false) => {
+                if let Some((e, g)) = current.take() {
+                    events.push(crate::runner::DetectedEvent { event: e, body: "arm".into(), gt_force_at_start: g });
+                }
+            }
+            (None, false) => {}
+        }
+        if let Some(g) = &s.gt {
+            gt.push(s.t, g);
+        }
+    }
+    if let Some((e, g)) = current.take() {
+        events.push(crate::runner::DetectedEvent { event: e, body: "arm".into(), gt_force_at_start: g });
+    }
+    let st = pipe.stats();
+    Ok(crate::runner::LogResult {
+        file: reader.file().to_string(),
+        events,
+        ground_truth: has_gt.then(|| gt.finish()),
+        bodies: vec!["arm".into()],
+        ticks: reader.stats().rows,
+        skipped: st.skipped_nonfinite,
+        gaps: st.gaps,
+        rank_deficient: st.rank_deficient,
+        stats: st,
+        noise: Default::default(),
+        step_ns: 0,
+        trace: None,
+        feet_without_contact: Vec::new(),
+    })
+}
+
+/// Keeps only the ground-truth collisions on `group` (by `bodies`) and the events overlapping
+/// them or no collision at all, so that detection can be compared on one body's collisions.
+pub fn restrict_to_group(r: &mut crate::runner::LogResult, bodies: &crate::metrics::BodyMap, group: &str) {
+    let Some(gts) = r.ground_truth.as_mut() else { return };
+    let all = gts.clone();
+    gts.retain(|g| bodies.group_of(&g.link) == Some(group));
+    let kept = gts.clone();
+    r.events.retain(|e| {
+        let on_kept = kept.iter().any(|g| e.event.start <= g.end && e.event.end >= g.start);
+        let on_any = all.iter().any(|g| e.event.start <= g.end && e.event.end >= g.start);
+        on_kept || !on_any
+    });
+}

@@ -151,3 +151,43 @@ fn tuning_picks_the_largest_quiet_force_times_the_margin_and_separates_arm_from_
     assert!(iso[0] >= 2.0, "{iso:?}");
     assert_eq!(t.isolation_accuracy, (0.5, 1.0));
 }
+
+#[test]
+fn restricting_to_a_body_keeps_its_collisions_and_the_false_positives() {
+    let model = anymal();
+    let cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
+    let bodies = BodyMap::new(&model, &cfg.isolation);
+    let mut r = log(
+        "x__r00.csv.gz",
+        vec![
+            ev(2.1, 2.8, 36.0, 30.0, "arm", 10.0),
+            ev(5.2, 6.0, 45.0, 60.0, "base", 20.0),
+            ev(9.0, 9.5, 12.0, 12.0, "arm", 0.0),
+        ],
+        vec![gt(2.0, 3.0, 40.0, "j2s6s200_link_3", "s/c0"), gt(5.0, 7.0, 50.0, "base", "s/c1")],
+    );
+    bumper_eval::compare::restrict_to_group(&mut r, &bodies, "arm");
+    let g = r.ground_truth.as_ref().expect("gt");
+    assert_eq!(g.len(), 1);
+    assert_eq!(g[0].link, "j2s6s200_link_3");
+    // The base push's event goes with it; the false positive stays one.
+    let starts: Vec<f64> = r.events.iter().map(|e| e.event.start).collect();
+    assert_eq!(starts, vec![2.1, 9.0]);
+}
+
+#[test]
+fn torque_detection_finds_the_arm_pushes_of_the_demo_log() {
+    use bumper_eval::batch::LogSource;
+    let model = anymal();
+    let cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
+    // gripper_stance: arm pushes at 4.04-6.71 s and 9.88-11.27 s, a base push at 13.40-15.99 s.
+    let src = LogSource::Demo(&bumper_io::demo::DEMO_LOGS[2]);
+    let r = bumper_eval::compare::torque_detection(&src, &model, &cfg, &Default::default()).expect("run");
+    for (a, b) in [(4.04, 6.71), (9.88, 11.27)] {
+        assert!(
+            r.events.iter().any(|e| e.event.start >= a && e.event.start <= b),
+            "no torque detection in {a}-{b}: {:?}",
+            r.events.iter().map(|e| (e.event.start, e.event.end)).collect::<Vec<_>>()
+        );
+    }
+}
