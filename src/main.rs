@@ -103,14 +103,9 @@ enum LogCommand {
     Info(LogInfoArgs),
 }
 
+/// The robot and its pipeline configuration (shared by run, eval, tune, compare, bench).
 #[derive(clap::Args)]
-struct RunArgs {
-    /// Log files (.csv or .csv.gz, docs/log-format.md).
-    #[arg(required = true, value_name = "LOG")]
-    logs: Vec<String>,
-    /// Output directory (created).
-    #[arg(long, value_name = "DIR")]
-    out: String,
+struct RobotArgs {
     /// URDF file, or builtin:NAME (default builtin:anymal-kinova).
     #[arg(long, value_name = "PATH", default_value = DEFAULT_ROBOT)]
     urdf: String,
@@ -121,6 +116,18 @@ struct RunArgs {
     /// thesis's parameters when the robot is the bundled anymal-kinova.
     #[arg(long, value_name = "C.toml")]
     config: Option<String>,
+}
+
+#[derive(clap::Args)]
+struct RunArgs {
+    /// Log files (.csv or .csv.gz, docs/log-format.md).
+    #[arg(required = true, value_name = "LOG")]
+    logs: Vec<String>,
+    /// Output directory (created).
+    #[arg(long, value_name = "DIR")]
+    out: String,
+    #[command(flatten)]
+    robot: RobotArgs,
     /// Refuse dropouts and time gaps instead of skipping and counting them.
     #[arg(long)]
     strict: bool,
@@ -155,15 +162,8 @@ struct TuneArgs {
     /// Output TOML file.
     #[arg(long, value_name = "tuned.toml")]
     out: String,
-    /// URDF file, or builtin:NAME (default builtin:anymal-kinova).
-    #[arg(long, value_name = "PATH", default_value = DEFAULT_ROBOT)]
-    urdf: String,
-    /// Attach the URDF root with a free-flyer joint (bundled robots use their own default).
-    #[arg(long)]
-    floating_base: bool,
-    /// Starting configuration (default: the thesis's for the bundled robot).
-    #[arg(long, value_name = "C.toml")]
-    config: Option<String>,
+    #[command(flatten)]
+    robot: RobotArgs,
     /// Factor on the largest collision-free filtered force.
     #[arg(long, default_value_t = 1.25)]
     margin: f64,
@@ -183,15 +183,8 @@ struct CompareArgs {
     /// Output directory.
     #[arg(long, value_name = "DIR")]
     out: String,
-    /// URDF file, or builtin:NAME (default builtin:anymal-kinova).
-    #[arg(long, value_name = "PATH", default_value = DEFAULT_ROBOT)]
-    urdf: String,
-    /// Attach the URDF root with a free-flyer joint (bundled robots use their own default).
-    #[arg(long)]
-    floating_base: bool,
-    /// Base configuration (default: the thesis's for the bundled robot).
-    #[arg(long, value_name = "C.toml")]
-    config: Option<String>,
+    #[command(flatten)]
+    robot: RobotArgs,
     /// Margin of the threshold tuning.
     #[arg(long, default_value_t = 1.5)]
     margin: f64,
@@ -202,15 +195,8 @@ struct CompareArgs {
 
 #[derive(clap::Args)]
 struct BenchArgs {
-    /// URDF file, or builtin:NAME (default builtin:anymal-kinova).
-    #[arg(long, value_name = "PATH", default_value = DEFAULT_ROBOT)]
-    urdf: String,
-    /// Attach the URDF root with a free-flyer joint (bundled robots use their own default).
-    #[arg(long)]
-    floating_base: bool,
-    /// Pipeline configuration (default: the thesis's for the bundled robot).
-    #[arg(long, value_name = "C.toml")]
-    config: Option<String>,
+    #[command(flatten)]
+    robot: RobotArgs,
     /// Ticks timed per stage.
     #[arg(long, default_value_t = 20000)]
     ticks: usize,
@@ -497,7 +483,7 @@ fn run_batch(
 }
 
 fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
-    let (model, cfg) = load_robot_and_config(&args.urdf, args.floating_base, args.config.as_deref())?;
+    let (model, cfg) = load_robot_and_config(&args.robot.urdf, args.robot.floating_base, args.robot.config.as_deref())?;
     let (_, failures) = run_batch(args, &model, &cfg, bumper_eval::RunOptions::default(), true, 0)?;
     if failures > 0 {
         eprintln!("{failures} of {} logs failed", args.logs.len());
@@ -585,7 +571,7 @@ fn write_evaluation(
 
 fn cmd_eval(args: &EvalArgs) -> Result<ExitCode> {
     let a = &args.run;
-    let (model, cfg) = load_robot_and_config(&a.urdf, a.floating_base, a.config.as_deref())?;
+    let (model, cfg) = load_robot_and_config(&a.robot.urdf, a.robot.floating_base, a.robot.config.as_deref())?;
     let run = bumper_eval::RunOptions { gt_threshold: args.gt_threshold, trace_ticks: 400_000, ..Default::default() };
     let (results, mut failures) = run_batch(a, &model, &cfg, run, !args.no_timeseries, args.plots)?;
     for r in results.iter().filter(|r| r.ground_truth.is_none()) {
@@ -600,7 +586,7 @@ fn cmd_eval(args: &EvalArgs) -> Result<ExitCode> {
             "robot: {} (nv = {}), configuration: {}",
             model.name,
             model.nv,
-            a.config.as_deref().unwrap_or("the thesis's default")
+            a.robot.config.as_deref().unwrap_or("the thesis's default")
         ),
         format!("{} logs evaluated, {} failed", results.iter().filter(|r| r.ground_truth.is_some()).count(), failures),
         format!("ground truth: |gt.f| >= {} N, intervals closer than 0.1 s merged", args.gt_threshold),
@@ -778,9 +764,9 @@ fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
         eprintln!("error: --margin {}: must be a finite number >= 1", args.margin);
         return Ok(ExitCode::from(2));
     }
-    let (model, _) = load_robot(&args.urdf, args.floating_base)?;
-    let base = load_config_file(args.config.as_deref(), &model)?;
-    let cfg = base.to_pipeline(&model, args.config.as_deref().unwrap_or("(default configuration)"))?;
+    let (model, _) = load_robot(&args.robot.urdf, args.robot.floating_base)?;
+    let base = load_config_file(args.robot.config.as_deref(), &model)?;
+    let cfg = base.to_pipeline(&model, args.robot.config.as_deref().unwrap_or("(default configuration)"))?;
     if base.thresholds.kind != bumper_io::config::ThresholdKind::Constant {
         bail!("tune: thresholds.kind must be \"constant\" (the dynamic thresholds' parameters are not tuned)");
     }
@@ -881,9 +867,9 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
         eprintln!("error: --margin {}: must be a finite number >= 1", args.margin);
         return Ok(ExitCode::from(2));
     }
-    let (model, _) = load_robot(&args.urdf, args.floating_base)?;
-    let base = load_config_file(args.config.as_deref(), &model)?;
-    base.to_pipeline(&model, args.config.as_deref().unwrap_or("(default configuration)"))?;
+    let (model, _) = load_robot(&args.robot.urdf, args.robot.floating_base)?;
+    let base = load_config_file(args.robot.config.as_deref(), &model)?;
+    base.to_pipeline(&model, args.robot.config.as_deref().unwrap_or("(default configuration)"))?;
     let out = std::path::Path::new(&args.out);
     let pdir = out.join("plots");
     std::fs::create_dir_all(&pdir).with_context(|| format!("{}: cannot create", pdir.display()))?;
@@ -1009,7 +995,7 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
         .chain(extra.iter().map(|(n, e)| bumper_eval::report::MethodResult { name: n.clone(), eval: e }))
         .collect();
     let context = vec![
-        format!("robot: {} (nv = {}); base configuration: {}", model.name, model.nv, args.config.as_deref().unwrap_or("the thesis's default")),
+        format!("robot: {} (nv = {}); base configuration: {}", model.name, model.nv, args.robot.config.as_deref().unwrap_or("the thesis's default")),
         format!(
             "{} tuning logs, {} validation logs (every {}-th); constant thresholds of each variant tuned on the tuning logs (margin {}), metrics on the validation logs",
             tuning.len(),
@@ -1077,7 +1063,7 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
 }
 
 fn cmd_bench(args: &BenchArgs) -> Result<ExitCode> {
-    let (model, cfg) = load_robot_and_config(&args.urdf, args.floating_base, args.config.as_deref())?;
+    let (model, cfg) = load_robot_and_config(&args.robot.urdf, args.robot.floating_base, args.robot.config.as_deref())?;
     let report = bumper_eval::bench::bench(&model, &cfg, args.ticks.max(100))?;
     if args.json {
         print_json(&report)?;

@@ -71,7 +71,7 @@ pub fn torque_detection(
     opts: &crate::runner::RunOptions,
 ) -> Result<crate::runner::LogResult, crate::runner::RunError> {
     use bumper_pipeline::detect::BandPass;
-    use bumper_pipeline::pipeline::{CollisionEvent, Pipeline, TickInput};
+    use bumper_pipeline::pipeline::{CollisionEvent, Pipeline};
     let mut reader = src.open(model, bumper_io::ReadOptions::default())?;
     let mut s = reader.new_sample(model);
     let mut pipe = Pipeline::new(cfg, model)?;
@@ -93,17 +93,7 @@ pub fn torque_detection(
     let mut t0 = None;
     while reader.next_into(&mut s)? {
         let contact = contacts.apply(&s.contact);
-        let out = pipe.step(&TickInput {
-            t: s.t,
-            q: &s.q,
-            v: &s.v,
-            tau: &s.tau,
-            vdes: if s.has_vdes { &s.vdes } else { &[] },
-            contact,
-            mode: crate::runner::log_mode(s.mode, has_mode),
-            ft: s.ft.as_ref(),
-            gap: s.flags.gap,
-        });
+        let out = pipe.step(&crate::runner::tick_input(&s, contact, has_mode));
         let fc = out.first().map_or(0.0, |o| {
             let f = o.force;
             (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt()

@@ -239,6 +239,21 @@ pub fn log_mode(mode: bumper_io::Mode, has_mode_column: bool) -> Option<PMode> {
     }
 }
 
+/// The pipeline's input for one log sample (contacts already in the feet's order).
+pub fn tick_input<'a>(s: &'a bumper_io::Sample, contact: &'a [bool], has_mode_column: bool) -> TickInput<'a> {
+    TickInput {
+        t: s.t,
+        q: &s.q,
+        v: &s.v,
+        tau: &s.tau,
+        vdes: if s.has_vdes { &s.vdes } else { &[] },
+        contact,
+        mode: log_mode(s.mode, has_mode_column),
+        ft: s.ft.as_ref(),
+        gap: s.flags.gap,
+    }
+}
+
 fn norm(f: &[f64; 3]) -> f64 {
     (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt()
 }
@@ -291,20 +306,9 @@ pub fn run_log(
         if n % 8192 == 0 {
             progress(s.t, n);
         }
-        let mode = log_mode(s.mode, has_mode);
         let contact = contacts.apply(&s.contact);
         let clock = Instant::now();
-        pipe.step(&TickInput {
-            t: s.t,
-            q: &s.q,
-            v: &s.v,
-            tau: &s.tau,
-            vdes: if s.has_vdes { &s.vdes } else { &[] },
-            contact,
-            mode,
-            ft: s.ft.as_ref(),
-            gap: s.flags.gap,
-        });
+        pipe.step(&tick_input(&s, contact, has_mode));
         step_ns += clock.elapsed().as_nanos() as u64;
         let gt_mag = s.gt.as_ref().map_or(f64::NAN, |g| norm(&g.force));
         if gt_mag >= opts.gt_threshold {

@@ -19,7 +19,7 @@ use crate::stats::Welford;
 use bumper_dynamics::Model;
 use bumper_io::{GtIntervals, ReadOptions};
 use bumper_pipeline::detect::BandPass;
-use bumper_pipeline::pipeline::{Mode, Pipeline, PipelineConfig, TickInput};
+use bumper_pipeline::pipeline::{Mode, Pipeline, PipelineConfig};
 use serde::Serialize;
 
 /// Options of the tuning.
@@ -131,19 +131,8 @@ pub fn collect(
     st.default_collisions = default_gts.iter().filter(|d| **d).count();
     let mut gi = 0;
     while r.next_into(&mut s)? {
-        let mode = crate::runner::log_mode(s.mode, has_mode);
         let contact = contacts.apply(&s.contact);
-        pipe.step(&TickInput {
-            t: s.t,
-            q: &s.q,
-            v: &s.v,
-            tau: &s.tau,
-            vdes: if s.has_vdes { &s.vdes } else { &[] },
-            contact,
-            mode,
-            ft: s.ft.as_ref(),
-            gap: s.flags.gap,
-        });
+        pipe.step(&crate::runner::tick_input(&s, contact, has_mode));
         let t = s.t;
         let start = *t0.get_or_insert(t);
         while gi < gts.len() && gts[gi].end + opts.post < t {
