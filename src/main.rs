@@ -45,9 +45,10 @@ enum Command {
     #[command(after_help = "Examples:\n  \
         bumper run --out out/ run1.csv.gz\n  \
         bumper run --urdf my_robot.urdf --floating-base --config bumper.toml --out out/ a.csv b.csv.gz\n\n\
-        events.json: [{\"file\",\"start\",\"end\",\"body\",\"peak_force\",\"direction\"}] (s, N, world frame);\n\
-        timeseries.csv (one log) or FILE.timeseries.csv (several): per tick and hypothesis the wrench\n\
-        force, filtered force, threshold, detector phase, epsilon and identified |F_c|.")]
+        events.json: [{\"file\",\"start\",\"end\",\"body\",\"peak_force\",\"direction\",\"peak_force_raw\"}] (s, N, world);\n\
+        timeseries.csv (one log) or FILE.timeseries.csv (several): per tick t, mode, collision, body,\n\
+        tau_ext.<dof>, and per hypothesis F_ext, filtered F', threshold, F_dis, F_c (x/y/z), detector\n\
+        phase, epsilon, |F_c|, rank flag. Fault counters (gaps, duplicates, non-finite ticks, ...) per log.")]
     Run(RunArgs),
     /// Run the pipeline over logs with ground truth and evaluate it with the thesis's metrics:
     /// everything `run` writes, plus DIR/metrics.json, DIR/report.md and figures in DIR/plots/.
