@@ -336,16 +336,18 @@ impl TorqueEstimator for Mbko {
         // P11 = X11 (I - K1)ᵀ + K1 R K1ᵀ = X11 - W1 K1ᵀ
         // P21 = X21 (I - K1)ᵀ + K2 R K1ᵀ = X21 - W2 K1ᵀ
         // P22 = X22 - X21 K2ᵀ + K2 R K2ᵀ = X22 - W2 K2ᵀ
+        // The new blocks are formed in the X buffers, which then swap places with P.
         kr.copy_from_slice(x11);
         gemm_nn(kr, -1.0, k1, r, n); // W1
-        p11.copy_from_slice(x11);
-        gemm_nn_lower(p11, -1.0, kr, kt1, n); // symmetric: the lower triangle, mirrored below
+        gemm_nn_lower(x11, -1.0, kr, kt1, n); // P11, symmetric: the lower triangle, mirrored below
         kr.copy_from_slice(x21);
         gemm_nn(kr, -1.0, k2, r, n); // W2
-        p21.copy_from_slice(x21);
-        gemm_nn(p21, -1.0, kr, kt1, n);
-        p22.copy_from_slice(x22);
-        gemm_nn_lower(p22, -1.0, kr, kt2, n);
+        gemm_nn(x21, -1.0, kr, kt1, n); // P21
+        gemm_nn_lower(x22, -1.0, kr, kt2, n); // P22
+        let _ = (p11, p21, p22);
+        std::mem::swap(&mut self.p11, &mut self.x11);
+        std::mem::swap(&mut self.p21, &mut self.x21);
+        std::mem::swap(&mut self.p22, &mut self.x22);
         self.p12.tr_copy_from(&self.p21);
         mirror_lower(self.p11.as_mut_slice(), n);
         mirror_lower(self.p22.as_mut_slice(), n);
