@@ -760,10 +760,27 @@ fn apply_tuning(
     notes
 }
 
+/// The tuning logs and the held-apart validation logs: every `every`-th log (0 or 1: none).
+fn split_logs(logs: &[String], every: usize) -> (Vec<&str>, Vec<&str>) {
+    let (mut tuning, mut validation) = (Vec::new(), Vec::new());
+    for (i, l) in logs.iter().enumerate() {
+        if every > 1 && i % every == every - 1 { validation.push(l.as_str()) } else { tuning.push(l.as_str()) }
+    }
+    (tuning, validation)
+}
+
+/// `--margin` must be a finite factor >= 1 (exit code 2 otherwise).
+fn bad_margin(margin: f64) -> Option<ExitCode> {
+    if margin.is_finite() && margin >= 1.0 {
+        return None;
+    }
+    eprintln!("error: --margin {margin}: must be a finite number >= 1");
+    Some(ExitCode::from(2))
+}
+
 fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
-    if !(args.margin.is_finite() && args.margin >= 1.0) {
-        eprintln!("error: --margin {}: must be a finite number >= 1", args.margin);
-        return Ok(ExitCode::from(2));
+    if let Some(code) = bad_margin(args.margin) {
+        return Ok(code);
     }
     let (model, _) = load_robot(&args.robot.urdf, args.robot.floating_base)?;
     let base = load_config_file(args.robot.config.as_deref(), &model)?;
@@ -771,44 +788,22 @@ fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
     if base.thresholds.kind != bumper_io::config::ThresholdKind::Constant {
         bail!("tune: thresholds.kind must be \"constant\" (the dynamic thresholds' parameters are not tuned)");
     }
-    let k = args.validation_every;
-    let (mut tuning, mut validation) = (Vec::new(), Vec::new());
-    for (i, l) in args.logs.iter().enumerate() {
-        if k > 1 && i % k == k - 1 { validation.push(l.as_str()) } else { tuning.push(l.as_str()) }
-    }
+    let (tuning, validation) = split_logs(&args.logs, args.validation_every);
     let read = bumper_io::ReadOptions { strict: args.strict };
     let opts = bumper_eval::tune::TuneOptions { margin: args.margin, ..Default::default() };
-    let bodies = bumper_eval::BodyMap::new(&model, &cfg.isolation);
-    let default = bodies.default_group().to_string();
-    let is_default = |link: &str| bodies.group_of(link) == Some(default.as_str());
     let sources: Vec<LogSource> = tuning.iter().map(|p| LogSource::File(p)).collect();
-    let stats = bumper_eval::batch::par_map(&sources, 0, |s| {
-        bumper_eval::tune::collect(s, &model, &cfg, read, &opts, &is_default)
-    });
-    let mut ok = Vec::new();
-    let mut failures = 0;
-    for (s, r) in sources.iter().zip(stats) {
-        match r.unwrap_or_else(|| {
-            Err(bumper_eval::RunError::Write {
-                file: s.name().into(),
-                source: std::io::Error::other("worker thread failed"),
-            })
-        }) {
-            Ok(st) => ok.push(st),
-            Err(e) => {
-                eprintln!("error: {}: {e}", s.name());
-                failures += 1;
-            }
-        }
+    let run = bumper_eval::tune::tune_logs(&sources, &model, &cfg, read, &opts);
+    for (file, e) in &run.failures {
+        eprintln!("error: {file}: {e}");
     }
-    if ok.is_empty() {
-        bail!("no tuning log could be read");
-    }
-    let tuned = bumper_eval::tune::choose(&ok, &opts, &cfg.isolation.thresholds);
+    let failures = run.failures.len();
+    let Some(tuned) = run.tuned else { bail!("no tuning log could be read") };
+    let default = run.default_group;
+    let ok_logs = run.logs;
     let mut file = base.clone();
     let mut notes = vec![format!(
         "tuned by `bumper tune` on {} logs (margin {}), validated on {} held-apart logs",
-        ok.len(),
+        ok_logs,
         args.margin,
         validation.len()
     )];
@@ -864,9 +859,8 @@ fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
 
 fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
     use bumper_eval::plot::{BoxGroup, Series};
-    if !(args.margin.is_finite() && args.margin >= 1.0) {
-        eprintln!("error: --margin {}: must be a finite number >= 1", args.margin);
-        return Ok(ExitCode::from(2));
+    if let Some(code) = bad_margin(args.margin) {
+        return Ok(code);
     }
     let (model, _) = load_robot(&args.robot.urdf, args.robot.floating_base)?;
     let base = load_config_file(args.robot.config.as_deref(), &model)?;
@@ -875,10 +869,7 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
     let pdir = out.join("plots");
     std::fs::create_dir_all(&pdir).with_context(|| format!("{}: cannot create", pdir.display()))?;
     let k = args.validation_every;
-    let (mut tuning, mut validation) = (Vec::new(), Vec::new());
-    for (i, l) in args.logs.iter().enumerate() {
-        if k > 1 && i % k == k - 1 { validation.push(l.as_str()) } else { tuning.push(l.as_str()) }
-    }
+    let (tuning, mut validation) = split_logs(&args.logs, k);
     if validation.is_empty() {
         validation = tuning.clone();
     }
@@ -896,53 +887,30 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
         let mut file = v.file.clone();
         let cfg0 = file.to_pipeline(&model, &v.name)?;
         if v.tune {
-            let bodies = bumper_eval::BodyMap::new(&model, &cfg0.isolation);
-            let default = bodies.default_group().to_string();
-            let is_default = |link: &str| bodies.group_of(link) == Some(default.as_str());
-            let stats: Vec<_> = bumper_eval::batch::par_map(&tsrc, 0, |s| {
-                bumper_eval::tune::collect(s, &model, &cfg0, read, &opts, &is_default)
-            })
-            .into_iter()
-            .flatten()
-            .filter_map(|r| r.ok())
-            .collect();
-            let tuned = bumper_eval::tune::choose(&stats, &opts, &cfg0.isolation.thresholds);
-            apply_tuning(&mut file, &tuned, &default);
+            let run = bumper_eval::tune::tune_logs(&tsrc, &model, &cfg0, read, &opts);
+            if let Some(tuned) = &run.tuned {
+                apply_tuning(&mut file, tuned, &run.default_group);
+            }
         }
         let cfg = file.to_pipeline(&model, &v.name)?;
         if v.name == "continuous MBO" {
             base_tuned = Some(cfg.clone());
         }
+        // The estimators' figure needs the trace of the first validation log.
         let trace_first = v.group == "estimator";
-        let run = bumper_eval::RunOptions::default();
-        let mut res: Vec<bumper_eval::LogResult> =
-            run_all(&vsrc, &model, &cfg, &BatchOptions { run, read, ..Default::default() })
-                .into_iter()
-                .filter_map(|r| r.ok())
-                .collect();
-        if trace_first {
-            if let Some(src) = vsrc.first() {
-                let traced = run_all(
-                    std::slice::from_ref(src),
-                    &model,
-                    &cfg,
-                    &BatchOptions {
-                        run: bumper_eval::RunOptions { trace_ticks: 400_000, ..Default::default() },
-                        read,
-                        ..Default::default()
-                    },
-                );
-                if let Some(Ok(r)) = traced.into_iter().next() {
-                    if first_gt.is_none() {
-                        first_gt = r.ground_truth.as_ref().and_then(|g| g.first().cloned());
-                        gt_trace = r.trace.clone();
-                    }
-                    if let Some(t) = r.trace {
-                        traces.push((v.name.clone(), t));
-                    }
-                }
+        let run = bumper_eval::RunOptions { trace_ticks: if trace_first { 400_000 } else { 0 }, ..Default::default() };
+        let mut results =
+            run_all(&vsrc, &model, &cfg, &BatchOptions { run, read, trace_logs: 1, ..Default::default() });
+        if let Some(Ok(r)) = results.first_mut() {
+            if trace_first && first_gt.is_none() {
+                first_gt = r.ground_truth.as_ref().and_then(|g| g.first().cloned());
+                gt_trace = r.trace.clone();
+            }
+            if let Some(t) = r.trace.take() {
+                traces.push((v.name.clone(), t));
             }
         }
+        let mut res: Vec<bumper_eval::LogResult> = results.into_iter().filter_map(|r| r.ok()).collect();
         let ev = bumper_eval::evaluate(&res, &bumper_eval::BodyMap::new(&model, &cfg.isolation));
         res.clear();
         println!(

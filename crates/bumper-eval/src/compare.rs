@@ -70,7 +70,6 @@ pub fn torque_detection(
     cfg: &bumper_pipeline::PipelineConfig,
     opts: &crate::runner::RunOptions,
 ) -> Result<crate::runner::LogResult, crate::runner::RunError> {
-    use bumper_pipeline::detect::BandPass;
     use bumper_pipeline::pipeline::{CollisionEvent, Pipeline};
     let mut reader = src.open(model, bumper_io::ReadOptions::default())?;
     let mut s = reader.new_sample(model);
@@ -78,15 +77,7 @@ pub fn torque_detection(
     let has_mode = reader.has_mode();
     let has_gt = reader.has_ground_truth();
     let mut contacts = crate::runner::ContactMap::new(&reader, cfg);
-    let dofs: Vec<usize> = cfg
-        .isolation
-        .groups
-        .iter()
-        .flat_map(|g| &g.joints)
-        .filter_map(|j| model.joint_id(j).map(|id| model.joints[id].idx_v))
-        .collect();
-    let mut bps = dofs.iter().map(|_| BandPass::<1>::new(&cfg.isolation.band)).collect::<Result<Vec<_>, _>>()?;
-    let thr = cfg.isolation.thresholds.clone();
+    let thr = &cfg.isolation.thresholds;
     let mut gt = bumper_io::GtIntervals::new(opts.gt_threshold, opts.gt_merge);
     let mut events = Vec::new();
     let mut current: Option<(CollisionEvent, f64)> = None;
@@ -94,19 +85,12 @@ pub fn torque_detection(
     while reader.next_into(&mut s)? {
         let contact = contacts.apply(&s.contact);
         let out = pipe.step(&crate::runner::tick_input(&s, contact, has_mode));
-        let fc = out.first().map_or(0.0, |o| {
-            let f = o.force;
-            (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt()
-        });
-        let tau = pipe.tau_ext();
-        let mut hit = false;
-        for ((bp, &k), b) in bps.iter_mut().zip(&dofs).zip(&thr) {
-            hit |= bp.step(&[tau[k]])[0].abs() > *b;
-        }
+        let fc = out.first().map_or(0.0, |o| crate::runner::norm(&o.force));
+        // The isolation stage's band-passed joint torques against its thresholds.
+        let mut hit = pipe.isolation_torques().iter().zip(thr).any(|(y, b)| y.abs() > *b);
         let start = *t0.get_or_insert(s.t);
         hit &= s.t - start >= cfg.detector.warmup;
-        let gt_mag =
-            s.gt.as_ref().map_or(f64::NAN, |g| (g.force[0].powi(2) + g.force[1].powi(2) + g.force[2].powi(2)).sqrt());
+        let gt_mag = s.gt.as_ref().map_or(f64::NAN, |g| crate::runner::norm(&g.force));
         match (&mut current, hit) {
             (None, true) => {
                 current = Some((

@@ -11,6 +11,7 @@
 use crate::runner::{DetectedEvent, Trace};
 use bumper_io::GtCollision;
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 use std::path::Path;
@@ -52,6 +53,51 @@ const PALETTE: [RGBColor; 8] = [
 ];
 
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
+
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// A chart over time: caption, axes labelled with units, no minor grid.
+fn time_chart<'a, DB: DrawingBackend>(
+    root: &'a DrawingArea<DB, Shift>,
+    title: &str,
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+    y_desc: &str,
+) -> Result<Chart<'a, DB>, Box<dyn std::error::Error>>
+where
+    DB::ErrorType: 'static,
+{
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x, y)?;
+    chart
+        .configure_mesh()
+        .x_desc("time (s)")
+        .y_desc(y_desc)
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 17))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()?;
+    Ok(chart)
+}
+
+/// The legend box, upper right.
+fn draw_legend<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font(("sans-serif", 14))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()?;
+    Ok(())
+}
 
 /// Draws with `f` into `<stem>.svg` and `<stem>.png`.
 fn both(
@@ -156,20 +202,7 @@ pub fn force_figure(
             t.last().copied().unwrap_or(1.0).max(t.first().copied().unwrap_or(0.0) + 1.0),
         );
         let (_, ymax) = range(trace.gt.iter().chain(&trace.force[hyp]).chain(ident).map(|&v| f64::from(v)), 0.08);
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(45)
-            .y_label_area_size(60)
-            .build_cartesian_2d(t0..t1, 0.0..ymax)?;
-        chart
-            .configure_mesh()
-            .x_desc("time (s)")
-            .y_desc("force magnitude (N)")
-            .label_style(("sans-serif", 15))
-            .axis_desc_style(("sans-serif", 17))
-            .light_line_style(WHITE.mix(0.0))
-            .draw()?;
+        let mut chart = time_chart(root, title, t0..t1, 0.0..ymax, "force magnitude (N)")?;
         chart
             .draw_series(
                 gts.iter().map(|g| {
@@ -214,13 +247,7 @@ pub fn force_figure(
                     .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], IDENT.stroke_width(2)));
             }
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font(("sans-serif", 14))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
+        draw_legend(&mut chart)?;
         Ok(())
     }
     both(stem, |r| draw(r, title, trace, &ident, events, gts), |r| draw(r, title, trace, &ident, events, gts))
@@ -260,20 +287,7 @@ pub fn filtered_figure(
                 .chain(b.iter().flatten().flat_map(|&v| [f64::from(v), -f64::from(v)])),
             0.05,
         );
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(45)
-            .y_label_area_size(60)
-            .build_cartesian_2d(t0..t1, lo..hi)?;
-        chart
-            .configure_mesh()
-            .x_desc("time (s)")
-            .y_desc("filtered force F' (N)")
-            .label_style(("sans-serif", 15))
-            .axis_desc_style(("sans-serif", 17))
-            .light_line_style(WHITE.mix(0.0))
-            .draw()?;
+        let mut chart = time_chart(root, title, t0..t1, lo..hi, "filtered force F' (N)")?;
         let step = stride(t.len(), 4000);
         for (j, name) in ["x", "y", "z"].iter().enumerate() {
             let c = AXES[j];
@@ -305,13 +319,7 @@ pub fn filtered_figure(
             .draw_series(events.iter().map(|e| Circle::new(at(e.event.end), 6, BLACK.filled())))?
             .label("detected end")
             .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.filled()));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font(("sans-serif", 14))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
+        draw_legend(&mut chart)?;
         Ok(())
     }
     both(stem, |r| draw(r, title, trace, hyp, events), |r| draw(r, title, trace, hyp, events))
@@ -356,20 +364,7 @@ pub fn lines_figure(
         };
         let all: Vec<Vec<(f64, f64)>> = series.iter().map(inside).collect();
         let (lo, hi) = range(all.iter().flatten().map(|p| p.1), 0.06);
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(45)
-            .y_label_area_size(60)
-            .build_cartesian_2d(window.0..window.1, lo.min(0.0)..hi)?;
-        chart
-            .configure_mesh()
-            .x_desc("time (s)")
-            .y_desc(y_desc)
-            .label_style(("sans-serif", 15))
-            .axis_desc_style(("sans-serif", 17))
-            .light_line_style(WHITE.mix(0.0))
-            .draw()?;
+        let mut chart = time_chart(root, title, window.0..window.1, lo.min(0.0)..hi, y_desc)?;
         // The reference (first series) is drawn last, on top.
         let mut order: Vec<_> = series.iter().zip(all).enumerate().collect();
         let first = 1.min(order.len());
@@ -381,13 +376,7 @@ pub fn lines_figure(
                 .label(s.name)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font(("sans-serif", 14))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
+        draw_legend(&mut chart)?;
         Ok(())
     }
     both(stem, |r| draw(r, title, y_desc, series, window), |r| draw(r, title, y_desc, series, window))
@@ -521,13 +510,7 @@ pub fn boxplot_figure(stem: &Path, title: &str, y_desc: &str, boxes: &[BoxGroup]
             }
         }
         if methods.len() > 1 {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .label_font(("sans-serif", 14))
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()?;
+            draw_legend(&mut chart)?;
         }
         Ok(())
     }

@@ -16,18 +16,26 @@ fn med(s: &Summary, unit: &str) -> String {
     num(s.median, unit)
 }
 
-/// One row of the per-scenario table.
-fn row(name: &str, m: &Metrics) -> String {
-    format!(
-        "| {name} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-        m.collisions,
-        m.false_positives,
+/// The cells both tables share: N, FP, success, precision, and the medians of delay,
+/// time-span error, identification error and raw observer error.
+fn cells(m: &Metrics) -> [String; 8] {
+    [
+        m.collisions.to_string(),
+        m.false_positives.to_string(),
         pct(m.success_rate),
         pct(m.precision),
         med(&m.delay_ms, " ms"),
         med(&m.time_span_error_pct, " %"),
         med(&m.force_error_pct, " %"),
         med(&m.raw_force_error_pct, " %"),
+    ]
+}
+
+/// One row of the per-scenario table.
+fn row(name: &str, m: &Metrics) -> String {
+    format!(
+        "| {name} | {} | {} | {} | {} |",
+        cells(m).join(" | "),
         med(&m.force_rise_pct, " %"),
         pct(m.isolation_accuracy),
         m.noise_n.iter().map(|x| num(*x, "")).collect::<Vec<_>>().join(" / "),
@@ -104,17 +112,18 @@ pub fn text_table(ev: &Evaluation) -> String {
         "scenario", "N", "FP", "success", "precision", "delay", "span err", "id. err", "raw err", "isolation"
     );
     let line = |name: &str, m: &Metrics| {
+        let c = cells(m);
         format!(
             "{:<20} {:>4} {:>4} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
             name,
-            m.collisions,
-            m.false_positives,
-            pct(m.success_rate),
-            pct(m.precision),
-            med(&m.delay_ms, " ms"),
-            med(&m.time_span_error_pct, " %"),
-            med(&m.force_error_pct, " %"),
-            med(&m.raw_force_error_pct, " %"),
+            c[0],
+            c[1],
+            c[2],
+            c[3],
+            c[4],
+            c[5],
+            c[6],
+            c[7],
             pct(m.isolation_accuracy)
         )
     };

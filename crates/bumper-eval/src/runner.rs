@@ -254,7 +254,8 @@ pub fn tick_input<'a>(s: &'a bumper_io::Sample, contact: &'a [bool], has_mode_co
     }
 }
 
-fn norm(f: &[f64; 3]) -> f64 {
+/// |f| of a 3-vector.
+pub(crate) fn norm(f: &[f64; 3]) -> f64 {
     (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt()
 }
 

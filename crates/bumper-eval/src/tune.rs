@@ -18,7 +18,6 @@ use crate::runner::RunError;
 use crate::stats::Welford;
 use bumper_dynamics::Model;
 use bumper_io::{GtIntervals, ReadOptions};
-use bumper_pipeline::detect::BandPass;
 use bumper_pipeline::pipeline::{Mode, Pipeline, PipelineConfig};
 use serde::Serialize;
 
@@ -116,18 +115,12 @@ pub fn collect(
     let has_mode = r.has_mode();
     let mut pipe = Pipeline::new(cfg, model)?;
     let mut contacts = crate::runner::ContactMap::new(&r, cfg);
-    let iso_dofs: Vec<usize> = cfg
-        .isolation
-        .groups
-        .iter()
-        .flat_map(|g| &g.joints)
-        .filter_map(|j| model.joint_id(j).map(|id| model.joints[id].idx_v))
-        .collect();
-    let mut iso_bp = iso_dofs.iter().map(|_| BandPass::<1>::new(&cfg.isolation.band)).collect::<Result<Vec<_>, _>>()?;
-    let mut st = TuneStats { iso_default_max: vec![0.0; iso_dofs.len()], ..Default::default() };
+    // The isolation stage's own band-passed joint torques (one per configured joint).
+    let n_iso = cfg.isolation.thresholds.len();
+    let mut st = TuneStats { iso_default_max: vec![0.0; n_iso], ..Default::default() };
     let mut t0 = None;
     let default_gts: Vec<bool> = gts.iter().map(|g| default_group_links(&g.link)).collect();
-    let mut peaks: Vec<Vec<f64>> = gts.iter().map(|_| vec![0.0; iso_dofs.len()]).collect();
+    let mut peaks: Vec<Vec<f64>> = gts.iter().map(|_| vec![0.0; n_iso]).collect();
     st.default_collisions = default_gts.iter().filter(|d| **d).count();
     let mut gi = 0;
     while r.next_into(&mut s)? {
@@ -142,16 +135,17 @@ pub fn collect(
         let near = gts[gi.min(gts.len())..].iter().take(2).any(|g| t >= g.start - opts.pre && t <= g.end + opts.post);
         let inside_default =
             gts.iter().zip(&default_gts).skip(gi).take(2).any(|(g, d)| *d && t >= g.start && t <= g.end + 0.5);
-        let tau = pipe.tau_ext();
-        let inside: Vec<usize> =
-            (gi..gts.len().min(gi + 2)).filter(|&c| t >= gts[c].start && t <= gts[c].end + 0.5).collect();
-        for (n, ((bp, &k), mx)) in iso_bp.iter_mut().zip(&iso_dofs).zip(st.iso_default_max.iter_mut()).enumerate() {
-            let y = bp.step(&[tau[k]])[0].abs();
-            if inside_default {
-                *mx = mx.max(y);
+        let iso = pipe.isolation_torques();
+        if inside_default {
+            for (mx, y) in st.iso_default_max.iter_mut().zip(iso) {
+                *mx = mx.max(y.abs());
             }
-            for &c in &inside {
-                peaks[c][n] = peaks[c][n].max(y);
+        }
+        for c in gi..gts.len().min(gi + 2) {
+            if t >= gts[c].start && t <= gts[c].end + 0.5 {
+                for (p, y) in peaks[c].iter_mut().zip(iso) {
+                    *p = p.max(y.abs());
+                }
             }
         }
         if near || t - start < cfg.detector.warmup || s.flags.nonfinite {
@@ -252,4 +246,45 @@ pub fn choose(stats: &[TuneStats], opts: &TuneOptions, iso_start: &[f64]) -> Tun
         .then(|| tune_isolation(&all.iso_peaks, iso_start, opts.margin));
     let after = isolation.as_ref().map_or(before, |t| iso_accuracy(&all.iso_peaks, t));
     Tuned { thresholds, isolation, isolation_accuracy: (before, after), stats: all }
+}
+
+/// What [`tune_logs`] gives.
+#[derive(Debug)]
+pub struct TuneRun {
+    /// The tuned values; `None` when no tuning log could be read.
+    pub tuned: Option<Tuned>,
+    /// The isolation default group (the base), whose collisions tune the isolation.
+    pub default_group: String,
+    /// Logs whose statistics were collected.
+    pub logs: usize,
+    /// Logs that failed, with why.
+    pub failures: Vec<(String, RunError)>,
+}
+
+/// [`collect`] over `sources` on all cores, then [`choose`] from the configured isolation
+/// thresholds.
+pub fn tune_logs(
+    sources: &[LogSource],
+    model: &Model,
+    cfg: &PipelineConfig,
+    read: ReadOptions,
+    opts: &TuneOptions,
+) -> TuneRun {
+    let bodies = crate::metrics::BodyMap::new(model, &cfg.isolation);
+    let default_group = bodies.default_group().to_string();
+    let is_default = |link: &str| bodies.group_of(link) == Some(default_group.as_str());
+    let results = crate::batch::par_map(sources, 0, |s| collect(s, model, cfg, read, opts, &is_default));
+    let mut stats = Vec::new();
+    let mut failures = Vec::new();
+    for (s, r) in sources.iter().zip(results) {
+        let r = r.unwrap_or_else(|| {
+            Err(RunError::Write { file: s.name().into(), source: std::io::Error::other("worker thread failed") })
+        });
+        match r {
+            Ok(st) => stats.push(st),
+            Err(e) => failures.push((s.name().to_string(), e)),
+        }
+    }
+    let tuned = (!stats.is_empty()).then(|| choose(&stats, opts, &cfg.isolation.thresholds));
+    TuneRun { tuned, default_group, logs: stats.len(), failures }
 }

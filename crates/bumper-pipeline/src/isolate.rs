@@ -43,6 +43,8 @@ pub struct Isolator {
     /// (velocity index, threshold, group, depth) per configured joint.
     joints: Vec<(usize, f64, usize, usize)>,
     filters: Vec<BandPass<1>>,
+    /// Band-passed τ̂'_j of the last tick, per configured joint.
+    filtered: Vec<f64>,
     in_collision: bool,
     best: Option<(usize, usize)>, // (depth, group)
 }
@@ -98,12 +100,19 @@ impl Isolator {
             }
         }
         let filters = (0..joints.len()).map(|_| BandPass::<1>::new(&cfg.band)).collect::<Result<Vec<_>, _>>()?;
-        Ok(Isolator { names, default_group, joints, filters, in_collision: false, best: None })
+        let filtered = vec![0.0; joints.len()];
+        Ok(Isolator { names, default_group, joints, filters, filtered, in_collision: false, best: None })
     }
 
     /// Group names (configured groups, then the default group if it was not one of them).
     pub fn group_names(&self) -> &[String] {
         &self.names
+    }
+
+    /// The band-passed torques τ̂'_j (N·m) of the last tick, one per configured joint in the
+    /// order of [`IsolationConfig::thresholds`].
+    pub fn filtered(&self) -> &[f64] {
+        &self.filtered
     }
 
     /// One tick with `τ̂_ext` (nv) and the detector's collision flag. Returns the isolated group
@@ -113,9 +122,12 @@ impl Isolator {
             self.best = None;
         }
         self.in_collision = in_collision;
-        for ((iv, thr, group, depth), f) in self.joints.iter().zip(self.filters.iter_mut()) {
+        for (((iv, thr, group, depth), f), out) in
+            self.joints.iter().zip(self.filters.iter_mut()).zip(self.filtered.iter_mut())
+        {
             let x = tau_hat.get(*iv).copied().unwrap_or(f64::NAN);
             let y = f.step(&[x])[0];
+            *out = y;
             if in_collision && y.abs() > *thr && self.best.is_none_or(|(d, _)| *depth > d) {
                 self.best = Some((*depth, *group));
             }

@@ -641,6 +641,12 @@ impl Pipeline {
         self.mode
     }
 
+    /// The isolation stage's band-passed joint torques τ̂'_j of the last tick (N·m), in the order
+    /// of the configuration's isolation thresholds.
+    pub fn isolation_torques(&self) -> &[f64] {
+        self.events.isolator.filtered()
+    }
+
     /// The isolated body while in collision.
     pub fn isolated_body(&self) -> Option<usize> {
         self.events.body
