@@ -12,7 +12,8 @@ rounds="${1:-5}"
 n="${2:-20000}"
 py="$("$root/tools/golden/setup-venv.sh")"
 venv="$(dirname "$(dirname "$py")")"
-"$venv/bin/pip" install -q --disable-pip-version-check "cmeel-eigen==3.4.1" "cmeel-urdfdom-headers==$("$venv/bin/pip" show cmeel-urdfdom-headers 2>/dev/null | sed -n "s/^Version: //p" || true)" >&2
+# Headers the pin wheel's libraries were built against but does not ship (pinned, PyPI).
+"$venv/bin/pip" install -q --disable-pip-version-check "cmeel-eigen==3.4.1" "cmeel-urdfdom-headers==3.0.0" >&2
 prefix="$(echo "$venv"/lib/python3*/site-packages/cmeel.prefix)"
 out="$root/target/cpp_side_by_side"
 mkdir -p "$out"
@@ -32,22 +33,4 @@ for r in $(seq "$rounds"); do
   "$root/target/release/examples/dyn_timing" "$n" > "$out/bumper_$r.json"
   "$out/pinocchio_timing" "$urdf" "$n" > "$out/pinocchio_$r.json"
 done
-"$py" - "$out" "$rounds" <<'PY'
-import json, pathlib, statistics, sys
-out, rounds = pathlib.Path(sys.argv[1]), int(sys.argv[2])
-b = [json.loads((out / f"bumper_{r}.json").read_text())["median_ns"] for r in range(1, rounds + 1)]
-p = [json.loads((out / f"pinocchio_{r}.json").read_text()) for r in range(1, rounds + 1)]
-ver = p[0]["pinocchio"]
-p = [x["median_ns"] for x in p]
-med = lambda xs, k: statistics.median(x[k] for x in xs)
-rows = [("crba", "crba", "CRBA, M(q)"), ("rnea", "rnea", "RNEA"), ("nonlinear_effects", "nonlinear_effects", "nonlinear effects h = C v + g"),
-        ("gravity", "gravity", "gravity g(q)"), ("coriolis_matrix", "coriolis_matrix", "Coriolis matrix C(q, v)"),
-        ("jacobians", "jacobians", "joint Jacobians + 4 feet + 1 arm link frame Jacobians"),
-        ("jacobians", "joint_jacobians_only", "same bumper work vs Pinocchio's computeJointJacobians alone")]
-print(f"Pinocchio {ver} C++ (g++ -O3), {rounds} alternating rounds, median of medians.\n")
-print("| algorithm (24-DoF anymal-kinova) | bumper (us) | Pinocchio C++ (us) | bumper / Pinocchio |")
-print("|---|---:|---:|---:|")
-for ours, theirs, label in rows:
-    bb, pp = med(b, ours), med(p, theirs)
-    print(f"| {label} | {bb/1000:.2f} | {pp/1000:.2f} | {bb/pp:.2f} |")
-PY
+"$py" "$root/tools/bench/summary.py" "$out" "$rounds" cpp
