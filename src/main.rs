@@ -315,9 +315,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
         }
         Command::Config(ConfigCommand::Check { file, urdf, floating_base }) => {
             let (model, _) = load_robot(&urdf, floating_base)?;
-            let text = std::fs::read_to_string(&file).with_context(|| format!("{file}: cannot read configuration"))?;
-            let cfg = bumper_io::config::ConfigFile::from_toml(&text, &file)?;
-            cfg.to_pipeline(&model, &file)?;
+            load_config(Some(&file), &model)?;
             println!("{file}: valid for {} (nv = {})", model.name, model.nv);
             Ok(ExitCode::SUCCESS)
         }
@@ -394,20 +392,10 @@ fn cmd_log_info(args: &LogInfoArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// The pipeline configuration of `path`, or the built-in one for the bundled robot.
 fn load_config(path: Option<&str>, model: &bumper_dynamics::Model) -> Result<bumper_pipeline::PipelineConfig> {
-    let file = match path {
-        None => match bumper_io::config::ConfigFile::default_for(model) {
-            Some(c) => return Ok(c.to_pipeline(model, "(default configuration)")?),
-            None => bail!(
-                "no configuration for robot '{}': the built-in default applies to the bundled anymal-kinova only; \
-                 propose one with `bumper config init --urdf URDF > bumper.toml`, review it, and pass --config bumper.toml",
-                model.name
-            ),
-        },
-        Some(p) => p,
-    };
-    let text = std::fs::read_to_string(file).with_context(|| format!("{file}: cannot read configuration"))?;
-    Ok(bumper_io::config::ConfigFile::from_toml(&text, file)?.to_pipeline(model, file)?)
+    let file = load_config_file(path, model)?;
+    Ok(file.to_pipeline(model, path.unwrap_or("(default configuration)"))?)
 }
 
 fn load_robot_and_config(
@@ -688,7 +676,8 @@ fn load_config_file(path: Option<&str>, model: &bumper_dynamics::Model) -> Resul
     match path {
         None => bumper_io::config::ConfigFile::default_for(model).ok_or_else(|| {
             anyhow::anyhow!(
-                "no configuration for robot '{}': propose one with `bumper config init --urdf URDF > bumper.toml` and pass --config",
+                "no configuration for robot '{}': the built-in default applies to the bundled anymal-kinova only; \
+                 propose one with `bumper config init --urdf URDF > bumper.toml`, review it, and pass --config bumper.toml",
                 model.name
             )
         }),
