@@ -380,7 +380,7 @@ impl TorqueEstimator for Mbko {
 /// symmetric; entries above the diagonal may be overwritten with their own values of the product
 /// (within an 8-row block) — callers mirror the lower triangle afterwards.
 fn gemm_nn_lower(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64], n: usize) {
-    gemm_kernel(c, alpha, a, b, n, true);
+    gemm_kernel::<true>(c, alpha, a, b, n);
 }
 
 /// Copies the lower triangle of the column-major n x n `c` onto its upper triangle.
@@ -395,18 +395,18 @@ fn mirror_lower(c: &mut [f64], n: usize) {
 /// `c += alpha a b` for n x n column-major matrices (allocation-free; nalgebra's gemm packs
 /// through a heap buffer at these sizes).
 fn gemm_nn(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64], n: usize) {
-    gemm_kernel(c, alpha, a, b, n, false);
+    gemm_kernel::<false>(c, alpha, a, b, n);
 }
 
 /// The product kernel: blocks of 8 rows of `c` held in registers over the whole inner
 /// dimension (one column of `b` broadcast, 8 contiguous entries of a column of `a` per step),
-/// then the remaining rows one by one. With `lower`, only the blocks that meet the lower
+/// then the remaining rows one by one. With `LOWER`, only the blocks that meet the lower
 /// triangle are computed.
-fn gemm_kernel(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64], n: usize, lower: bool) {
+fn gemm_kernel<const LOWER: bool>(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64], n: usize) {
     const R: usize = 8;
     let mut r0 = 0;
     while r0 + R <= n {
-        let jmax = if lower { (r0 + R).min(n) } else { n };
+        let jmax = if LOWER { (r0 + R).min(n) } else { n };
         for j in 0..jmax {
             let bj = &b[j * n..(j + 1) * n];
             let mut acc = [0.0f64; R];
@@ -427,7 +427,7 @@ fn gemm_kernel(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64], n: usize, lower:
         r0 += R;
     }
     for r in r0..n {
-        let jmax = if lower { r + 1 } else { n };
+        let jmax = if LOWER { r + 1 } else { n };
         for j in 0..jmax {
             let bj = &b[j * n..(j + 1) * n];
             let mut s = 0.0;
