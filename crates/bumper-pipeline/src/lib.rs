@@ -19,8 +19,6 @@
 //! and then stepped without allocation; `step` never fails, non-finite inputs are skipped and
 //! counted in the stage's statistics.
 
-#![forbid(unsafe_code)]
-
 pub mod defaults;
 pub mod detect;
 pub mod error;
@@ -30,6 +28,7 @@ pub mod identify;
 pub mod isolate;
 mod linalg;
 pub mod pipeline;
+pub mod simd;
 pub mod terms;
 pub mod wrench;
 

@@ -23,42 +23,44 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// In-place Cholesky factorisation `A = Uᵀ U` of the symmetric positive definite row-major
-/// m x m `a`; false if it is not positive definite.
+/// m x m `a` (only its upper triangle is read); false if it is not positive definite.
 ///
 /// The factor is stored as `U = Lᵀ` in the upper triangle with its *reciprocal* diagonal
-/// (`1 / U[i][i]`), so that divisions (serial, ~15 cycles each) become multiplications and every
-/// inner loop runs over a contiguous row with independent updates. The strict lower triangle is
-/// scratch afterwards. Only [`chol_solve`] reads the factor.
+/// (`1 / U[i][i]`), so that divisions (serial, ~15 cycles each) become multiplications. The
+/// order is right-looking: after each pivot the trailing rows are updated by contiguous,
+/// independent axpys, so the only serial chain is one square root per pivot (an up-looking
+/// order chains every entry of a row through the one before). The strict lower triangle is
+/// left as it was. Only [`chol_solve`] and [`chol_solve_rows`] read the factor.
 pub(crate) fn cholesky(a: &mut [f64], m: usize) -> bool {
-    cholesky_rows(a, m, 0, m)
+    cholesky_k::<false>(a, m)
 }
 
-/// The factorisation of [`cholesky`] continued: assumes the leading `from` x `from` block of `a`
-/// already holds its factor (the feet block shared by the wrench hypotheses, whose remaining
-/// rows and columns still hold the original matrix) and factors rows/columns `from..to`.
-pub(crate) fn cholesky_rows(a: &mut [f64], m: usize, from: usize, to: usize) -> bool {
-    for i in from..to {
-        // Row i's lower part (still the original A[i][..=i]) is the working vector r.
-        let (done, rest) = a.split_at_mut(i * m);
-        let r = &mut rest[..=i];
-        for j in 0..i {
-            let uj = &mut done[j * m..(j + 1) * m];
-            let lij = r[j] * uj[j];
-            uj[i] = lij;
-            for (rk, ujk) in r[j + 1..=i].iter_mut().zip(&uj[j + 1..=i]) {
-                *rk -= lij * ujk;
-            }
-        }
-        let d = r[i];
-        if d.is_nan() || d <= 0.0 || !d.is_finite() {
+/// [`cholesky`], fused multiply-adds when `FMA` (for [`crate::simd::dispatch`]).
+#[inline(always)]
+pub(crate) fn cholesky_k<const FMA: bool>(a: &mut [f64], m: usize) -> bool {
+    for k in 0..m {
+        let (head, tail) = a.split_at_mut((k + 1) * m);
+        let rk = &mut head[k * m..];
+        let d = rk[k];
+        if !(d > 0.0 && d.is_finite()) {
             return false;
         }
-        r[i] = 1.0 / d.sqrt();
+        let inv = 1.0 / d.sqrt();
+        rk[k] = inv;
+        for x in rk[k + 1..].iter_mut() {
+            *x *= inv;
+        }
+        for (i, ri) in (k + 1..m).zip(tail.chunks_exact_mut(m)) {
+            let uki = -rk[i];
+            for (x, y) in ri[i..].iter_mut().zip(&rk[i..]) {
+                *x = crate::simd::madd::<FMA>(uki, *y, *x);
+            }
+        }
     }
     true
 }
 
-/// Solves `A x = b` in place with the factor of [`cholesky`] / [`cholesky_rows`].
+/// Solves `A x = b` in place with the factor of [`cholesky`].
 pub(crate) fn chol_solve(u: &[f64], m: usize, x: &mut [f64]) {
     // Uᵀ y = b, axpy form over the rows of U.
     for k in 0..m {
@@ -81,6 +83,13 @@ pub(crate) fn chol_solve(u: &[f64], m: usize, x: &mut [f64]) {
 /// contiguous), with the factor of [`cholesky`]: every step is an axpy over a whole row, so the
 /// work vectorises and has no chain of dependent additions.
 pub(crate) fn chol_solve_rows(u: &[f64], n: usize, x: &mut [f64], w: usize) {
+    chol_solve_rows_k::<false>(u, n, x, w)
+}
+
+/// [`chol_solve_rows`], fused multiply-adds when `FMA` (for [`crate::simd::dispatch`]).
+#[inline(always)]
+pub(crate) fn chol_solve_rows_k<const FMA: bool>(u: &[f64], n: usize, x: &mut [f64], w: usize) {
+    use crate::simd::madd;
     // Uᵀ Z = B.
     for k in 0..n {
         let (head, tail) = x.split_at_mut((k + 1) * w);
@@ -90,10 +99,10 @@ pub(crate) fn chol_solve_rows(u: &[f64], n: usize, x: &mut [f64], w: usize) {
             *v *= inv;
         }
         for (i, xi) in (k + 1..n).zip(tail.chunks_exact_mut(w)) {
-            let uki = u[k * n + i];
+            let uki = -u[k * n + i];
             if uki != 0.0 {
                 for (a, b) in xi.iter_mut().zip(xk.iter()) {
-                    *a -= uki * b;
+                    *a = madd::<FMA>(uki, *b, *a);
                 }
             }
         }
@@ -103,10 +112,10 @@ pub(crate) fn chol_solve_rows(u: &[f64], n: usize, x: &mut [f64], w: usize) {
         let (head, tail) = x.split_at_mut((i + 1) * w);
         let xi = &mut head[i * w..];
         for (j, xj) in (i + 1..n).zip(tail.chunks_exact(w)) {
-            let uij = u[i * n + j];
+            let uij = -u[i * n + j];
             if uij != 0.0 {
                 for (a, b) in xi.iter_mut().zip(xj) {
-                    *a -= uij * b;
+                    *a = madd::<FMA>(uij, *b, *a);
                 }
             }
         }

@@ -7,7 +7,11 @@
 //! Solving `A x = τ̂` (A = nv x m, m = 3c + 6): with `G = AᵀA`,
 //! - when `σ_min / σ_max >= rank_tolerance` the Moore–Penrose solution is computed through the
 //!   Cholesky factor of `G` (identical to the pseudo-inverse for full column rank, and several
-//!   times cheaper than an SVD at the thesis's sizes);
+//!   times cheaper than an SVD at the thesis's sizes). The factor is built by blocks: the feet
+//!   block `G_ff` (3c x 3c) and `G_ff⁻¹ b_f` once per tick for all hypotheses, then per hypothesis
+//!   `Z = G_ff⁻¹ G_fw` (six right-hand sides side by side) and the 6 x 6 Schur complement
+//!   `S = G_ww - G_fwᵀ Z`, whose factor continues that of `G_ff`; `G_fw` is summed over the
+//!   rows both the feet and the link depend on only (for a floating base: the base's six);
 //! - otherwise (a singular arm, a force in the null space) the stacked Jacobian is flagged
 //!   rank-deficient and the solution is the truncated pseudo-inverse `V Σ⁺² Vᵀ Aᵀ τ̂` from the
 //!   eigen-decomposition of `G` (its eigenvectors are A's right singular vectors, its eigenvalues
@@ -24,7 +28,7 @@
 //! link depend on (their supporting joints), skipping structural zeros.
 
 use crate::error::ConfigError;
-use crate::linalg::{chol_solve, cholesky, cholesky_rows, dot};
+use crate::linalg::{chol_solve, chol_solve_rows, cholesky, dot};
 use bumper_dynamics::{Data, Matrix6xX, Model, ReferenceFrame, frame_jacobian, point_jacobian};
 use nalgebra::Vector3;
 
@@ -96,8 +100,10 @@ pub struct WrenchStats {
 
 #[derive(Clone, Debug)]
 struct Hyp {
-    /// Column count the eigenvector estimates belong to (0: none yet).
-    warm: usize,
+    /// Per contact set (slot): the column count its eigenvector estimates belong to (0: none yet).
+    seen: Vec<usize>,
+    /// The slot of the last tick.
+    slot: usize,
     /// Ticks since σ_min² / σ_max² were refreshed, and their last values.
     since_refresh: usize,
     lmin: f64,
@@ -107,6 +113,7 @@ struct Hyp {
     frame: usize,
     offset: Vector3<f64>,
     jac: Matrix6xX,
+    /// Eigenvector estimates of λ_min and λ_max of G, one per slot (stride m_max).
     v_min: Vec<f64>,
     v_max: Vec<f64>,
 }
@@ -120,20 +127,45 @@ pub struct WrenchEstimator {
     tol: f64,
     damping: f64,
     nv: usize,
-    // Scratch (m_max = 3 feet + 6).
-    g: Vec<f64>,
-    l: Vec<f64>,
-    l_feet: Vec<f64>,
+    // Scratch (m_max = 3 feet + 6; f = 3 x feet in contact).
+    /// Feet block `G_ff` (f x f, both triangles) and its factor.
+    gff: Vec<f64>,
+    lff: Vec<f64>,
     feet_ok: bool,
+    /// `y_f = G_ff⁻¹ b_f`, shared by the hypotheses.
+    yf: Vec<f64>,
+    /// Coupling rows R (sorted): the velocity entries on which both a foot's and a hypothesis
+    /// link's Jacobian can be non-zero (a floating base's six), so that `G_fw = A_f,Rᵀ A_w,R`.
+    coupling: Vec<usize>,
+    /// Shared by the hypotheses: `W = G_ff⁻¹ A_f,Rᵀ` (f x r), `P = A_f,R W` (r x r),
+    /// `u = A_f,R y_f` (r).
+    w: Vec<f64>,
+    p: Vec<f64>,
+    u: Vec<f64>,
+    /// Per hypothesis: `A_w,R` (r x 6) and `P A_w,R` (r x 6), row-major.
+    aw: Vec<f64>,
+    paw: Vec<f64>,
+    /// `G_fw` (f x 6), only to assemble the whole G.
+    gfw: Vec<f64>,
+    /// Link block `G_ww` (6 x 6) and the factor of its Schur complement
+    /// `S = G_ww - G_fwᵀ G_ff⁻¹ G_fw = G_ww - A_w,Rᵀ P A_w,R`.
+    gww: [f64; 36],
+    ls: [f64; 36],
     /// Velocity entries any foot's Jacobian depends on (sorted).
     feet_rows: Vec<usize>,
+    /// This tick's contact set as a slot index (bit j: foot j in contact; 0 with many feet).
+    slot: usize,
     /// Row stride of `at` (3 x feet + 6).
     m_max: usize,
     /// A row-major, nv x m_max.
     at: Vec<f64>,
+    /// Full `G` and its factor, assembled only for the rank-deficient and damped paths.
+    g: Vec<f64>,
+    l: Vec<f64>,
     b: Vec<f64>,
     x: Vec<f64>,
     y: Vec<f64>,
+    y2: Vec<f64>,
     evec: Vec<f64>,
     eval: Vec<f64>,
     cols: Vec<usize>,
@@ -175,6 +207,7 @@ impl WrenchEstimator {
         }
         let m_max = 3 * feet.len() + 6;
         let nv = model.nv;
+        let slots = if feet.len() <= MAX_SLOT_FEET { 1 << feet.len() } else { 1 };
         let support = |frame: usize| -> Vec<usize> {
             let mut out = Vec::new();
             let mut j = model.frames[frame].parent_joint;
@@ -186,33 +219,39 @@ impl WrenchEstimator {
             out.sort_unstable();
             out
         };
-        let mut hyps = Vec::new();
-        for h in &cfg.hypotheses {
-            let f = frame(&format!("wrench hypothesis '{}'", h.name), &h.frame)?;
-            let mut v0 = vec![0.0; m_max];
-            v0[0] = 1.0;
-            hyps.push(Hyp {
-                warm: 0,
-                since_refresh: 0,
-                lmin: 0.0,
-                lmax: 0.0,
-                support: support(f),
-                frame: f,
-                offset: Vector3::from(h.offset),
-                jac: Matrix6xX::zeros(nv),
-                v_min: (0..m_max).map(|i| 1.0 / (1.0 + i as f64)).collect(),
-                v_max: v0,
-            });
-        }
         // Sparsity of the stacked Jacobian: the rows any foot can touch (the feet's supports).
         let mut feet_rows: Vec<usize> = feet.iter().flat_map(|&f| support(f)).collect();
         feet_rows.sort_unstable();
         feet_rows.dedup();
+        let mut hyps = Vec::new();
+        let mut coupling = Vec::new();
+        for h in &cfg.hypotheses {
+            let f = frame(&format!("wrench hypothesis '{}'", h.name), &h.frame)?;
+            let support = support(f);
+            coupling.extend(support.iter().copied().filter(|i| feet_rows.binary_search(i).is_ok()));
+            hyps.push(Hyp {
+                seen: vec![0; slots],
+                slot: 0,
+                since_refresh: 0,
+                lmin: 0.0,
+                lmax: 0.0,
+                support,
+                frame: f,
+                offset: Vector3::from(h.offset),
+                jac: Matrix6xX::zeros(nv),
+                v_min: vec![0.0; slots * m_max],
+                v_max: vec![0.0; slots * m_max],
+            });
+        }
         let out = cfg
             .hypotheses
             .iter()
             .map(|_| WrenchEstimate { foot_forces: vec![[0.0; 3]; feet.len()], ..Default::default() })
             .collect();
+        coupling.sort_unstable();
+        coupling.dedup();
+        let fmax = 3 * feet.len();
+        let nr = coupling.len();
         Ok(WrenchEstimator {
             foot_jac: vec![Matrix6xX::zeros(nv); feet.len()],
             feet,
@@ -220,16 +259,29 @@ impl WrenchEstimator {
             tol: cfg.rank_tolerance,
             damping: cfg.damping,
             nv,
-            g: vec![0.0; m_max * m_max],
-            l: vec![0.0; m_max * m_max],
-            l_feet: vec![0.0; m_max * m_max],
+            gff: vec![0.0; fmax * fmax],
+            lff: vec![0.0; fmax * fmax],
             feet_ok: true,
+            yf: vec![0.0; fmax],
+            coupling,
+            w: vec![0.0; fmax * nr],
+            p: vec![0.0; nr * nr],
+            u: vec![0.0; nr],
+            aw: vec![0.0; nr * 6],
+            paw: vec![0.0; nr * 6],
+            gfw: vec![0.0; fmax * 6],
+            gww: [0.0; 36],
+            ls: [0.0; 36],
             feet_rows,
+            slot: 0,
             m_max,
             at: vec![0.0; nv * m_max],
+            g: vec![0.0; m_max * m_max],
+            l: vec![0.0; m_max * m_max],
             b: vec![0.0; m_max],
             x: vec![0.0; m_max],
             y: vec![0.0; m_max],
+            y2: vec![0.0; nr + 6],
             evec: vec![0.0; m_max * m_max],
             eval: vec![0.0; m_max],
             cols: Vec::with_capacity(m_max),
@@ -247,23 +299,27 @@ impl WrenchEstimator {
             self.stats.skipped_nonfinite += 1;
             return &self.out;
         }
-        for (j, f) in self.feet.iter().enumerate() {
-            let _ = frame_jacobian(model, data, *f, ReferenceFrame::LocalWorldAligned, &mut self.foot_jac[j]);
-        }
         self.cols.clear();
+        self.slot = 0;
+        let slotted = self.feet.len() <= MAX_SLOT_FEET;
         for j in 0..self.feet.len() {
             if contact.get(j).copied().unwrap_or(true) {
                 self.cols.push(j);
+                if slotted {
+                    self.slot |= 1 << j;
+                }
+                let _ =
+                    frame_jacobian(model, data, self.feet[j], ReferenceFrame::LocalWorldAligned, &mut self.foot_jac[j]);
             }
         }
-        // The feet columns of A and their block of G = AᵀA are shared by all hypotheses.
+        // The feet columns of A, their block G_ff of G = AᵀA, its factor and G_ff⁻¹ b_f are shared
+        // by all hypotheses; each hypothesis adds its six columns through the Schur complement.
         let nv = self.nv;
         let c = self.cols.len();
-        let m = 3 * c + 6;
         // A row-major (nv rows, stride m_max): row i holds the i-th velocity entry of every column
         // (feet's translational Jacobian rows, then the hypothesis's six, filled per hypothesis).
-        // G = AᵀA by rank-1 updates over the rows that can be non-zero, skipping zero entries:
-        // contiguous, independent multiply-adds (the foot block is shared by all hypotheses).
+        // G_ff by rank-1 updates over the rows that can be non-zero, skipping zero entries:
+        // contiguous, independent multiply-adds.
         let mm = self.m_max;
         let f = 3 * c;
         for i in 0..nv {
@@ -275,10 +331,9 @@ impl WrenchEstimator {
                 row[3 * k + 2] = jac[(2, i)];
             }
         }
-        for p in 0..f {
-            self.g[p * m..p * m + f].fill(0.0);
-        }
-        self.b[..m].fill(0.0);
+        let gff = &mut self.gff[..f * f];
+        gff.fill(0.0);
+        self.b[..f].fill(0.0);
         for &i in &self.feet_rows {
             let row = &self.at[i * mm..i * mm + f];
             let ti = tau_hat[i];
@@ -286,7 +341,7 @@ impl WrenchEstimator {
                 let x = row[p];
                 if x != 0.0 {
                     self.b[p] += x * ti;
-                    for (gq, rq) in self.g[p * m + p..p * m + f].iter_mut().zip(&row[p..f]) {
+                    for (gq, rq) in gff[p * f + p..p * f + f].iter_mut().zip(&row[p..f]) {
                         *gq += x * rq;
                     }
                 }
@@ -294,15 +349,37 @@ impl WrenchEstimator {
         }
         for p in 0..f {
             for q in 0..p {
-                self.g[p * m + q] = self.g[q * m + p];
+                gff[p * f + q] = gff[q * f + p];
             }
         }
-        // Factor the feet block once (rows 0..3c of L); each hypothesis continues from there.
-        self.l_feet[..m * m].fill(0.0);
-        for p in 0..f {
-            self.l_feet[p * m..p * m + f].copy_from_slice(&self.g[p * m..p * m + f]);
+        self.lff[..f * f].copy_from_slice(gff);
+        self.feet_ok = cholesky(&mut self.lff[..f * f], f);
+        self.yf[..f].copy_from_slice(&self.b[..f]);
+        let nr = self.coupling.len();
+        if self.feet_ok {
+            chol_solve(&self.lff[..f * f], f, &mut self.yf[..f]);
+            // W = G_ff⁻¹ A_f,Rᵀ (r right-hand sides side by side), P = A_f,R W, u = A_f,R y_f.
+            let w = &mut self.w[..f * nr];
+            for (r, &i) in self.coupling.iter().enumerate() {
+                for p in 0..f {
+                    w[p * nr + r] = self.at[i * mm + p];
+                }
+            }
+            chol_solve_rows(&self.lff[..f * f], f, w, nr);
+            self.p.fill(0.0);
+            for (r, &i) in self.coupling.iter().enumerate() {
+                let af = &self.at[i * mm..i * mm + f];
+                self.u[r] = dot(af, &self.yf[..f]);
+                let pr = &mut self.p[r * nr..(r + 1) * nr];
+                for (p, &a) in af.iter().enumerate() {
+                    if a != 0.0 {
+                        for (x, y) in pr.iter_mut().zip(&w[p * nr..(p + 1) * nr]) {
+                            *x += a * y;
+                        }
+                    }
+                }
+            }
         }
-        self.feet_ok = cholesky_rows(&mut self.l_feet[..m * m], m, 0, f);
         for hi in 0..self.hyps.len() {
             let h = &mut self.hyps[hi];
             let _ = point_jacobian(model, data, h.frame, &h.offset, ReferenceFrame::LocalWorldAligned, &mut h.jac);
@@ -321,82 +398,165 @@ impl WrenchEstimator {
         self.stats
     }
 
+    /// The whole `G` (m x m, row-major) in `self.g`, from its blocks.
+    fn assemble_g(&mut self, f: usize) {
+        let m = f + 6;
+        let mm = self.m_max;
+        // G_fw = A_f,Rᵀ A_w,R.
+        self.gfw[..f * 6].fill(0.0);
+        for (r, &i) in self.coupling.iter().enumerate() {
+            let af = &self.at[i * mm..i * mm + f];
+            let aw = &self.aw[r * 6..r * 6 + 6];
+            for (p, &a) in af.iter().enumerate() {
+                for (g, y) in self.gfw[p * 6..p * 6 + 6].iter_mut().zip(aw) {
+                    *g += a * y;
+                }
+            }
+        }
+        for p in 0..f {
+            self.g[p * m..p * m + f].copy_from_slice(&self.gff[p * f..p * f + f]);
+            self.g[p * m + f..p * m + m].copy_from_slice(&self.gfw[p * 6..p * 6 + 6]);
+            for h in 0..6 {
+                self.g[(f + h) * m + p] = self.gfw[p * 6 + h];
+            }
+        }
+        for h in 0..6 {
+            self.g[(f + h) * m + f..(f + h) * m + m].copy_from_slice(&self.gww[h * 6..h * 6 + 6]);
+        }
+    }
+
     fn solve(&mut self, hi: usize, tau: &[f64]) {
-        let nv = self.nv;
         let c = self.cols.len();
         let m = 3 * c + 6;
-        // The hypothesis's columns of A (its 6 Jacobian rows) and its blocks of G and b.
-        let mm = self.m_max;
+        // The hypothesis's columns of A (its 6 Jacobian rows, read from the Jacobian's columns):
+        // G_ww and b_w over its supporting rows, A_w,R over the coupling rows.
         let f = 3 * c;
+        let nr = self.coupling.len();
         let hj = &self.hyps[hi].jac;
-        for i in 0..nv {
-            for r in 0..6 {
-                self.at[i * mm + f + r] = hj[(r, i)];
-            }
-        }
-        for p in 0..f {
-            self.g[p * m + f..p * m + m].fill(0.0);
-        }
-        for p in f..m {
-            self.g[p * m..p * m + m].fill(0.0);
-            self.b[p] = 0.0;
-        }
+        self.gww = [0.0; 36];
+        self.b[f..m].fill(0.0);
         for &i in &self.hyps[hi].support {
-            let row = &self.at[i * mm..i * mm + m];
+            let col = hj.column(i);
             let ti = tau[i];
             for h in 0..6 {
-                let y = row[f + h];
-                if y == 0.0 {
-                    continue;
-                }
+                let y = col[h];
                 self.b[f + h] += y * ti;
-                for (p, rp) in row[..f].iter().enumerate() {
-                    self.g[p * m + f + h] += rp * y;
-                }
-                for (gq, rq) in self.g[(f + h) * m + f + h..(f + h) * m + m].iter_mut().zip(&row[f + h..m]) {
-                    *gq += y * rq;
+                for k in h..6 {
+                    self.gww[h * 6 + k] += y * col[k];
                 }
             }
         }
-        for p in f..m {
-            for q in 0..p {
-                self.g[p * m + q] = self.g[q * m + p];
+        for h in 0..6 {
+            for k in 0..h {
+                self.gww[h * 6 + k] = self.gww[k * 6 + h];
             }
         }
-        // σ² are refreshed every DIAGNOSTICS_EVERY ticks (and at once when the columns change);
-        // between refreshes the factor's pivots still flag a collapse at every tick.
+        for (r, &i) in self.coupling.iter().enumerate() {
+            let col = hj.column(i);
+            for k in 0..6 {
+                self.aw[r * 6 + k] = col[k];
+            }
+        }
+        // Block Cholesky: the factor of G is that of G_ff continued by that of the Schur
+        // complement S = G_ww - A_w,Rᵀ P A_w,R (its pivots are theirs).
+        let mut schur_ok = false;
+        if self.feet_ok {
+            let (aw, paw) = (&self.aw[..nr * 6], &mut self.paw[..nr * 6]);
+            paw.fill(0.0);
+            for r in 0..nr {
+                let pr = &mut paw[r * 6..r * 6 + 6];
+                for (s, &prs) in self.p[r * nr..(r + 1) * nr].iter().enumerate() {
+                    for (x, y) in pr.iter_mut().zip(&aw[s * 6..s * 6 + 6]) {
+                        *x += prs * y;
+                    }
+                }
+            }
+            self.ls = self.gww;
+            for r in 0..nr {
+                let (ar, qr) = (&aw[r * 6..r * 6 + 6], &paw[r * 6..r * 6 + 6]);
+                for (h, &a) in ar.iter().enumerate() {
+                    for (s, q) in self.ls[h * 6..h * 6 + 6].iter_mut().zip(qr) {
+                        *s -= a * q;
+                    }
+                }
+            }
+            schur_ok = cholesky(&mut self.ls, 6);
+        }
+        // σ² are refreshed every DIAGNOSTICS_EVERY ticks and whenever the contact set changes
+        // (warm-started from the estimates of the last tick with the same set); the first time a
+        // set is seen they come exact from an eigen-decomposition. Between refreshes the factor's
+        // pivots still flag a collapse at every tick.
+        let (slot, mm) = (self.slot, self.m_max);
         let h = &mut self.hyps[hi];
-        let cold = h.warm != m;
-        let refresh = cold || h.since_refresh + 1 >= DIAGNOSTICS_EVERY;
+        let cold = h.seen[slot] != m;
+        let switched = h.slot != slot;
+        let refresh = cold || switched || h.since_refresh + 1 >= DIAGNOSTICS_EVERY;
         h.since_refresh = if refresh { 0 } else { h.since_refresh + 1 };
-        let iters = if cold { 500 } else { WARM_ITERATIONS };
-        h.warm = m;
-        let lmax = if refresh {
-            let l = power_iteration(&self.g[..m * m], m, &mut h.v_max[..m], &mut self.y[..m], iters);
-            h.lmax = l;
-            l
-        } else {
-            h.lmax
-        };
+        let iters = if switched { SWITCH_ITERATIONS } else { WARM_ITERATIONS };
+        h.seen[slot] = m;
+        h.slot = slot;
         let lambda2 = self.damping * self.damping;
+        let assembled = refresh || !schur_ok || lambda2 > 0.0;
+        if assembled {
+            self.assemble_g(f);
+        }
+        let vs = slot * mm..slot * mm + m;
+        if cold {
+            self.l[..m * m].copy_from_slice(&self.g[..m * m]);
+            jacobi_eigen(&mut self.l[..m * m], m, &mut self.evec[..m * m], &mut self.eval[..m]);
+            let (mut kmin, mut kmax) = (0, 0);
+            for k in 0..m {
+                if self.eval[k] < self.eval[kmin] {
+                    kmin = k;
+                }
+                if self.eval[k] > self.eval[kmax] {
+                    kmax = k;
+                }
+            }
+            let h = &mut self.hyps[hi];
+            h.lmin = self.eval[kmin].max(0.0);
+            h.lmax = self.eval[kmax].max(0.0);
+            h.v_min[vs.clone()].copy_from_slice(&self.evec[kmin * m..(kmin + 1) * m]);
+            h.v_max[vs.clone()].copy_from_slice(&self.evec[kmax * m..(kmax + 1) * m]);
+        } else if refresh {
+            let h = &mut self.hyps[hi];
+            h.lmax = power_iteration(&self.g[..m * m], m, &mut h.v_max[vs.clone()], &mut self.y[..m], iters);
+        }
+        let lmax = self.hyps[hi].lmax;
         let mut deficient = true;
         let mut lmin = 0.0;
-        let f = 3 * c;
-        self.l[..m * m].copy_from_slice(&self.g[..m * m]);
-        for p in 0..f {
-            self.l[p * m..p * m + f].copy_from_slice(&self.l_feet[p * m..p * m + f]);
-        }
-        if self.feet_ok && cholesky_rows(&mut self.l[..m * m], m, f, m) {
+        if schur_ok {
+            let blocks = Blocks {
+                f,
+                nr,
+                lff: &self.lff[..f * f],
+                coupling: &self.coupling,
+                at: &self.at,
+                mm: self.m_max,
+                w: &self.w[..f * nr],
+                aw: &self.aw[..nr * 6],
+                ls: &self.ls,
+            };
             let h = &mut self.hyps[hi];
-            if refresh {
-                h.lmin = inverse_iteration(&self.l[..m * m], m, &mut h.v_min[..m], &mut self.y[..m], iters);
+            if refresh && !cold {
+                h.lmin = inverse_iteration(&blocks, &mut h.v_min[vs], &mut self.y[..m], &mut self.y2, iters);
             }
             // Every pivot U_ii² (a Schur complement's diagonal) bounds λ_min from above.
-            let pivot_min = (0..m).map(|i| 1.0 / (self.l[i * m + i] * self.l[i * m + i])).fold(f64::INFINITY, f64::min);
+            let pivot_min = (0..f)
+                .map(|i| self.lff[i * f + i])
+                .chain((0..6).map(|i| self.ls[i * 6 + i]))
+                .map(|r| 1.0 / (r * r))
+                .fold(f64::INFINITY, f64::min);
             lmin = h.lmin.min(pivot_min);
             deficient = lmin < (self.tol * self.tol) * lmax;
+            if !deficient && lambda2 == 0.0 {
+                // x_f' = G_ff⁻¹ b_f is y_f, and A_f,R y_f is u: only the link's part remains.
+                self.x[..f].copy_from_slice(&self.yf[..f]);
+                self.x[f..m].copy_from_slice(&self.b[f..m]);
+                self.y2[..nr].copy_from_slice(&self.u[..nr]);
+                blocks.finish(&mut self.x[..m], &mut self.y2);
+            }
         }
-        let est = &mut self.out[hi];
         let mut rank = m;
         if lambda2 > 0.0 {
             // Damped least squares.
@@ -407,12 +567,12 @@ impl WrenchEstimator {
             let _ = cholesky(&mut self.l[..m * m], m);
             self.x[..m].copy_from_slice(&self.b[..m]);
             chol_solve(&self.l[..m * m], m, &mut self.x[..m]);
-        } else if !deficient {
-            self.x[..m].copy_from_slice(&self.b[..m]);
-            chol_solve(&self.l[..m * m], m, &mut self.x[..m]);
         }
         if deficient {
             // Eigen-decomposition of G: exact rank and σ_min; truncated pseudo-inverse.
+            if !assembled {
+                self.assemble_g(f);
+            }
             self.l[..m * m].copy_from_slice(&self.g[..m * m]);
             jacobi_eigen(&mut self.l[..m * m], m, &mut self.evec[..m * m], &mut self.eval[..m]);
             let emax = self.eval[..m].iter().cloned().fold(0.0, f64::max);
@@ -433,6 +593,7 @@ impl WrenchEstimator {
             }
             self.stats.rank_deficient += 1;
         }
+        let est = &mut self.out[hi];
         for f in est.foot_forces.iter_mut() {
             *f = [0.0; 3];
         }
@@ -454,8 +615,62 @@ impl WrenchEstimator {
     }
 }
 
+/// The block Cholesky factor of `G = [G_ff G_fw; G_fwᵀ G_ww]` with `G_fw = A_f,Rᵀ A_w,R`: the
+/// factor of `G_ff` (f x f), `A_f,R` (rows `coupling` of `at`, first f columns),
+/// `W = G_ff⁻¹ A_f,Rᵀ`, `A_w,R` and the factor of the Schur complement `S`.
+struct Blocks<'a> {
+    f: usize,
+    nr: usize,
+    lff: &'a [f64],
+    coupling: &'a [usize],
+    at: &'a [f64],
+    mm: usize,
+    w: &'a [f64],
+    aw: &'a [f64],
+    ls: &'a [f64; 36],
+}
+
+impl Blocks<'_> {
+    /// Solves `G x = r` in place (`x` = r on entry, length f + 6; `s` scratch of r + 6):
+    /// `x_f' = G_ff⁻¹ r_f`, `x_w = S⁻¹ (r_w - G_fwᵀ x_f')`, `x_f = x_f' - G_ff⁻¹ G_fw x_w`.
+    fn solve(&self, x: &mut [f64], s: &mut [f64]) {
+        let f = self.f;
+        chol_solve(self.lff, f, &mut x[..f]);
+        for (r, &i) in self.coupling.iter().enumerate() {
+            s[r] = dot(&self.at[i * self.mm..i * self.mm + f], &x[..f]);
+        }
+        self.finish(x, s);
+    }
+
+    /// The rest of [`Blocks::solve`] once `x_f'` is in `x[..f]` and `A_f,R x_f'` in `s[..r]`.
+    fn finish(&self, x: &mut [f64], s: &mut [f64]) {
+        let (f, nr) = (self.f, self.nr);
+        let (xf, xw) = x.split_at_mut(f);
+        let xw = &mut xw[..6];
+        for (r, &sr) in s[..nr].iter().enumerate() {
+            for (x, a) in xw.iter_mut().zip(&self.aw[r * 6..r * 6 + 6]) {
+                *x -= a * sr;
+            }
+        }
+        chol_solve(self.ls, 6, xw);
+        // t = A_w,R x_w; x_f -= W t.
+        for (r, sr) in s[..nr].iter_mut().enumerate() {
+            *sr = dot(&self.aw[r * 6..r * 6 + 6], xw);
+        }
+        for (p, xp) in xf.iter_mut().enumerate() {
+            *xp -= dot(&self.w[p * nr..(p + 1) * nr], &s[..nr]);
+        }
+    }
+}
+
 /// Ticks between refreshes of σ_min, σ_max (power and inverse iteration).
 const DIAGNOSTICS_EVERY: usize = 4;
+
+/// Contact sets are remembered one by one (2^feet slots) up to this many feet.
+const MAX_SLOT_FEET: usize = 8;
+
+/// Power/inverse iterations when the contact set changes back to one seen before.
+const SWITCH_ITERATIONS: usize = 6;
 
 /// Power/inverse iterations per refresh once warm (σ estimates track a slowly moving robot).
 const WARM_ITERATIONS: usize = 2;
@@ -493,13 +708,13 @@ fn power_iteration(g: &[f64], m: usize, v: &mut [f64], y: &mut [f64], iters: usi
     lam
 }
 
-/// Smallest eigenvalue of G = L Lᵀ by inverse iteration from `v` (updated).
-fn inverse_iteration(l: &[f64], m: usize, v: &mut [f64], y: &mut [f64], iters: usize) -> f64 {
+/// Smallest eigenvalue of G (its block factor `b`) by inverse iteration from `v` (updated).
+fn inverse_iteration(b: &Blocks, v: &mut [f64], y: &mut [f64], w: &mut [f64], iters: usize) -> f64 {
     normalize(v);
     let mut lam = f64::INFINITY;
     for _ in 0..iters {
         y.copy_from_slice(v);
-        chol_solve(l, m, y);
+        b.solve(y, w);
         // Rayleigh quotient of G⁻¹: vᵀ G⁻¹ v.
         let r = dot(v, y);
         let new = if r > 0.0 { 1.0 / r } else { 0.0 };

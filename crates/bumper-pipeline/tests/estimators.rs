@@ -464,7 +464,19 @@ fn bad_configurations_are_refused_at_construction() {
 /// Kalman filter: P = A P Aᵀ + Q_d, K = P Cᵀ (C P Cᵀ + R_d)⁻¹, P = (I - K C) P (I - K C)ᵀ + K R_d Kᵀ.
 #[test]
 fn mbko_covariance_equals_the_dense_textbook_kalman_filter() {
-    let model = panda();
+    // Panda (N = 9: the product kernel's row-by-row remainder) and anymal-kinova (N = 24: its
+    // 8 x 4 register tiles), each with the kernels the CPU selects (AVX2 + FMA where present)
+    // and with the baseline kernels forced.
+    for baseline in [false, true] {
+        bumper_pipeline::simd::force_baseline(baseline);
+        mbko_against_dense(&panda());
+        mbko_against_dense(&common::anymal());
+    }
+    bumper_pipeline::simd::force_baseline(false);
+}
+
+fn mbko_against_dense(model: &bumper_dynamics::Model) {
+    let model = model.clone();
     let n = model.nv;
     let ts = 0.0025;
     let cfg = MbkoConfig {
@@ -522,5 +534,5 @@ fn mbko_covariance_equals_the_dense_textbook_kalman_filter() {
             worst = worst.max((p22[(i, j)] - p[(n + i, n + j)]).abs());
         }
     }
-    assert!(worst < 1e-9 * scale, "max |P_block - P_dense| = {worst:e} (scale {scale:e})");
+    assert!(worst < 1e-9 * scale, "N = {n}: max |P_block - P_dense| = {worst:e} (scale {scale:e})");
 }

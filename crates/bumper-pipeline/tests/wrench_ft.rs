@@ -276,3 +276,87 @@ fn ft_path_compensates_the_gripper_and_maps_the_rest_to_joint_torques() {
     assert!(FtSensor::new(&FtConfig { alpha: 0.0, ..FtConfig::at(frame) }, &model).is_err());
     assert!(FtSensor::new(&FtConfig { gripper_mass: -1.0, ..FtConfig::at(frame) }, &model).is_err());
 }
+
+/// The stacked matrix `[J_f,1ᵀ … J_f,cᵀ J_iᵀ]` (nv x (3c + 6)) built independently of the stage.
+fn stacked(model: &bumper_dynamics::Model, terms: &Terms, feet: &[usize], link: usize) -> nalgebra::DMatrix<f64> {
+    let mut a = nalgebra::DMatrix::zeros(model.nv, 3 * feet.len() + 6);
+    let mut jac = Matrix6xX::zeros(model.nv);
+    for (k, fr) in feet.iter().enumerate() {
+        frame_jacobian(model, terms.data(), *fr, ReferenceFrame::LocalWorldAligned, &mut jac).expect("j");
+        for r in 0..3 {
+            a.column_mut(3 * k + r).copy_from(&jac.row(r).transpose());
+        }
+    }
+    point_jacobian(model, terms.data(), link, &Vector3::zeros(), ReferenceFrame::LocalWorldAligned, &mut jac)
+        .expect("pj");
+    for r in 0..6 {
+        a.column_mut(3 * feet.len() + r).copy_from(&jac.row(r).transpose());
+    }
+    a
+}
+
+#[test]
+fn wrench_is_the_svd_pseudo_inverse_solution_for_inconsistent_torques() {
+    // τ̂ not in the range of the stacked matrix (noise on every joint): the estimate must be the
+    // least-squares solution A⁺ τ̂ (nalgebra's SVD), for every hypothesis, for contact subsets,
+    // for a hypothesis on a leg link (which couples with the feet through more than the base
+    // rows), and for damped least squares (Aᵀ A + λ² I)⁻¹ Aᵀ τ̂.
+    let model = anymal();
+    let mut q = anymal_stand(&model);
+    q[3..7].copy_from_slice(&[0.05, -0.03, 0.2, 0.978]);
+    let qn = nalgebra::Vector4::new(q[3], q[4], q[5], q[6]).normalize();
+    q[3..7].copy_from_slice(qn.as_slice());
+    let mut terms = Terms::new(&model);
+    terms.update(&model, &q, &vec![0.0; model.nv]).expect("terms");
+    let mut cfg = defaults::anymal_wrench();
+    cfg.hypotheses.push(HypothesisConfig { name: "shank".into(), frame: "LF_SHANK".into(), offset: [0.0; 3] });
+    let feet: Vec<usize> = defaults::ANYMAL_FEET.iter().map(|f| model.frame_id(f).expect("foot")).collect();
+    for damping in [0.0, 0.05] {
+        let mut w = WrenchEstimator::new(&WrenchConfig { damping, ..cfg.clone() }, &model).expect("wrench");
+        for (t, contact) in
+            [[true; 4], [true, false, true, true], [false, true, true, false], [false; 4]].iter().enumerate()
+        {
+            let tau: Vec<f64> = (0..model.nv).map(|k| 5.0 * ((k * 7 + t) as f64 * 0.61).sin()).collect();
+            let est = w.step(&model, terms.data(), &tau, contact).to_vec();
+            let on: Vec<usize> = (0..4).filter(|&j| contact[j]).map(|j| feet[j]).collect();
+            for (h, e) in cfg.hypotheses.iter().zip(&est) {
+                let a = stacked(&model, &terms, &on, model.frame_id(&h.frame).expect("frame"));
+                let tv = DVector::from_column_slice(&tau);
+                let x = if damping > 0.0 {
+                    let g = a.transpose() * &a + nalgebra::DMatrix::identity(a.ncols(), a.ncols()) * damping * damping;
+                    g.cholesky().expect("spd").solve(&(a.transpose() * &tv))
+                } else {
+                    a.clone().svd(true, true).pseudo_inverse(1e-12).expect("pinv") * &tv
+                };
+                let c = on.len();
+                let scale = x.amax().max(1.0);
+                for k in 0..3 {
+                    assert!((e.force[k] - x[3 * c + k]).abs() < 1e-9 * scale, "{} {contact:?} F[{k}]", h.name);
+                    assert!((e.moment[k] - x[3 * c + 3 + k]).abs() < 1e-9 * scale, "{} {contact:?} m[{k}]", h.name);
+                }
+                for (k, j) in (0..4).filter(|&j| contact[j]).enumerate() {
+                    for r in 0..3 {
+                        assert!((e.foot_forces[j][r] - x[3 * k + r]).abs() < 1e-9 * scale, "{} foot {j}", h.name);
+                    }
+                }
+                if damping == 0.0 {
+                    // A force on the LF foot is also a wrench on the LF shank: with that foot in
+                    // contact the shank hypothesis has three dependent columns.
+                    let sv = a.svd(false, false).singular_values;
+                    let deficient = h.name == "shank" && contact[0];
+                    assert_eq!(e.diag.rank_deficient, deficient, "{} {contact:?}: {:?}", h.name, e.diag);
+                    let rank = sv.iter().filter(|&&s| s > 1e-4 * sv.max()).count();
+                    assert_eq!(e.diag.rank, rank, "{} {contact:?}", h.name);
+                    assert!(
+                        (e.diag.sigma_min - sv.min()).abs() < 1e-7 * sv.max(),
+                        "{} {contact:?} σ_min {} vs {} (σ {:?})",
+                        h.name,
+                        e.diag.sigma_min,
+                        sv.min(),
+                        sv.as_slice()
+                    );
+                }
+            }
+        }
+    }
+}

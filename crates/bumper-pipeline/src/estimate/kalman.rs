@@ -17,7 +17,8 @@
 
 use super::{EstimatorInput, EstimatorStats, TorqueEstimator};
 use crate::error::{ConfigError, check_len, check_ts};
-use crate::linalg::{chol_solve_rows, cholesky, dot};
+use crate::linalg::{chol_solve_rows_k, cholesky_k, dot};
+use crate::simd::{Kernel, madd};
 use nalgebra::{DMatrix, DVector};
 
 /// Configuration of [`Mbko`] (Table D-6).
@@ -200,6 +201,107 @@ impl Mbko {
         (&self.q_pp, &self.q_pt, &self.q_tt)
     }
 
+    /// Gain (B-26), correction (B-27) and Joseph-form covariance update (B-28) given this tick's
+    /// `M` (column-major n x n) and momentum `p`; false (state untouched) when `P11 + R_d` is not
+    /// positive definite.
+    #[inline(always)]
+    fn correct<const FMA: bool>(&mut self, m: &[f64], p: &[f64]) -> bool {
+        let n = self.n;
+        // R_d = M Q_q̇ Mᵀ / T_s (Eq. (D-5), (B-22)); M is symmetric.
+        for ((mqc, mc), q) in self.mq.as_mut_slice().chunks_exact_mut(n).zip(m.chunks_exact(n)).zip(self.q_qdot.iter())
+        {
+            let s = q / self.ts;
+            for (x, m) in mqc.iter_mut().zip(mc) {
+                *x = m * s;
+            }
+        }
+        self.r.fill(0.0);
+        gemm_nn_lower::<FMA>(self.r.as_mut_slice(), 1.0, self.mq.as_slice(), m, n);
+        mirror_lower(self.r.as_mut_slice(), n);
+        // S = P11 + R_d; Kᵀ = S⁻¹ [P11 P12] (Eq. (B-26)).
+        self.chol.copy_from(&self.p11);
+        self.chol += &self.r;
+        // S is symmetric, so its column-major buffer reads as row-major for the factorisation.
+        // Kᵀ = S⁻¹ B with B = [P11 P12] is solved for all 2N right-hand sides at once, row by
+        // row (contiguous rows of length 2N: vectorised axpys). Row i of B is
+        // [P11[:, i]; P21[:, i]] (P11 symmetric, P12 = P21ᵀ); row i of Kᵀ is column i of K.
+        {
+            let (p11, p21, kc) = (self.p11.as_slice(), self.p21.as_slice(), self.kc.as_mut_slice());
+            for i in 0..n {
+                kc[2 * n * i..2 * n * i + n].copy_from_slice(&p11[i * n..(i + 1) * n]);
+                kc[2 * n * i + n..2 * n * (i + 1)].copy_from_slice(&p21[i * n..(i + 1) * n]);
+            }
+        }
+        if !cholesky_k::<FMA>(self.chol.as_mut_slice(), n) {
+            return false;
+        }
+        chol_solve_rows_k::<FMA>(self.chol.as_slice(), n, self.kc.as_mut_slice(), 2 * n);
+        {
+            // Kᵀ (N x 2N, column-major) for the correction: Kᵀ[i][c] = K[c][i] = kc[i][c].
+            let (kc, kt) = (self.kc.as_slice(), self.kt.as_mut_slice());
+            for i in 0..n {
+                let row = &kc[2 * n * i..2 * n * (i + 1)];
+                for (c, x) in row.iter().enumerate() {
+                    kt[c * n + i] = *x;
+                }
+            }
+        }
+        let nn = n * n;
+        let (kt1, kt2) = self.kt.as_slice().split_at(nn);
+        // Correction (Eq. (B-27)): x += K e with K = Ktᵀ.
+        for ((e, pi), xi) in self.innov.iter_mut().zip(p).zip(self.xp.iter()) {
+            *e = pi - xi;
+        }
+        for i in 0..n {
+            let (c1, c2) = (&kt1[i * n..(i + 1) * n], &kt2[i * n..(i + 1) * n]);
+            self.xp[i] += dot(c1, self.innov.as_slice());
+            self.xt[i] += dot(c2, self.innov.as_slice());
+        }
+        // K1 = kt1ᵀ, K2 = kt2ᵀ as explicit buffers so that every product below is a
+        // column-major "A B" product (vectorised axpy form).
+        {
+            let (kc, k1, k2) = (self.kc.as_slice(), self.k1.as_mut_slice(), self.k2.as_mut_slice());
+            for i in 0..n {
+                k1[i * n..(i + 1) * n].copy_from_slice(&kc[2 * n * i..2 * n * i + n]);
+                k2[i * n..(i + 1) * n].copy_from_slice(&kc[2 * n * i + n..2 * n * (i + 1)]);
+            }
+        }
+        let (k1, k2) = (self.k1.as_slice(), self.k2.as_slice());
+        // Joseph form (Eq. (B-28)) with I - K C = [[I - K1, 0], [-K2, I]].
+        let (p11, p12, p21, p22) =
+            (self.p11.as_mut_slice(), self.p12.as_slice(), self.p21.as_mut_slice(), self.p22.as_mut_slice());
+        let (x11, x21, x22, kr) =
+            (self.x11.as_mut_slice(), self.x21.as_mut_slice(), self.x22.as_mut_slice(), self.kr.as_mut_slice());
+        let r = self.r.as_slice();
+        x11.copy_from_slice(p11);
+        gemm_nn::<FMA>(x11, -1.0, k1, p11, n);
+        x21.copy_from_slice(p21);
+        gemm_nn::<FMA>(x21, -1.0, k2, p11, n);
+        x22.copy_from_slice(p22);
+        gemm_nn_lower::<FMA>(x22, -1.0, k2, p12, n); // only P22's lower triangle is formed from it
+        // With W1 = X11 - K1 R and W2 = X21 - K2 R (the same algebra, grouped: 6 products
+        // instead of 9 for the second half of the Joseph form):
+        // P11 = X11 (I - K1)ᵀ + K1 R K1ᵀ = X11 - W1 K1ᵀ
+        // P21 = X21 (I - K1)ᵀ + K2 R K1ᵀ = X21 - W2 K1ᵀ
+        // P22 = X22 - X21 K2ᵀ + K2 R K2ᵀ = X22 - W2 K2ᵀ
+        // The new blocks are formed in the X buffers, which then swap places with P.
+        kr.copy_from_slice(x11);
+        gemm_nn::<FMA>(kr, -1.0, k1, r, n); // W1
+        gemm_nn_lower::<FMA>(x11, -1.0, kr, kt1, n); // P11, symmetric: the lower triangle, mirrored below
+        kr.copy_from_slice(x21);
+        gemm_nn::<FMA>(kr, -1.0, k2, r, n); // W2
+        gemm_nn::<FMA>(x21, -1.0, kr, kt1, n); // P21
+        gemm_nn_lower::<FMA>(x22, -1.0, kr, kt2, n); // P22
+        let _ = (p11, p21, p22);
+        std::mem::swap(&mut self.p11, &mut self.x11);
+        std::mem::swap(&mut self.p21, &mut self.x21);
+        std::mem::swap(&mut self.p22, &mut self.x22);
+        self.p12.tr_copy_from(&self.p21);
+        mirror_lower(self.p11.as_mut_slice(), n);
+        mirror_lower(self.p22.as_mut_slice(), n);
+        true
+    }
+
     fn predict(&mut self, tau: &[f64], nn: &DVector<f64>) {
         let n = self.n;
         for i in 0..n {
@@ -253,104 +355,10 @@ impl TorqueEstimator for Mbko {
             return &self.xt;
         }
         self.predict(input.tau, &t.n);
-        // R_d = M Q_q̇ Mᵀ / T_s (Eq. (D-5), (B-22)); M is symmetric.
-        for ((mqc, mc), q) in
-            self.mq.as_mut_slice().chunks_exact_mut(n).zip(t.m.as_slice().chunks_exact(n)).zip(self.q_qdot.iter())
-        {
-            let s = q / self.ts;
-            for (x, m) in mqc.iter_mut().zip(mc) {
-                *x = m * s;
-            }
-        }
-        self.r.fill(0.0);
-        gemm_nn_lower(self.r.as_mut_slice(), 1.0, self.mq.as_slice(), t.m.as_slice(), n);
-        mirror_lower(self.r.as_mut_slice(), n);
-        // S = P11 + R_d; Kᵀ = S⁻¹ [P11 P12] (Eq. (B-26)).
-        self.chol.copy_from(&self.p11);
-        self.chol += &self.r;
-        // S is symmetric, so its column-major buffer reads as row-major for the factorisation.
-        // Kᵀ = S⁻¹ B with B = [P11 P12] is solved for all 2N right-hand sides at once, row by
-        // row (contiguous rows of length 2N: vectorised axpys). Row i of B is
-        // [P11[:, i]; P21[:, i]] (P11 symmetric, P12 = P21ᵀ); row i of Kᵀ is column i of K.
-        {
-            let (p11, p21, kc) = (self.p11.as_slice(), self.p21.as_slice(), self.kc.as_mut_slice());
-            for i in 0..n {
-                kc[2 * n * i..2 * n * i + n].copy_from_slice(&p11[i * n..(i + 1) * n]);
-                kc[2 * n * i + n..2 * n * (i + 1)].copy_from_slice(&p21[i * n..(i + 1) * n]);
-            }
-        }
-        if !cholesky(self.chol.as_mut_slice(), n) {
+        if !crate::simd::dispatch(Correction { k: self, m: t.m.as_slice(), p: t.p.as_slice() }) {
             // Not positive definite (cannot happen with exact arithmetic): skip the correction.
             self.stats.regularised += 1;
-            for i in 0..n {
-                self.u_prev[i] = input.tau[i] - t.n[i];
-            }
-            return &self.xt;
         }
-        chol_solve_rows(self.chol.as_slice(), n, self.kc.as_mut_slice(), 2 * n);
-        {
-            // Kᵀ (N x 2N, column-major) for the correction: Kᵀ[i][c] = K[c][i] = kc[i][c].
-            let (kc, kt) = (self.kc.as_slice(), self.kt.as_mut_slice());
-            for i in 0..n {
-                let row = &kc[2 * n * i..2 * n * (i + 1)];
-                for (c, x) in row.iter().enumerate() {
-                    kt[c * n + i] = *x;
-                }
-            }
-        }
-        let nn = n * n;
-        let (kt1, kt2) = self.kt.as_slice().split_at(nn);
-        // Correction (Eq. (B-27)): x += K e with K = Ktᵀ.
-        for i in 0..n {
-            self.innov[i] = t.p[i] - self.xp[i];
-        }
-        for i in 0..n {
-            let (c1, c2) = (&kt1[i * n..(i + 1) * n], &kt2[i * n..(i + 1) * n]);
-            self.xp[i] += dot(c1, self.innov.as_slice());
-            self.xt[i] += dot(c2, self.innov.as_slice());
-        }
-        // K1 = kt1ᵀ, K2 = kt2ᵀ as explicit buffers so that every product below is a
-        // column-major "A B" product (vectorised axpy form).
-        {
-            let (kc, k1, k2) = (self.kc.as_slice(), self.k1.as_mut_slice(), self.k2.as_mut_slice());
-            for i in 0..n {
-                k1[i * n..(i + 1) * n].copy_from_slice(&kc[2 * n * i..2 * n * i + n]);
-                k2[i * n..(i + 1) * n].copy_from_slice(&kc[2 * n * i + n..2 * n * (i + 1)]);
-            }
-        }
-        let (k1, k2) = (self.k1.as_slice(), self.k2.as_slice());
-        // Joseph form (Eq. (B-28)) with I - K C = [[I - K1, 0], [-K2, I]].
-        let (p11, p12, p21, p22) =
-            (self.p11.as_mut_slice(), self.p12.as_slice(), self.p21.as_mut_slice(), self.p22.as_mut_slice());
-        let (x11, x21, x22, kr) =
-            (self.x11.as_mut_slice(), self.x21.as_mut_slice(), self.x22.as_mut_slice(), self.kr.as_mut_slice());
-        let r = self.r.as_slice();
-        x11.copy_from_slice(p11);
-        gemm_nn(x11, -1.0, k1, p11, n);
-        x21.copy_from_slice(p21);
-        gemm_nn(x21, -1.0, k2, p11, n);
-        x22.copy_from_slice(p22);
-        gemm_nn_lower(x22, -1.0, k2, p12, n); // only P22's lower triangle is formed from it
-        // With W1 = X11 - K1 R and W2 = X21 - K2 R (the same algebra, grouped: 6 products
-        // instead of 9 for the second half of the Joseph form):
-        // P11 = X11 (I - K1)ᵀ + K1 R K1ᵀ = X11 - W1 K1ᵀ
-        // P21 = X21 (I - K1)ᵀ + K2 R K1ᵀ = X21 - W2 K1ᵀ
-        // P22 = X22 - X21 K2ᵀ + K2 R K2ᵀ = X22 - W2 K2ᵀ
-        // The new blocks are formed in the X buffers, which then swap places with P.
-        kr.copy_from_slice(x11);
-        gemm_nn(kr, -1.0, k1, r, n); // W1
-        gemm_nn_lower(x11, -1.0, kr, kt1, n); // P11, symmetric: the lower triangle, mirrored below
-        kr.copy_from_slice(x21);
-        gemm_nn(kr, -1.0, k2, r, n); // W2
-        gemm_nn(x21, -1.0, kr, kt1, n); // P21
-        gemm_nn_lower(x22, -1.0, kr, kt2, n); // P22
-        let _ = (p11, p21, p22);
-        std::mem::swap(&mut self.p11, &mut self.x11);
-        std::mem::swap(&mut self.p21, &mut self.x21);
-        std::mem::swap(&mut self.p22, &mut self.x22);
-        self.p12.tr_copy_from(&self.p21);
-        mirror_lower(self.p11.as_mut_slice(), n);
-        mirror_lower(self.p22.as_mut_slice(), n);
         for i in 0..n {
             self.u_prev[i] = input.tau[i] - t.n[i];
         }
@@ -376,11 +384,27 @@ impl TorqueEstimator for Mbko {
     }
 }
 
+/// One MBKO correction as a [`Kernel`] (compiled for AVX2 + FMA when the CPU has them).
+struct Correction<'a> {
+    k: &'a mut Mbko,
+    m: &'a [f64],
+    p: &'a [f64],
+}
+
+impl Kernel for Correction<'_> {
+    type Out = bool;
+    #[inline(always)]
+    fn run<const FMA: bool>(self) -> bool {
+        self.k.correct::<FMA>(self.m, self.p)
+    }
+}
+
 /// `c += alpha a b` on the lower triangle (rows >= column) only, for products known to be
 /// symmetric; entries above the diagonal may be overwritten with their own values of the product
 /// (within an 8-row block) — callers mirror the lower triangle afterwards.
-fn gemm_nn_lower(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64], n: usize) {
-    gemm_kernel::<true>(c, alpha, a, b, n);
+#[inline(always)]
+fn gemm_nn_lower<const FMA: bool>(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64], n: usize) {
+    gemm_kernel::<true, FMA>(c, alpha, a, b, n);
 }
 
 /// Copies the lower triangle of the column-major n x n `c` onto its upper triangle.
@@ -394,20 +418,47 @@ fn mirror_lower(c: &mut [f64], n: usize) {
 
 /// `c += alpha a b` for n x n column-major matrices (allocation-free; nalgebra's gemm packs
 /// through a heap buffer at these sizes).
-fn gemm_nn(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64], n: usize) {
-    gemm_kernel::<false>(c, alpha, a, b, n);
+#[inline(always)]
+fn gemm_nn<const FMA: bool>(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64], n: usize) {
+    gemm_kernel::<false, FMA>(c, alpha, a, b, n);
 }
 
-/// The product kernel: blocks of 8 rows of `c` held in registers over the whole inner
-/// dimension (one column of `b` broadcast, 8 contiguous entries of a column of `a` per step),
-/// then the remaining rows one by one. With `LOWER`, only the blocks that meet the lower
-/// triangle are computed.
-fn gemm_kernel<const LOWER: bool>(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64], n: usize) {
+/// The product kernel: tiles of 8 rows x 4 columns of `c` held in registers over the whole
+/// inner dimension (four entries of `b` broadcast, 8 contiguous entries of a column of `a` per
+/// step: eight independent 4-wide accumulators with AVX2), then the last columns one by one and
+/// the remaining rows one by one. With `LOWER`, only the tiles that meet the lower triangle are
+/// computed.
+#[inline(always)]
+fn gemm_kernel<const LOWER: bool, const FMA: bool>(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64], n: usize) {
     const R: usize = 8;
+    const C: usize = 4;
     let mut r0 = 0;
     while r0 + R <= n {
         let jmax = if LOWER { (r0 + R).min(n) } else { n };
-        for j in 0..jmax {
+        let mut j = 0;
+        while j + C <= jmax {
+            let mut acc = [[0.0f64; R]; C];
+            for k in 0..n {
+                let ak: &[f64; R] = match a[k * n + r0..k * n + r0 + R].try_into() {
+                    Ok(x) => x,
+                    Err(_) => continue,
+                };
+                for (q, accq) in acc.iter_mut().enumerate() {
+                    let s = b[(j + q) * n + k];
+                    for t in 0..R {
+                        accq[t] = madd::<FMA>(s, ak[t], accq[t]);
+                    }
+                }
+            }
+            for (q, accq) in acc.iter().enumerate() {
+                let cq = &mut c[(j + q) * n + r0..(j + q) * n + r0 + R];
+                for t in 0..R {
+                    cq[t] = madd::<FMA>(alpha, accq[t], cq[t]);
+                }
+            }
+            j += C;
+        }
+        while j < jmax {
             let bj = &b[j * n..(j + 1) * n];
             let mut acc = [0.0f64; R];
             for (k, s) in bj.iter().enumerate() {
@@ -416,13 +467,14 @@ fn gemm_kernel<const LOWER: bool>(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64
                     Err(_) => continue,
                 };
                 for t in 0..R {
-                    acc[t] += s * ak[t];
+                    acc[t] = madd::<FMA>(*s, ak[t], acc[t]);
                 }
             }
             let cj = &mut c[j * n + r0..j * n + r0 + R];
             for t in 0..R {
-                cj[t] += alpha * acc[t];
+                cj[t] = madd::<FMA>(alpha, acc[t], cj[t]);
             }
+            j += 1;
         }
         r0 += R;
     }
@@ -432,9 +484,9 @@ fn gemm_kernel<const LOWER: bool>(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64
             let bj = &b[j * n..(j + 1) * n];
             let mut s = 0.0;
             for (k, bk) in bj.iter().enumerate() {
-                s += a[k * n + r] * bk;
+                s = madd::<FMA>(a[k * n + r], *bk, s);
             }
-            c[j * n + r] += alpha * s;
+            c[j * n + r] = madd::<FMA>(alpha, s, c[j * n + r]);
         }
     }
 }
