@@ -62,6 +62,41 @@ pub(crate) fn cholesky_k<const FMA: bool>(a: &mut [f64], m: usize) -> bool {
 
 /// Solves `A x = b` in place with the factor of [`cholesky`].
 pub(crate) fn chol_solve(u: &[f64], m: usize, x: &mut [f64]) {
+    // The sizes of the wrench estimate (feet blocks of 1..4 feet, the 6 x 6 Schur complement)
+    // with the size known at compile time: unrolled, the vector held in registers.
+    match m {
+        3 => chol_solve_n::<3>(u, x),
+        6 => chol_solve_n::<6>(u, x),
+        9 => chol_solve_n::<9>(u, x),
+        12 => chol_solve_n::<12>(u, x),
+        _ => chol_solve_dyn(u, m, x),
+    }
+}
+
+fn chol_solve_n<const N: usize>(u: &[f64], x: &mut [f64]) {
+    let (Some(u), Some(xs)) = (u.get(..N * N), x.get_mut(..N)) else {
+        return;
+    };
+    let mut y = [0.0; N];
+    y.copy_from_slice(xs);
+    for k in 0..N {
+        let yk = y[k] * u[k * N + k];
+        y[k] = yk;
+        for i in k + 1..N {
+            y[i] -= u[k * N + i] * yk;
+        }
+    }
+    for i in (0..N).rev() {
+        let mut s = y[i];
+        for j in i + 1..N {
+            s -= u[i * N + j] * y[j];
+        }
+        y[i] = s * u[i * N + i];
+    }
+    xs.copy_from_slice(&y);
+}
+
+fn chol_solve_dyn(u: &[f64], m: usize, x: &mut [f64]) {
     // Uᵀ y = b, axpy form over the rows of U.
     for k in 0..m {
         let row = &u[k * m..(k + 1) * m];

@@ -151,14 +151,16 @@ pub struct WrenchEstimator {
     /// `S = G_ww - G_fwᵀ G_ff⁻¹ G_fw = G_ww - A_w,Rᵀ P A_w,R`.
     gww: [f64; 36],
     ls: [f64; 36],
-    /// Velocity entries any foot's Jacobian depends on (sorted).
-    feet_rows: Vec<usize>,
+    /// Velocity entries each foot's Jacobian depends on (its supporting joints, sorted), and for
+    /// each pair of feet (j < k, index j * feet + k) the entries both depend on.
+    foot_support: Vec<Vec<usize>>,
+    pair_rows: Vec<Vec<usize>>,
     /// This tick's contact set as a slot index (bit j: foot j in contact; 0 with many feet).
     slot: usize,
-    /// Row stride of `at` (3 x feet + 6).
+    /// 3 x feet + 6.
     m_max: usize,
-    /// A row-major, nv x m_max.
-    at: Vec<f64>,
+    /// `A_f,R` (r x f, row-major): the feet's columns of A on the coupling rows.
+    afr: Vec<f64>,
     /// Full `G` and its factor, assembled only for the rank-deficient and damped paths.
     g: Vec<f64>,
     l: Vec<f64>,
@@ -220,7 +222,15 @@ impl WrenchEstimator {
             out
         };
         // Sparsity of the stacked Jacobian: the rows any foot can touch (the feet's supports).
-        let mut feet_rows: Vec<usize> = feet.iter().flat_map(|&f| support(f)).collect();
+        let foot_support: Vec<Vec<usize>> = feet.iter().map(|&f| support(f)).collect();
+        let mut pair_rows = vec![Vec::new(); feet.len() * feet.len()];
+        for j in 0..feet.len() {
+            for k in j + 1..feet.len() {
+                pair_rows[j * feet.len() + k] =
+                    foot_support[j].iter().copied().filter(|i| foot_support[k].binary_search(i).is_ok()).collect();
+            }
+        }
+        let mut feet_rows: Vec<usize> = foot_support.iter().flatten().copied().collect();
         feet_rows.sort_unstable();
         feet_rows.dedup();
         let mut hyps = Vec::new();
@@ -272,10 +282,11 @@ impl WrenchEstimator {
             gfw: vec![0.0; fmax * 6],
             gww: [0.0; 36],
             ls: [0.0; 36],
-            feet_rows,
+            foot_support,
+            pair_rows,
             slot: 0,
             m_max,
-            at: vec![0.0; nv * m_max],
+            afr: vec![0.0; nr * fmax],
             g: vec![0.0; m_max * m_max],
             l: vec![0.0; m_max * m_max],
             b: vec![0.0; m_max],
@@ -314,42 +325,46 @@ impl WrenchEstimator {
         }
         // The feet columns of A, their block G_ff of G = AᵀA, its factor and G_ff⁻¹ b_f are shared
         // by all hypotheses; each hypothesis adds its six columns through the Schur complement.
-        let nv = self.nv;
+        // A's entries are read from the Jacobians' columns (velocity entry i of a foot's
+        // translational Jacobian: entries 6 i .. 6 i + 3 of its column-major storage).
         let c = self.cols.len();
-        // A row-major (nv rows, stride m_max): row i holds the i-th velocity entry of every column
-        // (feet's translational Jacobian rows, then the hypothesis's six, filled per hypothesis).
-        // G_ff by rank-1 updates over the rows that can be non-zero, skipping zero entries:
-        // contiguous, independent multiply-adds.
-        let mm = self.m_max;
         let f = 3 * c;
-        for i in 0..nv {
-            let row = &mut self.at[i * mm..i * mm + f];
+        let nf = self.feet.len();
+        let (jacs, gff) = (&self.foot_jac, &mut self.gff[..f * f]);
+        for (r, &i) in self.coupling.iter().enumerate() {
             for (k, &j) in self.cols.iter().enumerate() {
-                let jac = &self.foot_jac[j];
-                row[3 * k] = jac[(0, i)];
-                row[3 * k + 1] = jac[(1, i)];
-                row[3 * k + 2] = jac[(2, i)];
+                self.afr[r * f + 3 * k..r * f + 3 * k + 3].copy_from_slice(&jacs[j].as_slice()[6 * i..6 * i + 3]);
             }
         }
-        let gff = &mut self.gff[..f * f];
-        gff.fill(0.0);
-        self.b[..f].fill(0.0);
-        for &i in &self.feet_rows {
-            let row = &self.at[i * mm..i * mm + f];
-            let ti = tau_hat[i];
-            for p in 0..f {
-                let x = row[p];
-                if x != 0.0 {
-                    self.b[p] += x * ti;
-                    for (gq, rq) in gff[p * f + p..p * f + f].iter_mut().zip(&row[p..f]) {
-                        *gq += x * rq;
-                    }
+        // G_ff by 3 x 3 blocks J_f,j J_f,kᵀ over the velocity entries both feet depend on.
+        for (ka, &ja) in self.cols.iter().enumerate() {
+            let sa = jacs[ja].as_slice();
+            let mut bf = [0.0; 3];
+            for &i in &self.foot_support[ja] {
+                let ti = tau_hat[i];
+                for (x, y) in bf.iter_mut().zip(&sa[6 * i..6 * i + 3]) {
+                    *x += y * ti;
                 }
             }
-        }
-        for p in 0..f {
-            for q in 0..p {
-                gff[p * f + q] = gff[q * f + p];
+            self.b[3 * ka..3 * ka + 3].copy_from_slice(&bf);
+            for (kb, &jb) in self.cols.iter().enumerate().skip(ka) {
+                let rows = if ja == jb { &self.foot_support[ja] } else { &self.pair_rows[ja * nf + jb] };
+                let sb = jacs[jb].as_slice();
+                let mut acc = [[0.0; 3]; 3];
+                for &i in rows {
+                    let (x, y) = (&sa[6 * i..6 * i + 3], &sb[6 * i..6 * i + 3]);
+                    for (acc_a, xa) in acc.iter_mut().zip(x) {
+                        for (v, yb) in acc_a.iter_mut().zip(y) {
+                            *v += xa * yb;
+                        }
+                    }
+                }
+                for (a, acc_a) in acc.iter().enumerate() {
+                    for (bb, v) in acc_a.iter().enumerate() {
+                        gff[(3 * ka + a) * f + 3 * kb + bb] = *v;
+                        gff[(3 * kb + bb) * f + 3 * ka + a] = *v;
+                    }
+                }
             }
         }
         self.lff[..f * f].copy_from_slice(gff);
@@ -360,15 +375,15 @@ impl WrenchEstimator {
             chol_solve(&self.lff[..f * f], f, &mut self.yf[..f]);
             // W = G_ff⁻¹ A_f,Rᵀ (r right-hand sides side by side), P = A_f,R W, u = A_f,R y_f.
             let w = &mut self.w[..f * nr];
-            for (r, &i) in self.coupling.iter().enumerate() {
+            for r in 0..nr {
                 for p in 0..f {
-                    w[p * nr + r] = self.at[i * mm + p];
+                    w[p * nr + r] = self.afr[r * f + p];
                 }
             }
             chol_solve_rows(&self.lff[..f * f], f, w, nr);
             self.p.fill(0.0);
-            for (r, &i) in self.coupling.iter().enumerate() {
-                let af = &self.at[i * mm..i * mm + f];
+            for r in 0..nr {
+                let af = &self.afr[r * f..(r + 1) * f];
                 self.u[r] = dot(af, &self.yf[..f]);
                 let pr = &mut self.p[r * nr..(r + 1) * nr];
                 for (p, &a) in af.iter().enumerate() {
@@ -401,11 +416,10 @@ impl WrenchEstimator {
     /// The whole `G` (m x m, row-major) in `self.g`, from its blocks.
     fn assemble_g(&mut self, f: usize) {
         let m = f + 6;
-        let mm = self.m_max;
         // G_fw = A_f,Rᵀ A_w,R.
         self.gfw[..f * 6].fill(0.0);
-        for (r, &i) in self.coupling.iter().enumerate() {
-            let af = &self.at[i * mm..i * mm + f];
+        for r in 0..self.coupling.len() {
+            let af = &self.afr[r * f..(r + 1) * f];
             let aw = &self.aw[r * 6..r * 6 + 6];
             for (p, &a) in af.iter().enumerate() {
                 for (g, y) in self.gfw[p * 6..p * 6 + 6].iter_mut().zip(aw) {
@@ -530,9 +544,7 @@ impl WrenchEstimator {
                 f,
                 nr,
                 lff: &self.lff[..f * f],
-                coupling: &self.coupling,
-                at: &self.at,
-                mm: self.m_max,
+                afr: &self.afr[..nr * f],
                 w: &self.w[..f * nr],
                 aw: &self.aw[..nr * 6],
                 ls: &self.ls,
@@ -622,9 +634,7 @@ struct Blocks<'a> {
     f: usize,
     nr: usize,
     lff: &'a [f64],
-    coupling: &'a [usize],
-    at: &'a [f64],
-    mm: usize,
+    afr: &'a [f64],
     w: &'a [f64],
     aw: &'a [f64],
     ls: &'a [f64; 36],
@@ -636,8 +646,8 @@ impl Blocks<'_> {
     fn solve(&self, x: &mut [f64], s: &mut [f64]) {
         let f = self.f;
         chol_solve(self.lff, f, &mut x[..f]);
-        for (r, &i) in self.coupling.iter().enumerate() {
-            s[r] = dot(&self.at[i * self.mm..i * self.mm + f], &x[..f]);
+        for (r, sr) in s[..self.nr].iter_mut().enumerate() {
+            *sr = dot(&self.afr[r * f..(r + 1) * f], &x[..f]);
         }
         self.finish(x, s);
     }
