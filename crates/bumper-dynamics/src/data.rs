@@ -63,6 +63,15 @@ pub struct Data {
     pub ctv: DVector<f64>,
     /// `dM/dt (q, v) = C + C^T` (nv x nv).
     pub mdot: DMatrix<f64>,
+    // --- momentum_terms (world frame, about the world origin) ---
+    /// Generalised momentum `p = M(q) v` (N·m·s or N·s) (nv).
+    pub momentum: DVector<f64>,
+    /// Composite spatial momentum of the subtree of joint `i` (N·s, N·m·s) (njoints).
+    pub o_hc: Vec<Force>,
+    /// Mass of the subtree of joint `i` (kg) (njoints).
+    pub mass_c: Vec<f64>,
+    /// First moment of mass `Σ m c` of the subtree of joint `i`, world frame (kg·m) (njoints).
+    pub first_moment_c: Vec<Vector3<f64>>,
 }
 
 impl Data {
@@ -94,6 +103,10 @@ impl Data {
             c: DMatrix::zeros(nv, nv),
             ctv: DVector::zeros(nv),
             mdot: DMatrix::zeros(nv, nv),
+            momentum: DVector::zeros(nv),
+            o_hc: vec![Force::zero(); nj],
+            mass_c: vec![0.0; nj],
+            first_moment_c: vec![Vector3::zeros(); nj],
         }
     }
 }

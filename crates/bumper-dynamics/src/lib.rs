@@ -47,6 +47,7 @@ pub mod error;
 pub mod jacobian;
 pub mod kinematics;
 pub mod model;
+pub mod momentum;
 pub mod rnea;
 pub mod spatial;
 pub mod urdf;
@@ -61,5 +62,6 @@ pub use kinematics::{
     update_frame_placements,
 };
 pub use model::{Frame, FrameKind, JointKind, JointModel, Model, RootJoint};
+pub use momentum::momentum_terms;
 pub use rnea::{gravity, nonlinear_effects, rnea};
 pub use spatial::{Force, Inertia, Motion, Se3};

@@ -139,6 +139,26 @@ fn run(name: &str) {
             }
             close(&format!("{name} state {si} fused g[{i}]"), fused.g[p[i]], s.gravity[i]);
         }
+        // The O(n) momentum terms against p = M v, Cᵀ v and g formed from Pinocchio's M, C, g
+        // (state velocity in Pinocchio's order), and the frame Jacobians after that pass.
+        let mut mom = Data::new(model);
+        bumper_dynamics::momentum_terms(model, &mut mom, &q, &v).expect("momentum");
+        for (i, &pi) in p.iter().enumerate().take(model.nv) {
+            let pm: f64 = (0..model.nv).map(|j| s.mass_matrix[i][j] * s.v[j]).sum();
+            let ctv: f64 = (0..model.nv).map(|j| s.coriolis[j][i] * s.v[j]).sum();
+            close(&format!("{name} state {si} momentum p[{i}]"), mom.momentum[pi], pm);
+            close(&format!("{name} state {si} momentum Cᵀv[{i}]"), mom.ctv[pi], ctv);
+            close(&format!("{name} state {si} momentum g[{i}]"), mom.g[pi], s.gravity[i]);
+        }
+        for (fname, fv) in &s.frames {
+            let fid = model.frame_id(fname).unwrap_or_else(|| panic!("frame {fname}"));
+            frame_jacobian(model, &mom, fid, ReferenceFrame::LocalWorldAligned, &mut jac).expect("jac");
+            case.check_jacobian(
+                &format!("{name} {si} {fname} J_lwa after momentum_terms"),
+                &jac,
+                &fv.jacobian_local_world_aligned,
+            );
+        }
         let h = nonlinear_effects(model, &mut data, &q, &v).expect("nle").clone();
         let g = gravity(model, &mut data, &q).expect("g").clone();
         let tau = rnea(model, &mut data, &q, &v, &a).expect("rnea").clone();

@@ -31,6 +31,7 @@ fn algorithms_do_not_allocate() {
         nonlinear_effects(&model, &mut data, &q, &v).expect("nle");
         gravity(&model, &mut data, &q).expect("g");
         coriolis_matrix(&model, &mut data, &q, &v).expect("c");
+        bumper_dynamics::momentum_terms(&model, &mut data, &q, &v).expect("momentum");
         coriolis_transpose_times_v(&model, &mut data, &q, &v).expect("ctv");
         mass_matrix_dot(&model, &mut data, &q, &v).expect("mdot");
         compute_joint_jacobians(&model, &mut data, &q).expect("j");

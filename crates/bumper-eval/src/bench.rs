@@ -21,7 +21,7 @@ use bumper_pipeline::estimate::{
 use bumper_pipeline::identify::Identifier;
 use bumper_pipeline::isolate::Isolator;
 use bumper_pipeline::pipeline::{EventStage, Mode, Pipeline, TickInput};
-use bumper_pipeline::terms::{DofRoles, Role};
+use bumper_pipeline::terms::{DofRoles, Role, TermsNeed};
 use bumper_pipeline::wrench::WrenchEstimator;
 use bumper_pipeline::{ConfigError, EstimatorInput, PipelineConfig, Terms, TorqueEstimator, defaults};
 use serde::Serialize;
@@ -182,9 +182,16 @@ pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchR
             black_box(jac[(0, 0)]);
         }),
     );
+    let mut terms = Terms::with_need(model, TermsNeed::Momentum);
+    stages.insert(
+        "terms_update (p, n, g in O(n): momentum observers)".into(),
+        time(ticks, 8, |k| {
+            black_box(terms.update(model, &st.q[k % n], &st.v[k % n]).is_ok());
+        }),
+    );
     let mut terms = Terms::new(model);
     stages.insert(
-        "terms_update (M, p, n, h)".into(),
+        "terms_update (M, p, n, h: MBKO, direct)".into(),
         time(ticks, 8, |k| {
             black_box(terms.update(model, &st.q[k % n], &st.v[k % n]).is_ok());
         }),

@@ -130,6 +130,10 @@ fn bench(c: &mut Criterion) {
         });
     }
     g.bench_function("terms_update", |b| b.iter(|| terms.update(&model, black_box(&q), &v).map(|_| terms.p[0])));
+    let mut mterms = bumper_pipeline::Terms::with_need(&model, bumper_pipeline::TermsNeed::Momentum);
+    g.bench_function("terms_update_momentum", |b| {
+        b.iter(|| mterms.update(&model, black_box(&q), &v).map(|_| mterms.p[0]))
+    });
     g.finish();
 }
 

@@ -15,8 +15,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let model = Model::from_urdf_str(urdf, "anymal-kinova.urdf", RootJoint::Floating)?;
     let roles = defaults::anymal_roles(&model)?;
     let ts = 0.0025;
-    let mut terms = Terms::new(&model);
     let mut observer = ContinuousMbo::new(&defaults::mbo(&roles, ts), model.nv)?;
+    // The terms the observer reads: p = M v, n = g - Cᵀ v (in O(n), without M and C).
+    let mut terms = Terms::with_need(&model, observer.terms_need());
     let mut wrench = WrenchEstimator::new(&defaults::anymal_wrench(), &model)?;
     // The robot's state stream (here: a recorded log).
     let mut log = DEMO_LOGS[0].reader(&model)?;

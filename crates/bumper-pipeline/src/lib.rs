@@ -35,4 +35,4 @@ pub mod wrench;
 pub use error::ConfigError;
 pub use estimate::{EstimatorConfig, EstimatorInput, EstimatorStats, TorqueEstimator};
 pub use pipeline::{CollisionEvent, EventStage, Pipeline, PipelineConfig, TickInput};
-pub use terms::{DofRoles, Role, RoleValues, Terms};
+pub use terms::{DofRoles, Role, RoleValues, Terms, TermsNeed};

@@ -588,7 +588,7 @@ impl Pipeline {
         }
         let rule = ModeRule::new(r.arm_dofs.clone(), r.vdes_bound, r.trot_hold, r.arm_hold, cfg.ts)?;
         Ok(Pipeline {
-            terms: Terms::new(model),
+            terms: Terms::with_need(model, estimator.terms_need()),
             estimator,
             ft,
             tau: DVector::zeros(model.nv),

@@ -4,33 +4,55 @@
 //! `p = M(q) v` (Eq. (4)), the nonlinear terms `n = g - Cᵀ v` (Eq. (B-4)), the mass matrix itself
 //! (MBKO's `R = M Q_q̇ Mᵀ`, Eq. (D-5)) and, for direct estimation, `h = C v + g`. [`Terms::update`]
 //! computes them once per tick from the dynamics crate; every estimator reads them.
+//!
+//! What is computed depends on [`TermsNeed`]: the momentum observers (and the static direct
+//! estimate) read only `p`, `n`, `g` and `v`, which [`bumper_dynamics::momentum_terms`] gives in
+//! O(n) without forming `M` or `C` (about 3x cheaper on the 24-DoF robot); the MBKO and the
+//! direct estimate need `M` (and `h`), from [`bumper_dynamics::mass_coriolis_gravity`].
 
-use bumper_dynamics::{Data, DynamicsError, Model, mass_coriolis_gravity};
+use bumper_dynamics::{Data, DynamicsError, Model, mass_coriolis_gravity, momentum_terms};
 use nalgebra::{DMatrix, DVector, DVectorView};
+
+/// Which dynamics terms a [`Terms`] computes per tick.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TermsNeed {
+    /// `p`, `n`, `g`, `v` (and the Jacobian columns) in O(n); `m` and `h` stay zero.
+    Momentum,
+    /// Everything, `M(q)` and `h` included.
+    Full,
+}
 
 /// The dynamics terms of one tick (all dims nv; frames and units of bumper-dynamics).
 #[derive(Clone, Debug)]
 pub struct Terms {
-    /// Mass matrix `M(q)` (nv x nv).
+    /// Mass matrix `M(q)` (nv x nv); zero with [`TermsNeed::Momentum`].
     pub m: DMatrix<f64>,
     /// Generalised momentum `p = M v`.
     pub p: DVector<f64>,
     /// `n = g - Cᵀ v` (Eq. (B-4)).
     pub n: DVector<f64>,
-    /// `h = C v + g` (nonlinear effects, for direct estimation Eq. (B-1)).
+    /// `h = C v + g` (nonlinear effects, for direct estimation Eq. (B-1)); zero with
+    /// [`TermsNeed::Momentum`].
     pub h: DVector<f64>,
     /// `g(q)`.
     pub g: DVector<f64>,
     /// Joint velocity `v` of this tick.
     pub v: DVector<f64>,
+    need: TermsNeed,
     data: Data,
 }
 
 impl Terms {
-    /// Buffers for `model`.
+    /// Buffers for `model`, computing every term ([`TermsNeed::Full`]).
     pub fn new(model: &Model) -> Terms {
+        Terms::with_need(model, TermsNeed::Full)
+    }
+
+    /// Buffers for `model`, computing what `need` says (see [`crate::TorqueEstimator::terms_need`]).
+    pub fn with_need(model: &Model, need: TermsNeed) -> Terms {
         let nv = model.nv;
         Terms {
+            need,
             m: DMatrix::zeros(nv, nv),
             p: DVector::zeros(nv),
             n: DVector::zeros(nv),
@@ -43,6 +65,17 @@ impl Terms {
 
     /// Computes the terms at `(q, v)` (dims nq, nv); allocation-free.
     pub fn update(&mut self, model: &Model, q: &[f64], v: &[f64]) -> Result<(), DynamicsError> {
+        if self.need == TermsNeed::Momentum {
+            momentum_terms(model, &mut self.data, q, v)?;
+            self.v.copy_from_slice(v);
+            self.p.copy_from(&self.data.momentum);
+            self.g.copy_from(&self.data.g);
+            // n = g - Cᵀ v (Eq. (B-4)).
+            for ((n, g), c) in self.n.iter_mut().zip(self.data.g.iter()).zip(self.data.ctv.iter()) {
+                *n = g - c;
+            }
+            return Ok(());
+        }
         // M, C and g in one pass over the tree (one forward kinematics).
         mass_coriolis_gravity(model, &mut self.data, q, v)?;
         self.m.copy_from(&self.data.m);
@@ -57,6 +90,11 @@ impl Terms {
         self.n += &self.g; // n = g - Cᵀ v
         self.h += &self.g; // h = C v + g
         Ok(())
+    }
+
+    /// What this instance computes.
+    pub fn need(&self) -> TermsNeed {
+        self.need
     }
 
     /// The dynamics workspace (frame placements and Jacobian columns of the last update).

@@ -131,3 +131,28 @@ fn the_bilinear_transform_would_miss_one_percent_at_0_3_nyquist() {
     assert!(errs[2].1 > 0.05, "{errs:?}");
     assert!(errs[1].1 > 0.01, "{errs:?}");
 }
+
+#[test]
+fn filter_states_never_become_subnormal() {
+    // A constant input (a robot standing still with a perfect model) makes the band-pass output
+    // and a low-pass of zero decay geometrically; without a guard they pass through subnormal
+    // numbers (each operation on them ~100x slower) on their way to zero.
+    let ts = 0.0025;
+    let mut bp = BandPass::<2>::new(&BandPassConfig::stance(ts)).expect("bpf");
+    let mut lp = LowPass::<1>::new(ts, 0.5).expect("lpf");
+    bp.step(&[0.0, 1.0]);
+    lp.step(&[1.0]);
+    let mut zero_at = None;
+    for k in 0..2_000_000 {
+        let y = bp.step(&[5.0, -2.0]);
+        let z = lp.step(&[0.0]);
+        for v in y.iter().chain(&z) {
+            assert!(!v.is_subnormal(), "tick {k}: subnormal state {v:e}");
+        }
+        if zero_at.is_none() && y == [0.0, 0.0] && z == [0.0] {
+            zero_at = Some(k);
+        }
+    }
+    // ... and they do reach exact zero (the decay is not stopped early: 1e-200 is where it stops).
+    assert!(zero_at.is_some(), "states never reached zero");
+}

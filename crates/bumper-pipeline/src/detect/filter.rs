@@ -23,6 +23,17 @@ use std::f64::consts::PI;
 /// `b` of the low-pass zero (see the module docs).
 pub const LOWPASS_ZERO: f64 = 0.101_020_514_433_643_86; // 5 - sqrt(24)
 
+/// A band-passed constant input decays geometrically towards zero and would reach subnormal
+/// numbers after some minutes, where every multiply-add costs ~100 cycles: a robot standing still
+/// would slow the control loop down. States below this magnitude (far under any force or torque
+/// resolution) are set to zero.
+const SUBNORMAL_GUARD: f64 = 1e-200;
+
+#[inline(always)]
+pub(crate) fn flush_subnormal(x: f64) -> f64 {
+    if x.abs() < SUBNORMAL_GUARD { 0.0 } else { x }
+}
+
 /// Configuration of [`BandPass`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BandPassConfig {
@@ -117,8 +128,8 @@ impl<const N: usize> BandPass<N> {
             return self.y;
         }
         for i in 0..N {
-            let h = self.ph * self.h[i] + self.kh * (x[i] - self.x_prev[i]);
-            self.y[i] = self.pl * self.y[i] + self.kl * (h + LOWPASS_ZERO * self.h[i]);
+            let h = flush_subnormal(self.ph * self.h[i] + self.kh * (x[i] - self.x_prev[i]));
+            self.y[i] = flush_subnormal(self.pl * self.y[i] + self.kl * (h + LOWPASS_ZERO * self.h[i]));
             self.h[i] = h;
             self.x_prev[i] = x[i];
         }
@@ -199,7 +210,7 @@ impl<const N: usize> LowPass<N> {
             return self.y;
         }
         for i in 0..N {
-            self.y[i] = self.a * self.y[i] + (1.0 - self.a) * x[i];
+            self.y[i] = flush_subnormal(self.a * self.y[i] + (1.0 - self.a) * x[i]);
         }
         self.y
     }

@@ -7,6 +7,7 @@
 
 use super::{EstimatorInput, EstimatorStats, TorqueEstimator};
 use crate::error::{ConfigError, check_ts};
+use crate::terms::TermsNeed;
 use nalgebra::DVector;
 
 /// Configuration of [`DirectEstimator`].
@@ -117,5 +118,10 @@ impl TorqueEstimator for DirectEstimator {
 
     fn stats(&self) -> EstimatorStats {
         self.stats
+    }
+
+    /// The static variant reads `g` only; the full one `M` and `h`.
+    fn terms_need(&self) -> TermsNeed {
+        if self.cfg.static_only { TermsNeed::Momentum } else { TermsNeed::Full }
     }
 }

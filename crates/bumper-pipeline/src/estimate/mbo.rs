@@ -6,6 +6,7 @@
 
 use super::{EstimatorInput, EstimatorStats, TorqueEstimator};
 use crate::error::{ConfigError, check_len, check_positive, check_ts};
+use crate::terms::TermsNeed;
 use nalgebra::{DMatrix, DVector};
 
 /// `γ = exp(-k T_s)`: the discrete-time pole with the same time constant as a continuous gain
@@ -121,6 +122,10 @@ impl TorqueEstimator for ContinuousMbo {
     fn stats(&self) -> EstimatorStats {
         self.stats
     }
+
+    fn terms_need(&self) -> TermsNeed {
+        TermsNeed::Momentum
+    }
 }
 
 /// Discrete-time momentum observer, Eq. (5):
@@ -217,6 +222,10 @@ impl TorqueEstimator for DiscreteMbo {
 
     fn stats(&self) -> EstimatorStats {
         self.stats
+    }
+
+    fn terms_need(&self) -> TermsNeed {
+        TermsNeed::Momentum
     }
 }
 
@@ -458,6 +467,10 @@ impl TorqueEstimator for HigherOrderMbo {
         self.resync = false;
         self.out.fill(0.0);
         self.stats = EstimatorStats::default();
+    }
+
+    fn terms_need(&self) -> TermsNeed {
+        TermsNeed::Momentum
     }
 
     fn stats(&self) -> EstimatorStats {

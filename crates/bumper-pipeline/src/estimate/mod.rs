@@ -25,7 +25,7 @@ pub use direct::{DirectConfig, DirectEstimator};
 pub use kalman::{Mbko, MbkoConfig};
 pub use mbo::{ContinuousMbo, DiscreteMbo, HigherOrderMbo, HigherOrderMboConfig, MboConfig, gamma_from_gain};
 
-use crate::terms::Terms;
+use crate::terms::{Terms, TermsNeed};
 use nalgebra::DVector;
 
 /// What an estimator needs at one tick.
@@ -69,6 +69,11 @@ pub trait TorqueEstimator {
     fn reset(&mut self);
     /// Counters.
     fn stats(&self) -> EstimatorStats;
+    /// The dynamics terms this estimator reads ([`TermsNeed::Full`] unless it needs only `p`,
+    /// `n`, `g` and `v`, which [`Terms`] then computes in O(n) without `M` and `C`).
+    fn terms_need(&self) -> TermsNeed {
+        TermsNeed::Full
+    }
 }
 
 /// Any of the estimators, for static dispatch in the pipeline (no boxing).
@@ -163,5 +168,8 @@ impl TorqueEstimator for Estimator {
     }
     fn stats(&self) -> EstimatorStats {
         dispatch!(self, e => e.stats())
+    }
+    fn terms_need(&self) -> TermsNeed {
+        dispatch!(self, e => e.terms_need())
     }
 }
