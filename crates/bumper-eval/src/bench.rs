@@ -36,6 +36,8 @@ pub struct Timing {
     pub median_ns: f64,
     /// 99th percentile (ns).
     pub p99_ns: f64,
+    /// 99.9th percentile (ns): with `--ticks 1000000`, the real-time budget's tail.
+    pub p999_ns: f64,
 }
 
 /// The result of `bumper bench`.
@@ -53,17 +55,18 @@ impl BenchReport {
     /// A text table.
     pub fn to_text(&self) -> String {
         let mut s = format!(
-            "bumper bench: {} (nv = {}), ns per tick\n{:<44} {:>10} {:>10}\n",
-            self.robot, self.nv, "stage", "median", "p99"
+            "bumper bench: {} (nv = {}), ns per tick\n{:<52} {:>10} {:>10} {:>10}\n",
+            self.robot, self.nv, "stage", "median", "p99", "p99.9"
         );
         for (k, t) in &self.stages {
-            s.push_str(&format!("{k:<44} {:>10.0} {:>10.0}\n", t.median_ns, t.p99_ns));
+            s.push_str(&format!("{k:<52} {:>10.0} {:>10.0} {:>10.0}\n", t.median_ns, t.p99_ns, t.p999_ns));
         }
         if let Some(p) = self.stages.get("pipeline") {
             s.push_str(&format!(
-                "\nwhole pipeline tick: median {:.1} us, p99 {:.1} us -> at most {:.0} Hz on one core\n",
+                "\nwhole pipeline tick: median {:.1} us, p99 {:.1} us, p99.9 {:.1} us -> at most {:.0} Hz on one core\n",
                 p.median_ns / 1e3,
                 p.p99_ns / 1e3,
+                p.p999_ns / 1e3,
                 1e9 / p.p99_ns.max(1.0)
             ));
         }
@@ -74,7 +77,7 @@ impl BenchReport {
 fn quantiles(mut v: Vec<f64>) -> Timing {
     v.sort_by(f64::total_cmp);
     let q = |p: f64| crate::stats::quantile(&v, p).unwrap_or(f64::NAN);
-    Timing { median_ns: q(0.5), p99_ns: q(0.99) }
+    Timing { median_ns: q(0.5), p99_ns: q(0.99), p999_ns: q(0.999) }
 }
 
 /// Times `f(k)` for `ticks` calls in batches of `batch`.
@@ -319,7 +322,36 @@ pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchR
             black_box(ev.step(k as f64 * ts, Mode::Stance, &forces[k % n], &tau_hat, &[]));
         }),
     );
-    // The whole tick, call by call.
+    // The whole tick, call by call; then the same with interference filtered out: five identical
+    // pipelines get the same inputs (so they do the same work tick by tick) and each tick counts
+    // with the fastest of the five — what is left is the pipeline's own tail (diagnostics
+    // refreshes, contact changes), not the machine's (interrupts, other processes).
+    let mut replicas = (0..5).map(|_| Pipeline::new(cfg, model)).collect::<Result<Vec<_>, _>>()?;
+    let mut v = Vec::with_capacity(ticks);
+    for k in 0..ticks {
+        let mut best = f64::INFINITY;
+        for pipe in replicas.iter_mut() {
+            let t = Instant::now();
+            black_box(
+                pipe.step(&TickInput {
+                    t: k as f64 * ts,
+                    q: &st.q[k % n],
+                    v: &st.v[k % n],
+                    tau: &st.tau[k % n],
+                    vdes: &[],
+                    contact: &contact,
+                    mode: Some(Mode::Stance),
+                    ft: None,
+                    gap: false,
+                })
+                .len(),
+            );
+            best = best.min(t.elapsed().as_nanos() as f64);
+        }
+        // The first ticks (cold start: eigen-decompositions for the contact set) are kept.
+        v.push(best);
+    }
+    stages.insert("pipeline (per tick: fastest of 5 identical replicas)".into(), quantiles(v));
     let mut pipe = Pipeline::new(cfg, model)?;
     stages.insert(
         "pipeline".into(),

@@ -104,8 +104,7 @@ struct Hyp {
     seen: Vec<usize>,
     /// The slot of the last tick.
     slot: usize,
-    /// Ticks since σ_min² / σ_max² were refreshed, and their last values.
-    since_refresh: usize,
+    /// The last σ_min², σ_max² (refreshed on every DIAGNOSTICS_EVERY-th tick).
     lmin: f64,
     lmax: f64,
     /// Velocity entries on which the link's Jacobian can be non-zero (its supporting joints).
@@ -242,7 +241,6 @@ impl WrenchEstimator {
             hyps.push(Hyp {
                 seen: vec![0; slots],
                 slot: 0,
-                since_refresh: 0,
                 lmin: 0.0,
                 lmax: 0.0,
                 support,
@@ -504,13 +502,15 @@ impl WrenchEstimator {
         let h = &mut self.hyps[hi];
         let cold = h.seen[slot] != m;
         let switched = h.slot != slot;
-        let refresh = cold || switched || h.since_refresh + 1 >= DIAGNOSTICS_EVERY;
-        h.since_refresh = if refresh { 0 } else { h.since_refresh + 1 };
+        // All hypotheses on the same ticks: three ticks in four carry no diagnostics work (the
+        // median tick stays short; spreading them would lengthen every other tick instead).
+        let periodic = self.stats.ticks % DIAGNOSTICS_EVERY as u64 == 0;
+        let refresh = cold || switched || periodic;
         let iters = if switched { SWITCH_ITERATIONS } else { WARM_ITERATIONS };
         h.seen[slot] = m;
         h.slot = slot;
         let lambda2 = self.damping * self.damping;
-        let assembled = refresh || !schur_ok || lambda2 > 0.0;
+        let assembled = cold || !schur_ok || lambda2 > 0.0;
         if assembled {
             self.assemble_g(f);
         }
@@ -534,7 +534,34 @@ impl WrenchEstimator {
             h.v_max[vs.clone()].copy_from_slice(&self.evec[kmax * m..(kmax + 1) * m]);
         } else if refresh {
             let h = &mut self.hyps[hi];
-            h.lmax = power_iteration(&self.g[..m * m], m, &mut h.v_max[vs.clone()], &mut self.y[..m], iters);
+            let v = &mut h.v_max[vs.clone()];
+            if assembled {
+                let g = &self.g[..m * m];
+                h.lmax = power_iteration(|x, y| dense_mul(g, m, x, y), v, &mut self.y[..m], iters);
+            } else {
+                // G v by blocks, without forming G: G_fw = A_f,Rᵀ A_w,R.
+                let (gff, afr, aw, gww, s) =
+                    (&self.gff[..f * f], &self.afr[..nr * f], &self.aw[..nr * 6], &self.gww, &mut self.y2[..nr]);
+                let mv = |x: &[f64], y: &mut [f64]| {
+                    let (xf, xw) = x.split_at(f);
+                    let (yf, yw) = y.split_at_mut(f);
+                    dense_mul(gff, f, xf, yf);
+                    dense_mul(gww, 6, xw, yw);
+                    for (r, sr) in s.iter_mut().enumerate() {
+                        *sr = dot(&aw[r * 6..r * 6 + 6], xw);
+                    }
+                    for (p, yp) in yf.iter_mut().enumerate() {
+                        *yp += (0..nr).map(|r| afr[r * f + p] * s[r]).sum::<f64>();
+                    }
+                    for (r, sr) in s.iter_mut().enumerate() {
+                        *sr = dot(&afr[r * f..(r + 1) * f], xf);
+                    }
+                    for (k, yk) in yw.iter_mut().enumerate() {
+                        *yk += (0..nr).map(|r| aw[r * 6 + k] * s[r]).sum::<f64>();
+                    }
+                };
+                h.lmax = power_iteration(mv, v, &mut self.y[..m], iters);
+            }
         }
         let lmax = self.hyps[hi].lmax;
         let mut deficient = true;
@@ -698,14 +725,19 @@ fn normalize(v: &mut [f64]) -> f64 {
     n
 }
 
-/// Largest eigenvalue of the symmetric G by power iteration from `v` (updated).
-fn power_iteration(g: &[f64], m: usize, v: &mut [f64], y: &mut [f64], iters: usize) -> f64 {
+/// `y = G x` for the row-major m x m `g`.
+fn dense_mul(g: &[f64], m: usize, x: &[f64], y: &mut [f64]) {
+    for (i, yi) in y.iter_mut().enumerate().take(m) {
+        *yi = dot(&g[i * m..(i + 1) * m], x);
+    }
+}
+
+/// Largest eigenvalue of the symmetric G (`mv(x, y)`: y = G x) by power iteration from `v` (updated).
+fn power_iteration(mut mv: impl FnMut(&[f64], &mut [f64]), v: &mut [f64], y: &mut [f64], iters: usize) -> f64 {
     normalize(v);
     let mut lam = 0.0;
     for _ in 0..iters {
-        for i in 0..m {
-            y[i] = dot(&g[i * m..(i + 1) * m], v);
-        }
+        mv(v, y);
         let new = dot(v, y);
         v.copy_from_slice(y);
         normalize(v);
