@@ -182,7 +182,7 @@ fn a_singular_arm_held_for_seconds_is_flagged_and_survived() {
     // The arm of anymal-kinova welded to the world (a fixed-base 6-DoF arm) at its wrist
     // singularity (joint 5 such that the axes of joints 4 and 6 align) for 5 s, pushed meanwhile:
     // its end-effector Jacobian loses rank.
-    use bumper_pipeline::wrench::{HypothesisConfig, WrenchEstimator};
+    use bumper_pipeline::wrench::HypothesisConfig;
     let urdf = include_str!("../../../robots/anymal_kinova/anymal-kinova.urdf");
     let model = Model::from_urdf_str(urdf, "anymal-kinova.urdf", RootJoint::Fixed).expect("fixed anymal");
     let mut cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
@@ -194,19 +194,29 @@ fn a_singular_arm_held_for_seconds_is_flagged_and_survived() {
     cfg.isolation.default_group = "arm".into();
     let j5 = model.joints[model.joint_id("j2s6s200_joint_5").expect("j5")].idx_q;
     let mut q = model.neutral();
-    // The most singular joint-5 angle, by a scan of σ_min / σ_max.
-    let mut w = WrenchEstimator::new(&cfg.wrench, &model).expect("wrench");
+    // The most singular joint-5 angle, by a scan of σ_min / σ_max of the end-effector Jacobian
+    // (nalgebra's SVD, independent of the stage under test).
+    let ee = model.frame_id("j2s6s200_end_effector").expect("ee");
     let mut terms = bumper_pipeline::Terms::new(&model);
     let zero = vec![0.0; model.nv];
-    let tau0 = vec![0.1; model.nv];
+    let mut jac = bumper_dynamics::Matrix6xX::zeros(model.nv);
     let mut best = (f64::INFINITY, 0.0);
     for (lo, width) in [(0.5, 5.3), (-0.004, 0.008)] {
         let start = if lo < 0.0 { best.1 + lo } else { lo };
         for k in 0..=2000 {
             q[j5] = start + width * k as f64 / 2000.0;
             terms.update(&model, &q, &zero).expect("terms");
-            let d = w.step(&model, terms.data(), &tau0, &[])[0].diag;
-            let r = d.sigma_min / d.sigma_max;
+            bumper_dynamics::frame_jacobian(
+                &model,
+                terms.data(),
+                ee,
+                bumper_dynamics::ReferenceFrame::LocalWorldAligned,
+                &mut jac,
+            )
+            .expect("jacobian");
+            let sv =
+                nalgebra::DMatrix::from_column_slice(6, model.nv, jac.as_slice()).svd(false, false).singular_values;
+            let r = sv.min() / sv.max();
             if r < best.0 {
                 best = (r, q[j5]);
             }
