@@ -132,11 +132,13 @@ impl LogResult {
     }
 }
 
-/// Appends `x` with `decimals` fixed decimals (`0` for non-finite values, which the pipeline
-/// does not emit). Much faster than `format!` for the per-tick CSV.
+/// Appends `x` with `decimals` fixed decimals (at most 9; `0` for non-finite values, which the
+/// pipeline does not emit). Much faster than `format!` for the per-tick CSV: the digits come
+/// from one integer, divided by the constant 10 (a multiplication), not by powers of ten.
 pub fn push_fixed(buf: &mut String, x: f64, decimals: u32) {
-    let scale = 10f64.powi(decimals as i32);
-    let y = (x * scale).round();
+    const POW10: [f64; 10] = [1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9];
+    let d = decimals.min(9) as usize;
+    let y = (x * POW10[d]).round();
     if !y.is_finite() || y.abs() >= 9.0e18 {
         if x.is_finite() {
             buf.push_str(&format!("{x:e}"));
@@ -145,36 +147,28 @@ pub fn push_fixed(buf: &mut String, x: f64, decimals: u32) {
         }
         return;
     }
-    let mut n = y as i64;
-    if n < 0 {
-        buf.push('-');
-        n = -n;
-    }
-    let n = n as u64;
-    let p = 10u64.pow(decimals);
-    let (int, frac) = (n / p, n % p);
-    let mut digits = [0u8; 20];
-    let mut k = 0;
-    let mut v = int;
+    let mut n = y.abs() as u64;
+    let mut tmp = [0u8; 32];
+    let mut k = tmp.len();
+    let mut i = 0;
     loop {
-        digits[k] = b'0' + (v % 10) as u8;
-        k += 1;
-        v /= 10;
-        if v == 0 {
+        if i == d && d > 0 {
+            k -= 1;
+            tmp[k] = b'.';
+        }
+        k -= 1;
+        tmp[k] = b'0' + (n % 10) as u8;
+        n /= 10;
+        i += 1;
+        if n == 0 && i > d {
             break;
         }
     }
-    for i in (0..k).rev() {
-        buf.push(digits[i] as char);
+    if y < 0.0 {
+        k -= 1;
+        tmp[k] = b'-';
     }
-    if decimals > 0 {
-        buf.push('.');
-        let mut d = p / 10;
-        while d > 0 {
-            buf.push((b'0' + ((frac / d) % 10) as u8) as char);
-            d /= 10;
-        }
-    }
+    buf.push_str(std::str::from_utf8(&tmp[k..]).unwrap_or("0"));
 }
 
 /// Header of `timeseries.csv` for a model and hypotheses.
@@ -421,4 +415,49 @@ pub fn events_json(r: &LogResult) -> Vec<serde_json::Value> {
             })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::push_fixed;
+
+    #[test]
+    fn push_fixed_matches_std_formatting() {
+        // Against `format!("{x:.d$}")`, away from rounding ties (where std rounds the exact
+        // binary value and push_fixed the product x·10^d; both are within half a unit).
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut buf = String::new();
+        for k in 0..200_000 {
+            let mag = 10f64.powi((next() % 12) as i32 - 6);
+            let x = ((next() >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * mag;
+            let d = (k % 7) as u32;
+            let scaled = x * 10f64.powi(d as i32);
+            if (scaled - scaled.trunc()).abs() - 0.5 > -1e-6 && (scaled - scaled.trunc()).abs() - 0.5 < 1e-6 {
+                continue;
+            }
+            buf.clear();
+            push_fixed(&mut buf, x, d);
+            let want = format!("{x:.*}", d as usize);
+            // std writes "-0.00" for tiny negatives, push_fixed "0.00": the same number.
+            let want = if want.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
+                want.trim_start_matches('-').to_string()
+            } else {
+                want
+            };
+            assert_eq!(buf, want, "x = {x:e}, {d} decimals");
+        }
+        for (x, d, want) in
+            [(0.0, 3, "0.000"), (-1.5, 0, "-2"), (12.0, 0, "12"), (-0.04, 1, "0.0"), (3.25e6, 2, "3250000.00")]
+        {
+            buf.clear();
+            push_fixed(&mut buf, x, d);
+            assert_eq!(buf, want);
+        }
+    }
 }

@@ -17,9 +17,12 @@ pub mod log;
 pub mod propose;
 pub mod report;
 pub mod robots;
+mod rows;
 pub mod state;
 
-pub use log::{GroundTruth, GtCollision, GtIntervals, LogError, LogReader, Mode, ReadOptions, ReadStats, Sample};
+pub use log::{
+    GroundTruth, GtCollision, GtIntervals, LogError, LogReader, Mode, ReadOptions, ReadStats, Sample, parse_number,
+};
 pub use report::{ModelReport, ModelSummary, model_report, model_summary};
 pub use robots::{BUNDLED, BundledRobot, RobotSource, load_robot};
 pub use state::{RobotState, StateError, parse_state};

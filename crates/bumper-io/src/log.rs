@@ -8,6 +8,7 @@
 //! Sensor dropouts (NaN/Inf or empty data fields) and gaps in `t` are passed on *flagged*
 //! ([`Sample::flags`]) and counted ([`ReadStats`]); with [`ReadOptions::strict`] they are errors.
 
+use crate::rows::Rows;
 use bumper_dynamics::{Model, RootJoint};
 use flate2::read::MultiGzDecoder;
 use std::fs::File;
@@ -239,6 +240,9 @@ struct Columns {
     names: Vec<String>,
     /// Columns read as numbers with dropout semantics.
     data_cols: Vec<usize>,
+    /// Every column read as a number (data, contact, F/T, ground-truth force and point), each
+    /// parsed once per row.
+    num_cols: Vec<usize>,
 }
 
 #[derive(Clone, Debug)]
@@ -336,6 +340,14 @@ fn map_columns(headers: &csv::StringRecord, model: &Model, file: &str) -> Result
         data_cols.extend([j.q, j.v, j.tau]);
         data_cols.extend(j.vdes);
     }
+    let num_cols = data_cols
+        .iter()
+        .copied()
+        .chain(contact.iter().map(|(c, _)| *c))
+        .chain(ft.into_iter().flatten())
+        .chain(gt_f.into_iter().flatten())
+        .chain(gt_p.into_iter().flatten())
+        .collect();
     Ok(Columns {
         t,
         base,
@@ -348,32 +360,125 @@ fn map_columns(headers: &csv::StringRecord, model: &Model, file: &str) -> Result
         gt_link: find("gt.link"),
         gt_label: find("gt.label"),
         names,
+        num_cols,
         data_cols,
     })
 }
 
 /// Streaming reader of one log for one model.
 pub struct LogReader {
-    rdr: csv::Reader<Box<dyn Read + Send>>,
+    rows: Rows,
     file: String,
     cols: Columns,
-    record: csv::ByteRecord,
     opts: ReadOptions,
     last_t: Option<f64>,
     nominal_dt: f64,
     intervals_seen: u32,
     stats: ReadStats,
     width: usize,
+    /// This row's numbers by column (the columns of `cols.num_cols`).
+    vals: Vec<f64>,
 }
 
-/// A data field: a decimal number, a NaN/Inf spelling, or empty (a dropout, NaN). Parsed with
-/// fast-float2 (the Eisel–Lemire algorithm, exact like `str::parse`, several times faster).
-fn parse_num(field: &[u8]) -> Option<f64> {
+/// A data field: a decimal number, a NaN/Inf spelling, or empty (a dropout, NaN). Plain decimals
+/// of at most 19 digits whose significand fits 53 bits and whose power of ten is within ±22 (what
+/// loggers write) take Clinger's fast path, exact because both factors are exact doubles and one
+/// multiplication or division rounds once; everything else goes to fast-float2 (Eisel–Lemire,
+/// exact like `str::parse`).
+pub fn parse_number(field: &[u8]) -> Option<f64> {
     let s = field.trim_ascii();
     if s.is_empty() {
         return Some(f64::NAN);
     }
+    if let Some(x) = parse_plain_decimal(s) {
+        return Some(x);
+    }
     fast_float2::parse::<f64, _>(s).ok()
+}
+
+/// Exact powers of ten representable as doubles.
+const POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20,
+    1e21, 1e22,
+];
+
+/// `[+-]digits[.digits][(e|E)[+-]digits]` on Clinger's fast path, or None (not that shape, or
+/// outside the exact range: the caller falls back to the general parser).
+#[inline]
+fn parse_plain_decimal(s: &[u8]) -> Option<f64> {
+    let (neg, mut i) = match s.first()? {
+        b'-' => (true, 1),
+        b'+' => (false, 1),
+        _ => (false, 0),
+    };
+    let mut mant: u64 = 0;
+    let mut digits = 0u32;
+    let int_start = i;
+    while let Some(&c) = s.get(i) {
+        if !c.is_ascii_digit() {
+            break;
+        }
+        mant = mant.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
+        digits += 1;
+        i += 1;
+    }
+    let mut any = i > int_start;
+    let mut exp10: i32 = 0;
+    if s.get(i) == Some(&b'.') {
+        i += 1;
+        let frac_start = i;
+        while let Some(&c) = s.get(i) {
+            if !c.is_ascii_digit() {
+                break;
+            }
+            mant = mant.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
+            digits += 1;
+            i += 1;
+        }
+        exp10 -= (i - frac_start) as i32;
+        any |= i > frac_start;
+    }
+    if !any || digits > 19 {
+        return None;
+    }
+    if let Some(b'e' | b'E') = s.get(i) {
+        i += 1;
+        let eneg = match s.get(i) {
+            Some(b'-') => {
+                i += 1;
+                true
+            }
+            Some(b'+') => {
+                i += 1;
+                false
+            }
+            _ => false,
+        };
+        let e_start = i;
+        let mut e: i32 = 0;
+        while let Some(&c) = s.get(i) {
+            if !c.is_ascii_digit() || i - e_start >= 4 {
+                break;
+            }
+            e = e * 10 + i32::from(c - b'0');
+            i += 1;
+        }
+        if i == e_start {
+            return None;
+        }
+        exp10 += if eneg { -e } else { e };
+    }
+    if i != s.len() || mant > (1u64 << 53) {
+        return None;
+    }
+    let m = mant as f64;
+    let v = match exp10 {
+        0 => m,
+        1..=22 => m * POW10[exp10 as usize],
+        -22..=-1 => m / POW10[(-exp10) as usize],
+        _ => return None,
+    };
+    Some(if neg { -v } else { v })
 }
 
 impl LogReader {
@@ -401,18 +506,29 @@ impl LogReader {
         model: &Model,
         opts: ReadOptions,
     ) -> Result<LogReader, LogError> {
-        let mut rdr = csv::ReaderBuilder::new().has_headers(true).flexible(true).from_reader(inner);
-        let headers = rdr.headers().map_err(|e| LogError::Io { file: file.into(), message: e.to_string() })?.clone();
+        let mut rows = Rows::new(inner);
+        let io = |e: std::io::Error| LogError::Io { file: file.into(), message: e.to_string() };
+        let mut headers = csv::StringRecord::new();
+        if rows.next_row().map_err(io)? {
+            for i in 0..rows.len() {
+                let f = rows.get(i).unwrap_or(b"");
+                let name = std::str::from_utf8(f).map_err(|_| LogError::Io {
+                    file: file.into(),
+                    message: format!("line {}: header field {} is not UTF-8", rows.line(), i + 1),
+                })?;
+                headers.push_field(name);
+            }
+        }
         if headers.is_empty() || (headers.len() == 1 && headers[0].trim().is_empty()) {
             return Err(LogError::Empty { file: file.into() });
         }
         let cols = map_columns(&headers, model, file)?;
         Ok(LogReader {
-            rdr,
+            rows,
             file: file.into(),
             width: headers.len(),
+            vals: vec![f64::NAN; headers.len()],
             cols,
-            record: csv::ByteRecord::new(),
             opts,
             last_t: None,
             nominal_dt: f64::INFINITY,
@@ -472,8 +588,8 @@ impl LogReader {
     }
 
     fn num(&self, line: u64, col: usize) -> Result<f64, LogError> {
-        let field = self.record.get(col).unwrap_or(b"");
-        parse_num(field).ok_or_else(|| LogError::NotANumber {
+        let field = self.rows.get(col).unwrap_or(b"");
+        parse_number(field).ok_or_else(|| LogError::NotANumber {
             file: self.file.clone(),
             line,
             column: self.cols.names[col].clone(),
@@ -484,7 +600,7 @@ impl LogReader {
     fn text(&self, col: Option<usize>, out: &mut String) {
         out.clear();
         if let Some(c) = col
-            && let Some(f) = self.record.get(c)
+            && let Some(f) = self.rows.get(c)
         {
             out.push_str(String::from_utf8_lossy(f).trim());
         }
@@ -492,10 +608,9 @@ impl LogReader {
 
     /// Reads the next row into `s` (made by [`LogReader::new_sample`]); `Ok(false)` at the end.
     pub fn next_into(&mut self, s: &mut Sample) -> Result<bool, LogError> {
-        let last_line = self.stats.rows + 1;
-        let more = self.rdr.read_byte_record(&mut self.record).map_err(|e| {
-            let at = e.position().map_or(format!("after line {last_line}"), |p| format!("line {}", p.line()));
-            LogError::Io { file: self.file.clone(), message: format!("{at}: {e}") }
+        let more = self.rows.next_row().map_err(|e| LogError::Io {
+            file: self.file.clone(),
+            message: format!("after line {}: {e}", self.rows.line()),
         })?;
         if !more {
             if self.stats.rows == 0 {
@@ -503,20 +618,24 @@ impl LogReader {
             }
             return Ok(false);
         }
-        let line = self.record.position().map_or(0, |p| p.line());
-        if self.record.len() != self.width {
+        let line = self.rows.line();
+        if self.rows.len() != self.width {
             return Err(LogError::Ragged {
                 file: self.file.clone(),
                 line,
                 expected: self.width,
-                found: self.record.len(),
+                found: self.rows.len(),
             });
         }
         s.line = line;
         s.flags = SampleFlags::default();
-        // Data columns: numbers or dropouts.
+        // Every numeric field once; then the data columns: numbers or dropouts.
+        for k in 0..self.cols.num_cols.len() {
+            let c = self.cols.num_cols[k];
+            self.vals[c] = self.num(line, c)?;
+        }
         for &c in &self.cols.data_cols {
-            let x = self.num(line, c)?;
+            let x = self.vals[c];
             if !x.is_finite() {
                 if c == self.cols.t {
                     return Err(LogError::Time {
@@ -536,7 +655,7 @@ impl LogReader {
                 s.flags.nonfinite = true;
             }
         }
-        let t = self.num(line, self.cols.t)?;
+        let t = self.vals[self.cols.t];
         if let Some(last) = self.last_t {
             let dt = t - last;
             if dt <= 0.0 {
@@ -567,7 +686,7 @@ impl LogReader {
         if let Some(b) = self.cols.base {
             let mut x = [0.0; 13];
             for (k, &c) in b.iter().enumerate() {
-                x[k] = self.num(line, c)?;
+                x[k] = self.vals[c];
             }
             let (qx, qy, qz, qw) = (x[3], x[4], x[5], x[6]);
             let n = (qx * qx + qy * qy + qz * qz + qw * qw).sqrt();
@@ -597,18 +716,18 @@ impl LogReader {
             s.v[0..6].copy_from_slice(&x[7..13]);
         }
         for j in &self.cols.joints {
-            s.q[j.idx_q] = self.num(line, j.q)?;
-            s.v[j.idx_v] = self.num(line, j.v)?;
-            s.tau[j.idx_v] = self.num(line, j.tau)?;
+            s.q[j.idx_q] = self.vals[j.q];
+            s.v[j.idx_v] = self.vals[j.v];
+            s.tau[j.idx_v] = self.vals[j.tau];
             if let Some(c) = j.vdes {
-                s.vdes[j.idx_v] = self.num(line, c)?;
+                s.vdes[j.idx_v] = self.vals[c];
             }
         }
         for (k, (c, _)) in self.cols.contact.iter().enumerate() {
-            let x = self.num(line, *c)?;
+            let x = self.vals[*c];
             s.contact[k] = !(x.is_finite() && x == 0.0);
         }
-        s.mode = match self.cols.mode.and_then(|c| self.record.get(c)) {
+        s.mode = match self.cols.mode.and_then(|c| self.rows.get(c)) {
             None => Mode::Unknown,
             Some(f) => match f {
                 b"stance" => Mode::Stance,
@@ -627,26 +746,21 @@ impl LogReader {
         };
         if let (Some(cols), Some(ft)) = (self.cols.ft, s.ft.as_mut()) {
             for (o, c) in ft.iter_mut().zip(cols) {
-                *o = parse_num(self.record.get(c).unwrap_or(b"")).ok_or_else(|| LogError::NotANumber {
-                    file: self.file.clone(),
-                    line,
-                    column: self.cols.names[c].clone(),
-                    value: String::from_utf8_lossy(self.record.get(c).unwrap_or(b"")).into_owned(),
-                })?;
+                *o = self.vals[c];
             }
         }
         if let Some(mut gt) = s.gt.take() {
             match self.cols.gt_f {
                 Some(c) => {
                     for (o, col) in gt.force.iter_mut().zip(c) {
-                        *o = self.num(line, col)?;
+                        *o = self.vals[col];
                     }
                 }
                 None => gt.force = [f64::NAN; 3],
             }
             if let Some(c) = self.cols.gt_p {
                 for (o, col) in gt.point.iter_mut().zip(c) {
-                    *o = self.num(line, col)?;
+                    *o = self.vals[col];
                 }
             }
             self.text(self.cols.gt_link, &mut gt.link);

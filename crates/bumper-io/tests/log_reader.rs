@@ -296,3 +296,102 @@ fn ground_truth_intervals_merge_and_peak() {
     assert_eq!(c[0].link, "l0.2");
     assert_eq!((c[1].start, c[1].end), (0.8, 0.8));
 }
+
+#[test]
+fn quoted_fields_crlf_and_blank_lines_read_like_plain_ones() {
+    // The same rows written plainly and in every way a CSV writer may: CRLF line ends, blank
+    // lines, quoted numbers, a quoted label holding a comma, a quote and a newline.
+    let plain = panda_log(
+        &[(0.0, 0.1), (0.0025, 0.2), (0.005, 0.3)],
+        ",gt.fx,gt.fy,gt.fz,gt.link,gt.label",
+        &[",0,0,0,,stance/a", ",0,3,4,panda_link5,stance/b", ",0,0,0,,stance/c"],
+    );
+    let m = panda();
+    let want = read_all(&tmp("plain.csv", plain.as_bytes()), &m, ReadOptions::default()).expect("plain");
+    let mut messy = String::new();
+    for (k, line) in plain.lines().enumerate() {
+        let mut fields: Vec<String> = line.split(',').map(str::to_string).collect();
+        if k == 2 {
+            fields[1] = format!("\"{}\"", fields[1]);
+            let last = fields.len() - 1;
+            fields[last] = "\"stance/b, \"\"hit\"\"\nsecond line\"".into();
+        }
+        messy += &fields.join(",");
+        messy += "\r\n";
+        if k == 1 {
+            messy += "\r\n";
+        }
+    }
+    let got = read_all(&tmp("messy.csv", messy.as_bytes()), &m, ReadOptions::default()).expect("messy");
+    assert_eq!(got.len(), 3);
+    for (g, w) in got.iter().zip(&want) {
+        assert_eq!((g.t, &g.q, &g.v, &g.tau), (w.t, &w.q, &w.v, &w.tau));
+    }
+    let gt = got[1].gt.as_ref().expect("gt");
+    assert_eq!(gt.label, "stance/b, \"hit\"\nsecond line");
+    assert_eq!(gt.link, "panda_link5");
+    // Lines are physical lines of the file: header 1, row 2, blank 3, quoted row 4..5, row 6.
+    assert_eq!([got[0].line, got[1].line, got[2].line], [2, 4, 6]);
+}
+
+#[test]
+fn numbers_parse_exactly_like_std() {
+    // Every shape a logger writes (and some it does not), against `str::parse::<f64>` bit for bit.
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    let mut fields: Vec<String> = [
+        "0",
+        "-0",
+        "+1",
+        "1.",
+        ".5",
+        "-.5",
+        "1e5",
+        "1E-5",
+        "2.5e+300",
+        "1e-320",
+        "123456789012345678901234",
+        "0.1000000000000000055511151231257827",
+        "9007199254740993",
+        "4.9e-324",
+        "1e23",
+        "8.98846567431158e307",
+        "00012.5000",
+        "-1.6833219e-05",
+        "0.99999882",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for _ in 0..200_000 {
+        let digits = 1 + next() % 19;
+        let mut s = String::new();
+        if next() % 3 == 0 {
+            s.push('-');
+        }
+        let point = next() % (digits + 1);
+        for i in 0..digits {
+            if i == point && i > 0 {
+                s.push('.');
+            }
+            s.push((b'0' + (next() % 10) as u8) as char);
+        }
+        if next() % 4 == 0 {
+            s += &format!("e{}", (next() % 61) as i64 - 30);
+        }
+        fields.push(s);
+    }
+    for f in &fields {
+        let want: f64 = f.parse().expect("std parses");
+        let got = bumper_io::parse_number(f.as_bytes()).expect("parses");
+        assert_eq!(got.to_bits(), want.to_bits(), "{f}: {got:e} vs {want:e}");
+    }
+    for bad in ["1e", "--1", "1.2.3", "e5", "."] {
+        assert!(bumper_io::parse_number(bad.as_bytes()).is_none(), "{bad}");
+    }
+}
