@@ -402,6 +402,27 @@ const POW10: [f64; 23] = [
     1e21, 1e22,
 ];
 
+/// The value of the eight ASCII digits at `s[i..i + 8]`, if they are eight digits (SWAR: one
+/// 64-bit load, a check for '0'..'9' in every byte, three multiply-shift steps).
+#[inline]
+fn eight_digits(s: &[u8], i: usize) -> Option<u64> {
+    let chunk: [u8; 8] = s.get(i..i + 8)?.try_into().ok()?;
+    let v = u64::from_le_bytes(chunk);
+    const HI: u64 = 0xF0F0_F0F0_F0F0_F0F0;
+    const ZEROS: u64 = 0x3030_3030_3030_3030;
+    if v & HI != ZEROS || v.wrapping_add(0x0606_0606_0606_0606) & HI != ZEROS {
+        return None;
+    }
+    let v = v - ZEROS;
+    let v = v.wrapping_mul(10).wrapping_add(v >> 8);
+    const MASK: u64 = 0x0000_00FF_0000_00FF;
+    let v = (v & MASK)
+        .wrapping_mul(100 + (1_000_000 << 32))
+        .wrapping_add(((v >> 16) & MASK).wrapping_mul(1 + (10_000 << 32)))
+        >> 32;
+    Some(v)
+}
+
 /// `[+-]digits[.digits][(e|E)[+-]digits]` on Clinger's fast path, or None (not that shape, or
 /// outside the exact range: the caller falls back to the general parser).
 #[inline]
@@ -414,6 +435,11 @@ fn parse_plain_decimal(s: &[u8]) -> Option<f64> {
     let mut mant: u64 = 0;
     let mut digits = 0u32;
     let int_start = i;
+    while let Some(x) = eight_digits(s, i) {
+        mant = mant.wrapping_mul(100_000_000).wrapping_add(x);
+        digits += 8;
+        i += 8;
+    }
     while let Some(&c) = s.get(i) {
         if !c.is_ascii_digit() {
             break;
@@ -427,6 +453,11 @@ fn parse_plain_decimal(s: &[u8]) -> Option<f64> {
     if s.get(i) == Some(&b'.') {
         i += 1;
         let frac_start = i;
+        while let Some(x) = eight_digits(s, i) {
+            mant = mant.wrapping_mul(100_000_000).wrapping_add(x);
+            digits += 8;
+            i += 8;
+        }
         while let Some(&c) = s.get(i) {
             if !c.is_ascii_digit() {
                 break;
