@@ -133,21 +133,23 @@ impl LogResult {
 }
 
 /// Appends `x` with `decimals` fixed decimals (at most 9; `0` for non-finite values, which the
-/// pipeline does not emit). Much faster than `format!` for the per-tick CSV: the digits come
-/// from one integer, divided by the constant 10 (a multiplication), not by powers of ten.
-pub fn push_fixed(buf: &mut String, x: f64, decimals: u32) {
+/// pipeline does not emit), rounded half away from zero. Much faster than `format!` for the
+/// per-tick CSV: the digits come from one integer, divided by the constant 10 (a
+/// multiplication), not by powers of ten, and the rounding is a truncating conversion (`round`
+/// is a library call on the x86-64 baseline).
+pub fn push_fixed(buf: &mut Vec<u8>, x: f64, decimals: u32) {
     const POW10: [f64; 10] = [1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9];
     let d = decimals.min(9) as usize;
-    let y = (x * POW10[d]).round();
-    if !y.is_finite() || y.abs() >= 9.0e18 {
+    let y = x * POW10[d];
+    if !(y.abs() < 9.0e18) {
         if x.is_finite() {
-            buf.push_str(&format!("{x:e}"));
+            buf.extend_from_slice(format!("{x:e}").as_bytes());
         } else {
-            buf.push('0');
+            buf.push(b'0');
         }
         return;
     }
-    let mut n = y.abs() as u64;
+    let mut n = (y.abs() + 0.5) as u64;
     let mut tmp = [0u8; 32];
     let mut k = tmp.len();
     let mut i = 0;
@@ -164,11 +166,11 @@ pub fn push_fixed(buf: &mut String, x: f64, decimals: u32) {
             break;
         }
     }
-    if y < 0.0 {
+    if y < 0.0 && tmp[k..].iter().any(|&c| c > b'0') {
         k -= 1;
         tmp[k] = b'-';
     }
-    buf.push_str(std::str::from_utf8(&tmp[k..]).unwrap_or("0"));
+    buf.extend_from_slice(&tmp[k..]);
 }
 
 /// Header of `timeseries.csv` for a model and hypotheses.
@@ -293,7 +295,7 @@ pub fn run_log(
     let mut t0 = None;
     let mut last_gt_active = f64::NEG_INFINITY;
     let mut step_ns = 0u64;
-    let mut row = String::with_capacity(4096);
+    let mut row: Vec<u8> = Vec::with_capacity(4096);
     let mut pending_start: Option<f64> = None;
     let mut n = 0u64;
     while reader.next_into(&mut s)? {
@@ -335,30 +337,30 @@ pub fn run_log(
         if let Some((w, file)) = timeseries.as_mut() {
             row.clear();
             push_fixed(&mut row, s.t, 4);
-            row.push(',');
-            row.push_str(pipe.mode().name());
-            row.push_str(if out.iter().any(|o| o.detection.collision) { ",1," } else { ",0," });
-            row.push_str(pipe.isolated_body().map_or("", |b| pipe.body_names()[b].as_str()));
+            row.push(b',');
+            row.extend_from_slice(pipe.mode().name().as_bytes());
+            row.extend_from_slice(if out.iter().any(|o| o.detection.collision) { b",1," } else { b",0," });
+            row.extend_from_slice(pipe.isolated_body().map_or("", |b| pipe.body_names()[b].as_str()).as_bytes());
             for x in pipe.tau_ext().iter() {
-                row.push(',');
+                row.push(b',');
                 push_fixed(&mut row, *x, 4);
             }
             for o in out {
                 let id = &o.identification;
                 for v in o.force.iter().chain(&o.filtered).chain(&o.threshold).chain(&id.f_dis).chain(&id.f_c) {
-                    row.push(',');
+                    row.push(b',');
                     push_fixed(&mut row, *v, 4);
                 }
-                row.push(',');
-                row.push((b'0' + o.detection.phase.min(9)) as char);
-                row.push(',');
+                row.push(b',');
+                row.push(b'0' + o.detection.phase.min(9));
+                row.push(b',');
                 push_fixed(&mut row, o.detection.epsilon, 4);
-                row.push(',');
+                row.push(b',');
                 push_fixed(&mut row, id.magnitude, 4);
-                row.push_str(if o.rank_deficient { ",1" } else { ",0" });
+                row.extend_from_slice(if o.rank_deficient { b",1" } else { b",0" });
             }
-            row.push('\n');
-            w.write_all(row.as_bytes()).map_err(|e| write_err(file, e))?;
+            row.push(b'\n');
+            w.write_all(&row).map_err(|e| write_err(file, e))?;
         }
         if pipe.take_start().is_some() {
             pending_start = Some(gt_mag);
@@ -432,7 +434,7 @@ mod tests {
             state ^= state << 17;
             state
         };
-        let mut buf = String::new();
+        let mut buf = Vec::new();
         for k in 0..200_000 {
             let mag = 10f64.powi((next() % 12) as i32 - 6);
             let x = ((next() >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * mag;
@@ -450,14 +452,14 @@ mod tests {
             } else {
                 want
             };
-            assert_eq!(buf, want, "x = {x:e}, {d} decimals");
+            assert_eq!(String::from_utf8_lossy(&buf), want, "x = {x:e}, {d} decimals");
         }
         for (x, d, want) in
             [(0.0, 3, "0.000"), (-1.5, 0, "-2"), (12.0, 0, "12"), (-0.04, 1, "0.0"), (3.25e6, 2, "3250000.00")]
         {
             buf.clear();
             push_fixed(&mut buf, x, d);
-            assert_eq!(buf, want);
+            assert_eq!(String::from_utf8_lossy(&buf), want);
         }
     }
 }
