@@ -141,7 +141,7 @@ pub fn push_fixed(buf: &mut Vec<u8>, x: f64, decimals: u32) {
     const POW10: [f64; 10] = [1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9];
     let d = decimals.min(9) as usize;
     let y = x * POW10[d];
-    if !(y.abs() < 9.0e18) {
+    if y.is_nan() || y.abs() >= 9.0e18 {
         if x.is_finite() {
             buf.extend_from_slice(format!("{x:e}").as_bytes());
         } else {
