@@ -13,7 +13,7 @@
 
 use crate::data::Data;
 use crate::error::DynamicsError;
-use crate::kinematics::{check, joint_motion, joint_placement};
+use crate::kinematics::{check, fk_velocity_joint};
 use crate::model::Model;
 use crate::spatial::{Force, InertiaAtOrigin, mat3_axpby, mat3_mul, mat3_tr_vec, mat3_vec, outer, skew};
 use nalgebra::{DMatrix, DVector};
@@ -83,16 +83,7 @@ fn coriolis_impl(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
 fn coriolis_pass(model: &Model, data: &mut Data, q: &[f64], v: &[f64], with_m_g: bool) {
     // Forward pass: placements, world twists, world inertias, B operators, S and dS columns.
     for (i, j) in model.joints.iter().enumerate().skip(1) {
-        let li = joint_placement(j, q);
-        let vj = joint_motion(model, j, v);
-        let (o, vi) = if j.parent == 0 {
-            (li, vj)
-        } else {
-            (data.o_mi[j.parent].mul(&li), li.act_inv_motion(&data.v[j.parent]).add(&vj))
-        };
-        data.li_mi[i] = li;
-        data.o_mi[i] = o;
-        data.v[i] = vi;
+        let (o, vi) = fk_velocity_joint(model, data, i, j, q, v);
         let ov = o.act_motion(&vi);
         data.ov[i] = ov;
         let oy = InertiaAtOrigin::from_transformed(&o, &j.inertia);

@@ -95,18 +95,33 @@ pub(crate) fn fk_placements(model: &Model, data: &mut Data, q: &[f64]) {
 pub fn forward_kinematics_velocity(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> Result<(), DynamicsError> {
     check(model, data, Some(q), Some(v), None)?;
     for (i, j) in model.joints.iter().enumerate().skip(1) {
-        let li = joint_placement(j, q);
-        let vj = joint_motion(model, j, v);
-        let (o, vi) = if j.parent == 0 {
-            (li, vj)
-        } else {
-            (data.o_mi[j.parent].mul(&li), li.act_inv_motion(&data.v[j.parent]).add(&vj))
-        };
-        data.o_mi[i] = o;
-        data.li_mi[i] = li;
-        data.v[i] = vi;
+        fk_velocity_joint(model, data, i, j, q, v);
     }
     Ok(())
+}
+
+/// One joint of the forward pass with velocities (parents first): fills `data.li_mi[i]`,
+/// `data.o_mi[i]` and `data.v[i]` (the body twist in its joint frame) and returns the last two.
+#[inline]
+pub(crate) fn fk_velocity_joint(
+    model: &Model,
+    data: &mut Data,
+    i: usize,
+    j: &JointModel,
+    q: &[f64],
+    v: &[f64],
+) -> (Se3, Motion) {
+    let li = joint_placement(j, q);
+    let vj = joint_motion(model, j, v);
+    let (o, vi) = if j.parent == 0 {
+        (li, vj)
+    } else {
+        (data.o_mi[j.parent].mul(&li), li.act_inv_motion(&data.v[j.parent]).add(&vj))
+    };
+    data.li_mi[i] = li;
+    data.o_mi[i] = o;
+    data.v[i] = vi;
+    (o, vi)
 }
 
 /// Fills `data.o_mf` (every frame's placement in the world) from `data.o_mi`; call after any

@@ -19,7 +19,7 @@
 
 use crate::data::Data;
 use crate::error::DynamicsError;
-use crate::kinematics::{check, joint_motion, joint_placement};
+use crate::kinematics::{check, fk_velocity_joint};
 use crate::model::Model;
 use crate::spatial::Force;
 
@@ -30,16 +30,7 @@ use crate::spatial::Force;
 pub fn momentum_terms(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> Result<(), DynamicsError> {
     check(model, data, Some(q), Some(v), None)?;
     for (i, j) in model.joints.iter().enumerate().skip(1) {
-        let li = joint_placement(j, q);
-        let vj = joint_motion(model, j, v);
-        let (o, vi) = if j.parent == 0 {
-            (li, vj)
-        } else {
-            (data.o_mi[j.parent].mul(&li), li.act_inv_motion(&data.v[j.parent]).add(&vj))
-        };
-        data.li_mi[i] = li;
-        data.o_mi[i] = o;
-        data.v[i] = vi;
+        let (o, vi) = fk_velocity_joint(model, data, i, j, q, v);
         let ov = o.act_motion(&vi);
         data.ov[i] = ov;
         // Body momentum, formed in the body frame and moved to the world origin.

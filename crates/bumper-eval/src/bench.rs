@@ -1,4 +1,4 @@
-//! `bumper bench`: per-stage median and p99 time per tick on this machine, for a robot and a
+//! `bumper bench`: per-stage median, p99 and p99.9 time per tick on this machine, for a robot and a
 //! configuration, so users can size their control loop.
 //!
 //! The input is a synthetic stream for the robot (every joint moving sinusoidally about the
@@ -326,26 +326,24 @@ pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchR
     // pipelines get the same inputs (so they do the same work tick by tick) and each tick counts
     // with the fastest of the five — what is left is the pipeline's own tail (diagnostics
     // refreshes, contact changes), not the machine's (interrupts, other processes).
+    let input = |k: usize| TickInput {
+        t: k as f64 * ts,
+        q: &st.q[k % n],
+        v: &st.v[k % n],
+        tau: &st.tau[k % n],
+        vdes: &[],
+        contact: &contact,
+        mode: Some(Mode::Stance),
+        ft: None,
+        gap: false,
+    };
     let mut replicas = (0..5).map(|_| Pipeline::new(cfg, model)).collect::<Result<Vec<_>, _>>()?;
     let mut v = Vec::with_capacity(ticks);
     for k in 0..ticks {
         let mut best = f64::INFINITY;
         for pipe in replicas.iter_mut() {
             let t = Instant::now();
-            black_box(
-                pipe.step(&TickInput {
-                    t: k as f64 * ts,
-                    q: &st.q[k % n],
-                    v: &st.v[k % n],
-                    tau: &st.tau[k % n],
-                    vdes: &[],
-                    contact: &contact,
-                    mode: Some(Mode::Stance),
-                    ft: None,
-                    gap: false,
-                })
-                .len(),
-            );
+            black_box(pipe.step(&input(k)).len());
             best = best.min(t.elapsed().as_nanos() as f64);
         }
         // The first ticks (cold start: eigen-decompositions for the contact set) are kept.
@@ -356,20 +354,7 @@ pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchR
     stages.insert(
         "pipeline".into(),
         time(ticks, 1, |k| {
-            black_box(
-                pipe.step(&TickInput {
-                    t: k as f64 * ts,
-                    q: &st.q[k % n],
-                    v: &st.v[k % n],
-                    tau: &st.tau[k % n],
-                    vdes: &[],
-                    contact: &contact,
-                    mode: Some(Mode::Stance),
-                    ft: None,
-                    gap: false,
-                })
-                .len(),
-            );
+            black_box(pipe.step(&input(k)).len());
         }),
     );
     Ok(BenchReport { robot: model.name.clone(), nv: model.nv, stages })

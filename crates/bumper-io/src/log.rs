@@ -402,6 +402,26 @@ const POW10: [f64; 23] = [
     1e21, 1e22,
 ];
 
+/// Appends the run of ASCII digits starting at `s[i]` to `mant` (wrapping: the caller checks
+/// `digits`) and returns the index after it.
+#[inline]
+fn digit_run(s: &[u8], mut i: usize, mant: &mut u64, digits: &mut u32) -> usize {
+    while let Some(x) = eight_digits(s, i) {
+        *mant = mant.wrapping_mul(100_000_000).wrapping_add(x);
+        *digits += 8;
+        i += 8;
+    }
+    while let Some(&c) = s.get(i) {
+        if !c.is_ascii_digit() {
+            break;
+        }
+        *mant = mant.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
+        *digits += 1;
+        i += 1;
+    }
+    i
+}
+
 /// The value of the eight ASCII digits at `s[i..i + 8]`, if they are eight digits (SWAR: one
 /// 64-bit load, a check for '0'..'9' in every byte, three multiply-shift steps).
 #[inline]
@@ -435,37 +455,13 @@ fn parse_plain_decimal(s: &[u8]) -> Option<f64> {
     let mut mant: u64 = 0;
     let mut digits = 0u32;
     let int_start = i;
-    while let Some(x) = eight_digits(s, i) {
-        mant = mant.wrapping_mul(100_000_000).wrapping_add(x);
-        digits += 8;
-        i += 8;
-    }
-    while let Some(&c) = s.get(i) {
-        if !c.is_ascii_digit() {
-            break;
-        }
-        mant = mant.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
-        digits += 1;
-        i += 1;
-    }
+    i = digit_run(s, i, &mut mant, &mut digits);
     let mut any = i > int_start;
     let mut exp10: i32 = 0;
     if s.get(i) == Some(&b'.') {
         i += 1;
         let frac_start = i;
-        while let Some(x) = eight_digits(s, i) {
-            mant = mant.wrapping_mul(100_000_000).wrapping_add(x);
-            digits += 8;
-            i += 8;
-        }
-        while let Some(&c) = s.get(i) {
-            if !c.is_ascii_digit() {
-                break;
-            }
-            mant = mant.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
-            digits += 1;
-            i += 1;
-        }
+        i = digit_run(s, i, &mut mant, &mut digits);
         exp10 -= (i - frac_start) as i32;
         any |= i > frac_start;
     }
