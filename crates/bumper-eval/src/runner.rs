@@ -134,11 +134,12 @@ impl LogResult {
 
 /// Appends `x` with `decimals` fixed decimals (at most 9; `0` for non-finite values, which the
 /// pipeline does not emit), rounded half away from zero. Much faster than `format!` for the
-/// per-tick CSV: the digits come from one integer, divided by the constant 10 (a
-/// multiplication), not by powers of ten, and the rounding is a truncating conversion (`round`
-/// is a library call on the x86-64 baseline).
+/// per-tick CSV: one integer split into integer and fraction parts (a division by a constant for
+/// the timeseries' 4 decimals), written two digits at a time from a table, and the rounding a
+/// truncating conversion (`round` is a library call on the x86-64 baseline).
 pub fn push_fixed(buf: &mut Vec<u8>, x: f64, decimals: u32) {
     const POW10: [f64; 10] = [1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9];
+    const POW10U: [u64; 10] = [1, 10, 100, 1_000, 10_000, 100_000, 1_000_000, 10_000_000, 100_000_000, 1_000_000_000];
     let d = decimals.min(9) as usize;
     let y = x * POW10[d];
     if y.is_nan() || y.abs() >= 9.0e18 {
@@ -149,29 +150,58 @@ pub fn push_fixed(buf: &mut Vec<u8>, x: f64, decimals: u32) {
         }
         return;
     }
-    let mut n = (y.abs() + 0.5) as u64;
-    let mut tmp = [0u8; 32];
+    let n = (y.abs() + 0.5) as u64;
+    let (mut int, mut frac) = if d == 4 { (n / 10_000, n % 10_000) } else { (n / POW10U[d], n % POW10U[d]) };
+    let mut tmp = [0u8; 40];
     let mut k = tmp.len();
-    let mut i = 0;
-    loop {
-        if i == d && d > 0 {
+    if d > 0 {
+        let mut left = d;
+        while left >= 2 {
+            let r = (frac % 100) as usize;
+            frac /= 100;
+            k -= 2;
+            tmp[k..k + 2].copy_from_slice(&DIGIT_PAIRS[2 * r..2 * r + 2]);
+            left -= 2;
+        }
+        if left == 1 {
             k -= 1;
-            tmp[k] = b'.';
+            tmp[k] = b'0' + frac as u8;
         }
         k -= 1;
-        tmp[k] = b'0' + (n % 10) as u8;
-        n /= 10;
-        i += 1;
-        if n == 0 && i > d {
-            break;
+        tmp[k] = b'.';
+    }
+    if int == 0 {
+        k -= 1;
+        tmp[k] = b'0';
+    } else {
+        while int >= 100 {
+            let r = (int % 100) as usize;
+            int /= 100;
+            k -= 2;
+            tmp[k..k + 2].copy_from_slice(&DIGIT_PAIRS[2 * r..2 * r + 2]);
+        }
+        if int >= 10 {
+            let r = int as usize;
+            k -= 2;
+            tmp[k..k + 2].copy_from_slice(&DIGIT_PAIRS[2 * r..2 * r + 2]);
+        } else {
+            k -= 1;
+            tmp[k] = b'0' + int as u8;
         }
     }
-    if y < 0.0 && tmp[k..].iter().any(|&c| c > b'0') {
+    if y < 0.0 && n > 0 {
         k -= 1;
         tmp[k] = b'-';
     }
     buf.extend_from_slice(&tmp[k..]);
 }
+
+/// "00" "01" .. "99".
+const DIGIT_PAIRS: &[u8; 200] = b"0001020304050607080910111213141516171819\
+2021222324252627282930313233343536373839\
+4041424344454647484950515253545556575859\
+6061626364656667686970717273747576777879\
+8081828384858687888990919293949596979899";
 
 /// Header of `timeseries.csv` for a model and hypotheses.
 pub fn timeseries_header(model: &Model, hypotheses: &[String]) -> String {
