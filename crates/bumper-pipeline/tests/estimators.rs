@@ -464,12 +464,18 @@ fn bad_configurations_are_refused_at_construction() {
 /// Kalman filter: P = A P Aᵀ + Q_d, K = P Cᵀ (C P Cᵀ + R_d)⁻¹, P = (I - K C) P (I - K C)ᵀ + K R_d Kᵀ.
 #[test]
 fn mbko_covariance_equals_the_dense_textbook_kalman_filter() {
-    // Panda (N = 9: the product kernel's row-by-row remainder) and anymal-kinova (N = 24: its
-    // 8 x 4 register tiles), each with the kernels the CPU selects (AVX2 + FMA where present)
-    // and with the baseline kernels forced.
+    // Every block size of the product kernel: Panda (N = 9: 8 rows + 1), the fixed-base
+    // anymal-kinova (N = 18: 12 + 4 + 2) and the floating one (N = 24: 12 + 12), each with the
+    // kernels the CPU selects (AVX2 + FMA where present) and with the baseline kernels forced.
+    let fixed = bumper_dynamics::Model::from_urdf_file(
+        common::root().join("robots/anymal_kinova/anymal-kinova.urdf"),
+        bumper_dynamics::RootJoint::Fixed,
+    )
+    .expect("fixed anymal");
     for baseline in [false, true] {
         bumper_pipeline::simd::force_baseline(baseline);
         mbko_against_dense(&panda());
+        mbko_against_dense(&fixed);
         mbko_against_dense(&common::anymal());
     }
     bumper_pipeline::simd::force_baseline(false);

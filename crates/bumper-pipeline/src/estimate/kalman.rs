@@ -423,60 +423,25 @@ fn gemm_nn<const FMA: bool>(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64], n: 
     gemm_kernel::<false, FMA>(c, alpha, a, b, n);
 }
 
-/// The product kernel: tiles of 8 rows x 4 columns of `c` held in registers over the whole
-/// inner dimension (four entries of `b` broadcast, 8 contiguous entries of a column of `a` per
-/// step: eight independent 4-wide accumulators with AVX2), then the last columns one by one and
-/// the remaining rows one by one. With `LOWER`, only the tiles that meet the lower triangle are
-/// computed.
+/// The product kernel: tiles of 12 rows x 4 columns of `c` held in registers over the whole
+/// inner dimension (four entries of `b` broadcast, 12 contiguous entries of a column of `a` per
+/// step: twelve independent 4-wide accumulators with AVX2, three loads and four broadcasts per 12
+/// multiply-adds), then blocks of 8 and 4 rows, then single rows; the last columns one by one.
+/// With `LOWER`, only the tiles that meet the lower triangle are computed.
 #[inline(always)]
 fn gemm_kernel<const LOWER: bool, const FMA: bool>(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64], n: usize) {
-    const R: usize = 8;
-    const C: usize = 4;
     let mut r0 = 0;
-    while r0 + R <= n {
-        let jmax = if LOWER { (r0 + R).min(n) } else { n };
-        let mut j = 0;
-        while j + C <= jmax {
-            let mut acc = [[0.0f64; R]; C];
-            for k in 0..n {
-                let ak: &[f64; R] = match a[k * n + r0..k * n + r0 + R].try_into() {
-                    Ok(x) => x,
-                    Err(_) => continue,
-                };
-                for (q, accq) in acc.iter_mut().enumerate() {
-                    let s = b[(j + q) * n + k];
-                    for t in 0..R {
-                        accq[t] = madd::<FMA>(s, ak[t], accq[t]);
-                    }
-                }
-            }
-            for (q, accq) in acc.iter().enumerate() {
-                let cq = &mut c[(j + q) * n + r0..(j + q) * n + r0 + R];
-                for t in 0..R {
-                    cq[t] = madd::<FMA>(alpha, accq[t], cq[t]);
-                }
-            }
-            j += C;
-        }
-        while j < jmax {
-            let bj = &b[j * n..(j + 1) * n];
-            let mut acc = [0.0f64; R];
-            for (k, s) in bj.iter().enumerate() {
-                let ak: &[f64; R] = match a[k * n + r0..k * n + r0 + R].try_into() {
-                    Ok(x) => x,
-                    Err(_) => continue,
-                };
-                for t in 0..R {
-                    acc[t] = madd::<FMA>(*s, ak[t], acc[t]);
-                }
-            }
-            let cj = &mut c[j * n + r0..j * n + r0 + R];
-            for t in 0..R {
-                cj[t] = madd::<FMA>(alpha, acc[t], cj[t]);
-            }
-            j += 1;
-        }
-        r0 += R;
+    while r0 + 12 <= n {
+        gemm_rows::<12, LOWER, FMA>(c, alpha, a, b, n, r0);
+        r0 += 12;
+    }
+    if r0 + 8 <= n {
+        gemm_rows::<8, LOWER, FMA>(c, alpha, a, b, n, r0);
+        r0 += 8;
+    }
+    if r0 + 4 <= n {
+        gemm_rows::<4, LOWER, FMA>(c, alpha, a, b, n, r0);
+        r0 += 4;
     }
     for r in r0..n {
         let jmax = if LOWER { r + 1 } else { n };
@@ -488,5 +453,60 @@ fn gemm_kernel<const LOWER: bool, const FMA: bool>(c: &mut [f64], alpha: f64, a:
             }
             c[j * n + r] = madd::<FMA>(alpha, s, c[j * n + r]);
         }
+    }
+}
+
+/// Rows `r0..r0 + R` of the product of [`gemm_kernel`], in tiles of R rows x 4 columns.
+#[inline(always)]
+fn gemm_rows<const R: usize, const LOWER: bool, const FMA: bool>(
+    c: &mut [f64],
+    alpha: f64,
+    a: &[f64],
+    b: &[f64],
+    n: usize,
+    r0: usize,
+) {
+    const C: usize = 4;
+    let jmax = if LOWER { (r0 + R).min(n) } else { n };
+    let mut j = 0;
+    while j + C <= jmax {
+        let mut acc = [[0.0f64; R]; C];
+        for k in 0..n {
+            let ak: &[f64; R] = match a[k * n + r0..k * n + r0 + R].try_into() {
+                Ok(x) => x,
+                Err(_) => continue,
+            };
+            for (q, accq) in acc.iter_mut().enumerate() {
+                let s = b[(j + q) * n + k];
+                for t in 0..R {
+                    accq[t] = madd::<FMA>(s, ak[t], accq[t]);
+                }
+            }
+        }
+        for (q, accq) in acc.iter().enumerate() {
+            let cq = &mut c[(j + q) * n + r0..(j + q) * n + r0 + R];
+            for t in 0..R {
+                cq[t] = madd::<FMA>(alpha, accq[t], cq[t]);
+            }
+        }
+        j += C;
+    }
+    while j < jmax {
+        let bj = &b[j * n..(j + 1) * n];
+        let mut acc = [0.0f64; R];
+        for (k, s) in bj.iter().enumerate() {
+            let ak: &[f64; R] = match a[k * n + r0..k * n + r0 + R].try_into() {
+                Ok(x) => x,
+                Err(_) => continue,
+            };
+            for t in 0..R {
+                acc[t] = madd::<FMA>(*s, ak[t], acc[t]);
+            }
+        }
+        let cj = &mut c[j * n + r0..j * n + r0 + R];
+        for t in 0..R {
+            cj[t] = madd::<FMA>(alpha, acc[t], cj[t]);
+        }
+        j += 1;
     }
 }
