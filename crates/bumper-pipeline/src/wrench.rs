@@ -713,10 +713,12 @@ const SWITCH_ITERATIONS: usize = 6;
 const WARM_ITERATIONS: usize = 2;
 
 fn normalize(v: &mut [f64]) -> f64 {
-    let n = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let n = dot(v, v).sqrt();
     if n > 0.0 && n.is_finite() {
+        // One division, then multiplications (a division per entry costs as much as the rest).
+        let inv = 1.0 / n;
         for x in v.iter_mut() {
-            *x /= n;
+            *x *= inv;
         }
     } else {
         v.fill(0.0);
