@@ -7,25 +7,25 @@
 //! Solving `A x = τ̂` (A = nv x m, m = 3c + 6): with `G = AᵀA`,
 //! - when `σ_min / σ_max >= rank_tolerance` the Moore–Penrose solution is computed through the
 //!   Cholesky factor of `G` (identical to the pseudo-inverse for full column rank, and several
-//!   times cheaper than an SVD at the thesis's sizes). The factor is built by blocks: the feet
-//!   block `G_ff` (3c x 3c) and `G_ff⁻¹ b_f` once per tick for all hypotheses, then per hypothesis
-//!   `Z = G_ff⁻¹ G_fw` (six right-hand sides side by side) and the 6 x 6 Schur complement
-//!   `S = G_ww - G_fwᵀ Z`, whose factor continues that of `G_ff`; `G_fw` is summed over the
-//!   rows both the feet and the link depend on only (for a floating base: the base's six);
+//!   times cheaper than an SVD at the thesis's sizes). The factor is built by blocks. Once per
+//!   tick for all hypotheses: the feet block `G_ff` (3c x 3c, by 3 x 3 blocks over the velocity
+//!   entries two feet share), its factor, `y_f = G_ff⁻¹ b_f`, `W = G_ff⁻¹ A_f,Rᵀ` and
+//!   `P = A_f,R W`, with R the coupling rows (the entries both a foot and a hypothesis link depend
+//!   on: a floating base's six), so that `G_fw = A_f,Rᵀ A_w,R`. Per hypothesis: `G_ww` and the
+//!   6 x 6 Schur complement `S = G_ww - A_w,Rᵀ P A_w,R`, whose factor continues that of `G_ff`;
 //! - otherwise (a singular arm, a force in the null space) the stacked Jacobian is flagged
 //!   rank-deficient and the solution is the truncated pseudo-inverse `V Σ⁺² Vᵀ Aᵀ τ̂` from the
 //!   eigen-decomposition of `G` (its eigenvectors are A's right singular vectors, its eigenvalues
 //!   σ²), dropping `σ_i < rank_tolerance · σ_max`;
 //! - with `damping λ > 0`, damped least squares `(G + λ² I)⁻¹ Aᵀ τ̂` instead.
 //!
-//! Diagnostics per tick: σ_min and σ_max of A (inverse and power iteration on G: converged on the
-//! first tick and whenever the contact set changes, then refreshed every 4th tick with two
-//! iterations warm-started from the previous vectors, which tracks a robot moving at control
-//! rate; in between, every Cholesky pivot — an upper bound of λ_min(G) — is checked at every tick,
-//! so a collapse of the smallest singular value is flagged at once), condition number, rank (m
-//! unless flagged, else the exact count of σ_i above the tolerance from the eigen-decomposition).
-//! `G = AᵀA` is formed by rank-1 updates over the velocity entries the feet and the hypothesis
-//! link depend on (their supporting joints), skipping structural zeros.
+//! Diagnostics per tick: σ_min and σ_max of A (exact from an eigen-decomposition of G the first
+//! time a contact set is seen; then inverse and power iteration on G's blocks, warm-started from
+//! that set's last vectors, refreshed every 4th tick and whenever the set changes, which tracks a
+//! robot moving at control rate; in between, every Cholesky pivot — an upper bound of λ_min(G) —
+//! is checked at every tick, so a collapse of the smallest singular value is flagged at once),
+//! condition number, rank (m unless flagged, else the exact count of σ_i above the tolerance from
+//! the eigen-decomposition).
 
 use crate::error::ConfigError;
 use crate::linalg::{chol_solve, chol_solve_rows, cholesky, dot};
@@ -515,6 +515,18 @@ impl WrenchEstimator {
             self.assemble_g(f);
         }
         let vs = slot * mm..slot * mm + m;
+        let blocks = schur_ok.then_some(Blocks {
+            f,
+            nr,
+            gff: &self.gff[..f * f],
+            gww: &self.gww,
+            lff: &self.lff[..f * f],
+            afr: &self.afr[..nr * f],
+            w: &self.w[..f * nr],
+            aw: &self.aw[..nr * 6],
+            ls: &self.ls,
+        });
+        let h = &mut self.hyps[hi];
         if cold {
             self.l[..m * m].copy_from_slice(&self.g[..m * m]);
             jacobi_eigen(&mut self.l[..m * m], m, &mut self.evec[..m * m], &mut self.eval[..m]);
@@ -527,58 +539,30 @@ impl WrenchEstimator {
                     kmax = k;
                 }
             }
-            let h = &mut self.hyps[hi];
             h.lmin = self.eval[kmin].max(0.0);
             h.lmax = self.eval[kmax].max(0.0);
             h.v_min[vs.clone()].copy_from_slice(&self.evec[kmin * m..(kmin + 1) * m]);
             h.v_max[vs.clone()].copy_from_slice(&self.evec[kmax * m..(kmax + 1) * m]);
         } else if refresh {
-            let h = &mut self.hyps[hi];
             let v = &mut h.v_max[vs.clone()];
-            if assembled {
-                let g = &self.g[..m * m];
-                h.lmax = power_iteration(|x, y| dense_mul(g, m, x, y), v, &mut self.y[..m], iters);
-            } else {
-                // G v by blocks, without forming G: G_fw = A_f,Rᵀ A_w,R.
-                let (gff, afr, aw, gww, s) =
-                    (&self.gff[..f * f], &self.afr[..nr * f], &self.aw[..nr * 6], &self.gww, &mut self.y2[..nr]);
-                let mv = |x: &[f64], y: &mut [f64]| {
-                    let (xf, xw) = x.split_at(f);
-                    let (yf, yw) = y.split_at_mut(f);
-                    dense_mul(gff, f, xf, yf);
-                    dense_mul(gww, 6, xw, yw);
-                    for (r, sr) in s.iter_mut().enumerate() {
-                        *sr = dot(&aw[r * 6..r * 6 + 6], xw);
-                    }
-                    for (p, yp) in yf.iter_mut().enumerate() {
-                        *yp += (0..nr).map(|r| afr[r * f + p] * s[r]).sum::<f64>();
-                    }
-                    for (r, sr) in s.iter_mut().enumerate() {
-                        *sr = dot(&afr[r * f..(r + 1) * f], xf);
-                    }
-                    for (k, yk) in yw.iter_mut().enumerate() {
-                        *yk += (0..nr).map(|r| aw[r * 6 + k] * s[r]).sum::<f64>();
-                    }
-                };
-                h.lmax = power_iteration(mv, v, &mut self.y[..m], iters);
-            }
+            h.lmax = match &blocks {
+                // G v by blocks, without forming G.
+                Some(bl) if !assembled => {
+                    let s = &mut self.y2;
+                    power_iteration(|x, y| bl.mul(x, y, s), v, &mut self.y[..m], iters)
+                }
+                _ => {
+                    let g = &self.g[..m * m];
+                    power_iteration(|x, y| dense_mul(g, m, x, y), v, &mut self.y[..m], iters)
+                }
+            };
         }
-        let lmax = self.hyps[hi].lmax;
+        let lmax = h.lmax;
         let mut deficient = true;
         let mut lmin = 0.0;
-        if schur_ok {
-            let blocks = Blocks {
-                f,
-                nr,
-                lff: &self.lff[..f * f],
-                afr: &self.afr[..nr * f],
-                w: &self.w[..f * nr],
-                aw: &self.aw[..nr * 6],
-                ls: &self.ls,
-            };
-            let h = &mut self.hyps[hi];
+        if let Some(blocks) = &blocks {
             if refresh && !cold {
-                h.lmin = inverse_iteration(&blocks, &mut h.v_min[vs], &mut self.y[..m], &mut self.y2, iters);
+                h.lmin = inverse_iteration(blocks, &mut h.v_min[vs], &mut self.y[..m], &mut self.y2, iters);
             }
             // Every pivot U_ii² (a Schur complement's diagonal) bounds λ_min from above.
             let pivot_min = (0..f)
@@ -608,12 +592,15 @@ impl WrenchEstimator {
             chol_solve(&self.l[..m * m], m, &mut self.x[..m]);
         }
         if deficient {
-            // Eigen-decomposition of G: exact rank and σ_min; truncated pseudo-inverse.
-            if !assembled {
-                self.assemble_g(f);
+            // Eigen-decomposition of G: exact rank and σ_min; truncated pseudo-inverse (on the
+            // first tick of a contact set it was computed above already).
+            if !cold {
+                if !assembled {
+                    self.assemble_g(f);
+                }
+                self.l[..m * m].copy_from_slice(&self.g[..m * m]);
+                jacobi_eigen(&mut self.l[..m * m], m, &mut self.evec[..m * m], &mut self.eval[..m]);
             }
-            self.l[..m * m].copy_from_slice(&self.g[..m * m]);
-            jacobi_eigen(&mut self.l[..m * m], m, &mut self.evec[..m * m], &mut self.eval[..m]);
             let emax = self.eval[..m].iter().cloned().fold(0.0, f64::max);
             lmin = self.eval[..m].iter().cloned().fold(f64::INFINITY, f64::min).max(0.0);
             let cut = self.tol * self.tol * emax;
@@ -660,6 +647,8 @@ impl WrenchEstimator {
 struct Blocks<'a> {
     f: usize,
     nr: usize,
+    gff: &'a [f64],
+    gww: &'a [f64; 36],
     lff: &'a [f64],
     afr: &'a [f64],
     w: &'a [f64],
@@ -668,6 +657,28 @@ struct Blocks<'a> {
 }
 
 impl Blocks<'_> {
+    /// `y = G x` without forming G (`s` scratch of r): `y_f = G_ff x_f + A_f,Rᵀ (A_w,R x_w)`,
+    /// `y_w = A_w,Rᵀ (A_f,R x_f) + G_ww x_w`.
+    fn mul(&self, x: &[f64], y: &mut [f64], s: &mut [f64]) {
+        let (f, nr) = (self.f, self.nr);
+        let (xf, xw) = x.split_at(f);
+        let (yf, yw) = y.split_at_mut(f);
+        dense_mul(self.gff, f, xf, yf);
+        dense_mul(self.gww, 6, xw, yw);
+        for (r, sr) in s[..nr].iter_mut().enumerate() {
+            *sr = dot(&self.aw[r * 6..r * 6 + 6], xw);
+        }
+        for (p, yp) in yf.iter_mut().enumerate() {
+            *yp += (0..nr).map(|r| self.afr[r * f + p] * s[r]).sum::<f64>();
+        }
+        for (r, sr) in s[..nr].iter_mut().enumerate() {
+            *sr = dot(&self.afr[r * f..(r + 1) * f], xf);
+        }
+        for (k, yk) in yw.iter_mut().enumerate() {
+            *yk += (0..nr).map(|r| self.aw[r * 6 + k] * s[r]).sum::<f64>();
+        }
+    }
+
     /// Solves `G x = r` in place (`x` = r on entry, length f + 6; `s` scratch of r + 6):
     /// `x_f' = G_ff⁻¹ r_f`, `x_w = S⁻¹ (r_w - G_fwᵀ x_f')`, `x_f = x_f' - G_ff⁻¹ G_fw x_w`.
     fn solve(&self, x: &mut [f64], s: &mut [f64]) {
