@@ -51,7 +51,8 @@ enum Command {
         phase, epsilon, |F_c|, rank flag. Fault counters (gaps, duplicates, non-finite ticks, ...) per log.")]
     Run(RunArgs),
     /// Run the pipeline over logs with ground truth and evaluate it with the thesis's metrics:
-    /// everything `run` writes, plus DIR/metrics.json, DIR/report.md and figures in DIR/plots/.
+    /// everything `run` writes, plus DIR/metrics.json, DIR/report.md, DIR/collisions.csv (one row per
+    /// true collision: detected, delay, errors), DIR/false_positives.csv and figures in DIR/plots/.
     #[command(after_help = "Examples:\n  \
         bumper eval --out eval/ suite/*.csv.gz\n  \
         bumper eval --urdf my_robot.urdf --floating-base --config bumper.toml --out eval/ --plots 3 a.csv.gz\n\n\
@@ -496,6 +497,11 @@ fn write_evaluation(
     let mpath = out.join("metrics.json");
     std::fs::write(&mpath, serde_json::to_string_pretty(&ev)?)
         .with_context(|| format!("{}: cannot write", mpath.display()))?;
+    let (collisions, false_positives) = bumper_eval::report::collisions_csv(&ev);
+    for (name, text) in [("collisions.csv", collisions), ("false_positives.csv", false_positives)] {
+        let p = out.join(name);
+        std::fs::write(&p, text).with_context(|| format!("{}: cannot write", p.display()))?;
+    }
     let rpath = out.join("report.md");
     let mut ctx = context.to_vec();
     let pdir = out.join("plots");
@@ -583,7 +589,7 @@ fn cmd_eval(args: &EvalArgs) -> Result<ExitCode> {
     let out = std::path::Path::new(&a.out);
     let ev = write_evaluation(out, &results, &model, &cfg, "bumper evaluation", &context, args.plots)?;
     print!("{}", bumper_eval::report::text_table(&ev));
-    println!("wrote {}/metrics.json, report.md, events.json", a.out);
+    println!("wrote {}/metrics.json, report.md, collisions.csv, false_positives.csv, events.json", a.out);
     if failures > 0 {
         eprintln!("{failures} of {} logs failed", a.logs.len());
         return Ok(ExitCode::from(1));

@@ -12,7 +12,7 @@ import sys
 import time
 import tomllib
 
-from .scenario import load_scenario, run
+from .scenario import RobotFell, load_scenario, run
 
 
 def suite_runs(suite_path: pathlib.Path, smoke: bool):
@@ -65,21 +65,33 @@ def main(argv=None):
     out = pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
-    done = []
+    done, fell = [], []
     for idx, (fam, scp, seed, ncol, label) in enumerate(runs):
         if idx % n != i - 1:
             continue
         sc = load_scenario(scp)
-        res = run(sc, out / f"{label.replace('/', '__')}.csv.gz", seed, ncol, label)
+        try:
+            res = run(sc, out / f"{label.replace('/', '__')}.csv.gz", seed, ncol, label)
+        except RobotFell as e:
+            print(f"error: {e}", file=sys.stderr, flush=True)
+            fell.append(str(e))
+            continue
         res["family"] = fam
         done.append(res)
         print(json.dumps(res), flush=True)
     summary = {"runs": len(done), "collisions": sum(r["collisions"] for r in done),
                "simulated_s": sum(r["duration_s"] for r in done), "wall_s": time.time() - t0}
     print(json.dumps(summary))
-    (out / f"summary_{i}_of_{n}.json").write_text(json.dumps({"summary": summary, "runs": done}, indent=1))
+    (out / f"summary_{i}_of_{n}.json").write_text(json.dumps({"summary": summary, "runs": done, "fell": fell}, indent=1))
+    if fell:
+        print(f"error: the robot fell over in {len(fell)} run(s); their logs are incomplete", file=sys.stderr)
+        return 1
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except RobotFell as e:
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(1)

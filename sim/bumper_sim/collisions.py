@@ -1,7 +1,8 @@
 """Collisions with exact ground truth: force profiles applied at a point on a named link.
 
 A push is like a human's (Paper 2 Sec. IV, Table I): smooth rise, hold with variation, release;
-durations 0.3-6 s; magnitudes 5-165 N on the base, 10-55 N on the arm. A short impact (< 0.3 s) is a
+durations 0.3-6 s; magnitudes 5-165 N on the base, 10-55 N on the arm, with the horizontal part
+capped where the simulated robot would tip over (see `Scenario.force_horizontal_max_base`). A short impact (< 0.3 s) is a
 half-sine pulse. The force is applied in the world frame at a point fixed on the link, through
 `xfrc_applied` with the moment about the body's centre of mass, so MuJoCo sees exactly the wrench
 (F, (p - c) x F).
@@ -57,7 +58,9 @@ class Collision:
 
 
 def make_collision(rng, link: str, group: str, t_start: float, label: str, force: tuple, duration: tuple,
-                   impact_fraction: float, link_com=None) -> Collision:
+                   impact_fraction: float, link_com=None, horizontal_max: float | None = None) -> Collision:
+    """A random push (or impact) on `link`; `horizontal_max` (N) caps the horizontal part of its
+    peak (base pushes: of the face normal, the base being about level)."""
     impact = rng.uniform() < impact_fraction
     dur = rng.uniform(0.08, 0.3) if impact else rng.uniform(*duration)
     mag = rng.uniform(*force)
@@ -77,6 +80,9 @@ def make_collision(rng, link: str, group: str, t_start: float, label: str, force
         pt = (np.zeros(3) if link_com is None else np.asarray(link_com)) + rng.uniform(-0.02, 0.02, 3)
         world_dir = True
     direction = direction / np.linalg.norm(direction)
+    horizontal = float(np.hypot(direction[0], direction[1]))
+    if horizontal_max is not None and mag * horizontal > horizontal_max:
+        mag = horizontal_max / horizontal
     rise = min(0.4 * dur, rng.uniform(0.15, 0.6))
     release = min(0.3 * dur, rng.uniform(0.1, 0.5))
     ripple = rng.uniform(0.0, 0.2)

@@ -10,6 +10,7 @@ All run at the control rate (400 Hz, Ts = 2.5 ms by default) and return joint to
 """
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
 from .world import ARM_JOINTS, JOINTS, LEG_JOINTS, STAND, World
@@ -64,7 +65,7 @@ class Controller:
     """Joint-space controller; `mode` is 'stance', 'arm_motion' or 'trot'."""
 
     def __init__(self, world: World, mode: str = "stance", seed: int = 0, trot_period: float = 0.6,
-                 trot_lift: float = 0.25):
+                 trot_lift: float = 0.25, raibert_gain: float = 0.2):
         self.w = world
         self.mode = mode
         self.rng = np.random.default_rng(seed + 1000)
@@ -77,6 +78,11 @@ class Controller:
         self.trot_period = trot_period
         self.trot_lift = trot_lift
         self.t_motion = None
+        # Foot placement of the trot (Raibert): joint offsets of each leg's HAA/HFE/KFE that move
+        # its foot by the placement target, and the offsets held at the last touchdown.
+        self.placement = {leg: np.zeros(3) for leg in ("LF", "LH", "RF", "RH")}
+        self.touchdown = {leg: np.zeros(3) for leg in ("LF", "LH", "RF", "RH")}
+        self.raibert_gain = raibert_gain
 
     def freeze_feedforward(self):
         """Ends settling: the leg integral becomes a constant feed-forward."""
@@ -109,9 +115,52 @@ class Controller:
                 self.q_des[f"{leg}_HFE"] = hfe + dh * s
                 self.v_des[f"{leg}_KFE"] = dk * ds
                 self.v_des[f"{leg}_HFE"] = dh * ds
+                # Foot placement: a swinging foot moves towards where it should land, offset along
+                # the base's horizontal velocity (Raibert's heuristic: the neutral point half a
+                # stance ahead, plus a correcting term); after touchdown the offset is released over
+                # the stance half, which moves the base over its feet. Without it the in-place trot
+                # falls under a 15 N push on the arm (no balance otherwise: two feet on a line).
+                swing_frac = (ph / np.pi) % 2.0  # 0..1: swing of LF/RH, 1..2: their stance
+                if sign < 0:
+                    swing_frac = (swing_frac + 1.0) % 2.0
+                joints = [f"{leg}_HAA", f"{leg}_HFE", f"{leg}_KFE"]
+                self.q_des[joints[0]], self.v_des[joints[0]] = STAND[joints[0]], 0.0
+                if swing_frac < 1.0:
+                    target = self._placement_offsets(leg, joints) * ramp
+                    b, db = quintic(swing_frac, 1.0)
+                    off = self.touchdown[leg] + (target - self.touchdown[leg]) * b
+                    self.placement[leg] = off
+                else:
+                    if not getattr(self, "_in_stance", {}).get(leg, False):
+                        self.touchdown[leg] = self.placement[leg].copy()
+                    off = self.touchdown[leg] * (2.0 - swing_frac)
+                self._in_stance = getattr(self, "_in_stance", {})
+                self._in_stance[leg] = swing_frac >= 1.0
+                prev = getattr(self, "_prev_off", {}).get(leg, off)
+                self._prev_off = getattr(self, "_prev_off", {})
+                self._prev_off[leg] = off.copy()
+                for k, j in enumerate(joints):
+                    self.q_des[j] += off[k]
+                    self.v_des[j] += (off[k] - prev[k]) / self._dt
+
+    def _placement_offsets(self, leg: str, joints) -> np.ndarray:
+        """Joint offsets (rad) that move the foot of `leg` horizontally by the placement target
+        `raibert_gain * v_base` (world frame), from the foot's position Jacobian (truth model)."""
+        m, d, w = self.w.model, self.w.data, self.w
+        v = np.array([d.qvel[0], d.qvel[1], 0.0])  # free joint: world-frame linear velocity
+        dp = self.raibert_gain * v
+        foot = w.body[f"{leg}_FOOT"]
+        jacp = np.zeros((3, m.nv))
+        mujoco.mj_jacBody(m, d, jacp, None, foot)
+        jl = jacp[:, [w.vadr[j] for j in joints]]
+        try:
+            return np.linalg.solve(jl, dp)
+        except np.linalg.LinAlgError:
+            return np.zeros(3)
 
     def torques(self, t, q: dict, v: dict, dt: float):
         """Joint torques (N m) from measured joint positions/velocities (by name)."""
+        self._dt = dt
         self.desired(t)
         d, w = self.w.data, self.w
         tau = {}

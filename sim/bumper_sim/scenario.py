@@ -35,6 +35,10 @@ DEFAULT_NOISE = {  # standard deviations of additive Gaussian sensor noise
 }
 
 
+class RobotFell(RuntimeError):
+    """The simulated robot tipped over (base tilt above `Scenario.max_tilt_deg`)."""
+
+
 @dataclasses.dataclass
 class Scenario:
     name: str
@@ -44,6 +48,15 @@ class Scenario:
     base_links: tuple = ("base",)
     force_arm: tuple = (10.0, 55.0)
     force_base: tuple = (5.0, 165.0)
+    # Caps on the horizontal part of a push (N; None: no cap): the world's joint-space controllers
+    # have no balance control, and a standing robot tips over under ~80 N sideways on the base or
+    # ~50 N sideways on the arm (the thesis's robot, heavier and balance-controlled, took 165 N).
+    # A push whose horizontal part would exceed the cap is scaled down to it.
+    force_horizontal_max_base: float | None = 60.0
+    force_horizontal_max_arm: float | None = 35.0
+    # A run in which the base tilts more than this (deg) is an error (the robot fell over: the
+    # log would no longer be a collision experiment).
+    max_tilt_deg: float = 30.0
     duration: tuple = (0.3, 6.0)
     gap: tuple = (2.0, 4.0)
     impact_fraction: float = 0.1
@@ -110,8 +123,10 @@ def schedule(sc: Scenario, world, rng, n: int, label_prefix: str):
         links = sc.arm_links if group == "arm" else sc.base_links
         link = links[rng.integers(len(links))]
         b = world.body[link]
-        c = col.make_collision(rng, link, group, t, f"{label_prefix}-c{k}", sc.force_arm if group == "arm" else sc.force_base,
-                               sc.duration, sc.impact_fraction, link_com=m.body_ipos[b])
+        arm = group == "arm"
+        c = col.make_collision(rng, link, group, t, f"{label_prefix}-c{k}", sc.force_arm if arm else sc.force_base,
+                               sc.duration, sc.impact_fraction, link_com=m.body_ipos[b],
+                               horizontal_max=sc.force_horizontal_max_arm if arm else sc.force_horizontal_max_base)
         out.append(c)
         t += c.duration + rng.uniform(*sc.gap)
     return out, t
@@ -168,6 +183,7 @@ def run(sc: Scenario, out_path, seed: int, n_collisions: int, label: str, debug_
     n_ticks = int(round(t_end / dt))
     ci = 0
     n_gt_ticks = 0
+    max_tilt = 0.0
     with opener(out_path, "wt", newline="") as fh:
         fh.write(",".join(cols) + "\n")
         for k in range(n_ticks):
@@ -199,6 +215,13 @@ def run(sc: Scenario, out_path, seed: int, n_collisions: int, label: str, debug_
             f, p = col.apply(m, d, w.body[c.link], c, t) if c else (np.zeros(3), np.zeros(3))
             active = c is not None and np.linalg.norm(f) > 0
             n_gt_ticks += int(active)
+            qw_, qx_, qy_, qz_ = d.qpos[3:7]
+            tilt = float(np.degrees(np.arccos(np.clip(1.0 - 2.0 * (qx_ * qx_ + qy_ * qy_), -1.0, 1.0))))
+            max_tilt = max(max_tilt, tilt)
+            if tilt > sc.max_tilt_deg:
+                raise RobotFell(f"{label}: the robot fell over at t = {t:.3f} s (base tilt {tilt:.1f} deg > "
+                                f"max_tilt_deg {sc.max_tilt_deg}); last collision: "
+                                f"{colls[min(ci, len(colls) - 1)].label if colls else 'none'}")
             contact = {f_: 0 for f_ in FEET}
             for i in range(d.ncon):
                 g = d.contact[i].geom
@@ -240,4 +263,4 @@ def run(sc: Scenario, out_path, seed: int, n_collisions: int, label: str, debug_
                 mujoco.mj_step(m, d)
             d.xfrc_applied[:] = 0.0
     return {"file": str(out_path), "ticks": n_ticks, "collisions": len(colls), "gt_ticks": n_gt_ticks,
-            "duration_s": t_end, "mode": sc.mode}
+            "duration_s": t_end, "mode": sc.mode, "max_tilt_deg": round(max_tilt, 2)}

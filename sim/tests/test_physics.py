@@ -125,3 +125,38 @@ def test_runs_are_deterministic_for_a_seed_and_follow_the_control_rate(tmp_path)
     run(sc, b, 7, 1, "det/a", max_time=0.5)
     rows = gzip.open(b, "rt").read().splitlines()
     assert len(rows) == 1 + 100 and rows[2].startswith("0.005000,")
+
+
+def _push_run(tmp_path, mode, link, direction, magnitude, **kw):
+    from bumper_sim.scenario import Scenario, run
+
+    sc = Scenario(name="push", mode=mode, explicit=({"link": link, "t_start": 4.5, "duration": 3.0, "magnitude": magnitude,
+                                                      "direction": direction, "rise": 0.3, "release": 0.3},), **kw)
+    return run(sc, tmp_path / "push.csv", seed=1, n_collisions=1, label="push/a")
+
+
+def test_trot_keeps_its_feet_under_a_sideways_arm_push(tmp_path):
+    # The trot balances by foot placement: a 20 N sideways push on the forearm held for 3 s
+    # (the trot scenario's largest horizontal push) leaves it standing.
+    res = _push_run(tmp_path, "trot", "j2s6s200_link_3", [0.0, 1.0, 0.0], 20.0)
+    assert res["max_tilt_deg"] < 30.0, res
+
+
+def test_a_run_in_which_the_robot_tips_over_is_an_error(tmp_path):
+    import pytest
+
+    from bumper_sim.scenario import RobotFell
+
+    # 120 N sideways on the base tips the standing robot (the scenarios cap such pushes).
+    with pytest.raises(RobotFell, match="fell over"):
+        _push_run(tmp_path, "stance", "base", [0.0, 1.0, 0.0], 120.0)
+
+
+def test_horizontal_pushes_are_capped_where_the_robot_would_tip():
+    from bumper_sim import collisions as col
+
+    rng = np.random.default_rng(5)
+    for k in range(200):
+        c = col.make_collision(rng, "base", "base", 0.0, f"c{k}", (5.0, 165.0), (0.3, 6.0), 0.1, horizontal_max=60.0)
+        peak = c.magnitude * (1.0 + c.ripple)
+        assert peak * np.hypot(c.direction[0], c.direction[1]) <= 60.0 + 1e-9

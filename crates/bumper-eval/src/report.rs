@@ -183,3 +183,99 @@ pub fn compare_report(methods: &[MethodResult], context: &[String]) -> String {
     }
     s
 }
+
+/// A CSV field, quoted when it holds a comma, a quote or a line break (RFC 4180).
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_string() }
+}
+
+/// `collisions.csv` of an evaluation: one row per ground-truth collision (what was detected,
+/// its delay and errors), then `false_positives.csv`'s rows: one per unmatched detection.
+/// Empty cells where a value does not apply (an undetected collision has no delay).
+pub fn collisions_csv(ev: &Evaluation) -> (String, String) {
+    let opt = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v:.3}"));
+    let mut c = String::from(
+        "file,scenario,label,link,body_true,start_s,end_s,peak_n,detected,delay_ms,force_error_pct,\
+         raw_force_error_pct,time_span_error_pct,force_rise_pct,body\n",
+    );
+    for r in &ev.collisions {
+        let fields = [
+            csv_field(&r.file),
+            csv_field(&r.scenario),
+            csv_field(&r.label),
+            csv_field(&r.link),
+            csv_field(r.body_true.as_deref().unwrap_or("")),
+            format!("{:.4}", r.start),
+            format!("{:.4}", r.end),
+            format!("{:.3}", r.peak),
+            u8::from(r.detected).to_string(),
+            opt(r.delay_ms),
+            opt(r.force_error_pct),
+            opt(r.raw_force_error_pct),
+            opt(r.time_span_error_pct),
+            opt(r.force_rise_pct),
+            csv_field(r.body.as_deref().unwrap_or("")),
+        ];
+        c.push_str(&fields.join(","));
+        c.push('\n');
+    }
+    let mut f = String::from("file,scenario,start_s,end_s,body,peak_force_n\n");
+    for p in &ev.false_positives {
+        let fields = [
+            csv_field(&p.file),
+            csv_field(&p.scenario),
+            format!("{:.4}", p.start),
+            format!("{:.4}", p.end),
+            csv_field(&p.body),
+            format!("{:.3}", p.peak_force),
+        ];
+        f.push_str(&fields.join(","));
+        f.push('\n');
+    }
+    (c, f)
+}
+
+#[cfg(test)]
+mod csv_tests {
+    use super::*;
+    use crate::metrics::{CollisionRecord, FalsePositive};
+
+    #[test]
+    fn collisions_csv_has_a_row_per_collision_and_quotes_labels() {
+        let rec = CollisionRecord {
+            file: "a.csv".into(),
+            scenario: "stance".into(),
+            label: "stance/push, \"hard\"".into(),
+            start: 1.0,
+            end: 2.5,
+            peak: 30.0,
+            link: "base".into(),
+            detected: true,
+            delay_ms: Some(100.0),
+            force_error_pct: Some(12.5),
+            raw_force_error_pct: None,
+            time_span_error_pct: Some(3.0),
+            force_rise_pct: Some(40.0),
+            body_true: Some("base".into()),
+            body: Some("base".into()),
+        };
+        let fp = FalsePositive {
+            file: "a.csv".into(),
+            scenario: "stance".into(),
+            start: 5.0,
+            end: 6.0,
+            body: "arm".into(),
+            peak_force: 9.0,
+        };
+        let ev = Evaluation { collisions: vec![rec.clone(), rec], false_positives: vec![fp], ..Default::default() };
+        let (c, f) = collisions_csv(&ev);
+        let lines: Vec<&str> = c.lines().collect();
+        assert_eq!(lines.len(), 3);
+        assert_eq!(lines[0].split(',').count(), 15);
+        assert_eq!(
+            lines[1],
+            "a.csv,stance,\"stance/push, \"\"hard\"\"\",base,base,1.0000,2.5000,30.000,1,100.000,12.500,,3.000,40.000,base"
+        );
+        assert_eq!(f.lines().nth(1), Some("a.csv,stance,5.0000,6.0000,arm,9.000"));
+    }
+}

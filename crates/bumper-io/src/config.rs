@@ -9,7 +9,9 @@ use bumper_pipeline::defaults as d;
 use bumper_pipeline::detect::{
     BandNorm, BandPassConfig, SigmaThresholdConfig, SpectralConfig, TimeSpanConfig, VelocityThresholdConfig, Window,
 };
-use bumper_pipeline::estimate::{DirectConfig, EstimatorConfig, HigherOrderMboConfig, MbkoConfig, MboConfig};
+use bumper_pipeline::estimate::{
+    CovarianceUpdate, DirectConfig, EstimatorConfig, HigherOrderMboConfig, MbkoConfig, MboConfig,
+};
 use bumper_pipeline::ft::FtConfig;
 use bumper_pipeline::isolate::{BodyGroup, IsolationConfig};
 use bumper_pipeline::pipeline::{DetectorChoice, FilterChoice, ModeRuleConfig, ModeThresholds, ThresholdChoice};
@@ -51,6 +53,14 @@ pub struct RobotSection {
     pub feet: Vec<String>,
     /// Frame at the tip of the arm (defines the arm joints: those supporting it); "" for none.
     pub arm_tip: String,
+    /// A foot stays in the wrench estimate's contact set this long after its contact flag
+    /// clears (s; 0 = the flags as given).
+    #[serde(default = "default_contact_hold")]
+    pub contact_hold: f64,
+}
+
+fn default_contact_hold() -> f64 {
+    d::CONTACT_HOLD_S
 }
 
 /// Which torque estimator (Paper 1 Sec. III).
@@ -112,6 +122,21 @@ pub struct MbkoSection {
     pub a_tau: f64,
     /// Trapezoidal input over a tick (true) or zero-order hold as Eq. (B-24) (false).
     pub trapezoidal_input: bool,
+    /// Covariance update, Eq. (B-28): "joseph" (default, the thesis's form) or "downdate"
+    /// (P - Zᵀ Z, about twice as fast); equal in exact arithmetic.
+    #[serde(default)]
+    pub covariance_update: CovarianceUpdateKind,
+}
+
+/// `[estimator.mbko] covariance_update` (see `bumper_pipeline::estimate::CovarianceUpdate`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CovarianceUpdateKind {
+    /// `P⁺ = (I - K C) P (I - K C)ᵀ + K R_d Kᵀ`.
+    #[default]
+    Joseph,
+    /// `P⁺ = P - Zᵀ Z`, `Z = U⁻ᵀ C P`.
+    Downdate,
 }
 
 impl Default for MbkoSection {
@@ -122,6 +147,7 @@ impl Default for MbkoSection {
             q_qdot: d::MBKO_Q_QDOT.into(),
             a_tau: 0.0,
             trapezoidal_input: true,
+            covariance_update: CovarianceUpdateKind::Joseph,
         }
     }
 }
@@ -484,6 +510,7 @@ impl ConfigFile {
                 ts: 0.0025,
                 feet: d::ANYMAL_FEET.iter().map(|s| s.to_string()).collect(),
                 arm_tip: d::ANYMAL_ARM_TIP.into(),
+                contact_hold: d::CONTACT_HOLD_S,
             },
             estimator: EstimatorSection {
                 kind: EstimatorKind::Mbo,
@@ -588,7 +615,8 @@ impl ConfigFile {
         let notes: [(&str, &str); 16] = [
             (
                 "[robot]",
-                "# Robot structure: sampling time T_s (s), foot frames (point contacts), the arm's tip frame (\"\" = none).",
+                "# Robot structure: sampling time T_s (s), foot frames (point contacts), the arm's tip frame (\"\" = none),\n\
+                 # contact_hold (s): a foot stays in the wrench estimate's contact set this long after its flag clears (0: the flags as given).",
             ),
             (
                 "[estimator]",
@@ -597,7 +625,8 @@ impl ConfigFile {
             ),
             (
                 "[estimator.mbko]",
-                "# Momentum-based Kalman observer (Eq. (6)/(7)): A_tau diagonal, input discretisation.",
+                "# Momentum-based Kalman observer (Eq. (6)/(7)): A_tau diagonal, input discretisation,\n\
+                 # covariance_update = joseph (Eq. (B-28) as written) | downdate (P - Z^T Z: equal, about twice as fast).",
             ),
             ("[estimator.mbko.q_p]", "# Q_p diagonal per role (Table D-6)."),
             ("[estimator.mbko.q_tau]", "# Q_tau diagonal per role (Table D-6)."),
@@ -706,6 +735,10 @@ impl ConfigFile {
                 q_tau: RoleValues::from(e.mbko.q_tau).expand(&roles),
                 q_qdot: RoleValues::from(e.mbko.q_qdot).expand(&roles),
                 trapezoidal_input: e.mbko.trapezoidal_input,
+                covariance_update: match e.mbko.covariance_update {
+                    CovarianceUpdateKind::Joseph => CovarianceUpdate::Joseph,
+                    CovarianceUpdateKind::Downdate => CovarianceUpdate::Downdate,
+                },
             }),
             EstimatorConfig::Direct(DirectConfig {
                 ts,
@@ -842,6 +875,7 @@ impl ConfigFile {
                 rank_tolerance: 1e-4,
                 damping: 0.0,
             },
+            contact_hold: self.robot.contact_hold,
             filter,
             band,
             band_trot: BandPassConfig {

@@ -3,7 +3,9 @@
 
 use bumper_dynamics::{Model, RootJoint};
 use bumper_pipeline::detect::{BandPass, BandPassConfig, SpectralConfig, SpectralFilter};
-use bumper_pipeline::estimate::{ContinuousMbo, DirectConfig, DirectEstimator, DiscreteMbo, HigherOrderMbo, Mbko};
+use bumper_pipeline::estimate::{
+    ContinuousMbo, CovarianceUpdate, DirectConfig, DirectEstimator, DiscreteMbo, HigherOrderMbo, Mbko, MbkoConfig,
+};
 use bumper_pipeline::ft::{FtConfig, FtSensor};
 use bumper_pipeline::wrench::WrenchEstimator;
 use bumper_pipeline::{EstimatorInput, Terms, TorqueEstimator, defaults};
@@ -60,6 +62,9 @@ fn bench(c: &mut Criterion) {
     g.bench_function("direct", |b| b.iter(|| black_box(de.step(black_box(&input)))[0]));
     let mut k = Mbko::new(&defaults::mbko(&roles, ts), nv).expect("k");
     g.bench_function("mbko", |b| b.iter(|| black_box(k.step(black_box(&input)))[0]));
+    let downdate = MbkoConfig { covariance_update: CovarianceUpdate::Downdate, ..defaults::mbko(&roles, ts) };
+    let mut k = Mbko::new(&downdate, nv).expect("k");
+    g.bench_function("mbko_downdate", |b| b.iter(|| black_box(k.step(black_box(&input)))[0]));
     let mut w = WrenchEstimator::new(&defaults::anymal_wrench(), &model).expect("w");
     let tau_hat: Vec<f64> = (0..nv).map(|k| (k as f64 * 0.37).sin()).collect();
     g.bench_function("wrench_two_hypotheses", |b| {

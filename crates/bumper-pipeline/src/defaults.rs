@@ -27,6 +27,11 @@ pub const IDENTIFICATION_HZ: f64 = 0.5;
 pub const MODE_VDES_BOUND: f64 = 0.05;
 /// Mode rule: hold time of trot and arm motion after the last evidence (s).
 pub const MODE_HOLD_S: f64 = 0.5;
+/// A foot stays in the wrench estimate's contact set this long after its contact flag clears
+/// (s; bumper's addition, see [`crate::PipelineConfig::contact_hold`]): four time constants of
+/// the legs' momentum-observer gain (K_O = 40 /s, Table D-6), after which 2 % of the foot's
+/// force is left in τ̂.
+pub const CONTACT_HOLD_S: f64 = 0.1;
 /// Velocity threshold (Table D-7): static part (N).
 pub const VELOCITY_B_STAT: [f64; 3] = [2.0, 1.1, 3.0];
 /// Velocity threshold (Table D-7): gains k per leg joint (N, x/y/z).
@@ -93,6 +98,7 @@ pub fn mbko(roles: &DofRoles, ts: f64) -> MbkoConfig {
         q_tau: MBKO_Q_TAU.expand(roles),
         q_qdot: MBKO_Q_QDOT.expand(roles),
         trapezoidal_input: true,
+        covariance_update: crate::estimate::CovarianceUpdate::Joseph,
     }
 }
 

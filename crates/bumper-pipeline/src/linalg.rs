@@ -125,23 +125,7 @@ pub(crate) fn chol_solve_rows(u: &[f64], n: usize, x: &mut [f64], w: usize) {
 #[inline(always)]
 pub(crate) fn chol_solve_rows_k<const FMA: bool>(u: &[f64], n: usize, x: &mut [f64], w: usize) {
     use crate::simd::madd;
-    // Uᵀ Z = B.
-    for k in 0..n {
-        let (head, tail) = x.split_at_mut((k + 1) * w);
-        let xk = &mut head[k * w..];
-        let inv = u[k * n + k];
-        for v in xk.iter_mut() {
-            *v *= inv;
-        }
-        for (i, xi) in (k + 1..n).zip(tail.chunks_exact_mut(w)) {
-            let uki = -u[k * n + i];
-            if uki != 0.0 {
-                for (a, b) in xi.iter_mut().zip(xk.iter()) {
-                    *a = madd::<FMA>(uki, *b, *a);
-                }
-            }
-        }
-    }
+    chol_forward_rows_k::<FMA>(u, n, x, w);
     // U Y = Z.
     for i in (0..n).rev() {
         let (head, tail) = x.split_at_mut((i + 1) * w);
@@ -157,6 +141,29 @@ pub(crate) fn chol_solve_rows_k<const FMA: bool>(u: &[f64], n: usize, x: &mut [f
         let inv = u[i * n + i];
         for v in xi.iter_mut() {
             *v *= inv;
+        }
+    }
+}
+
+/// The forward half of [`chol_solve_rows_k`]: solves `Uᵀ Z = B` in place for the n x w
+/// row-major `x` (w right-hand sides side by side), with the factor of [`cholesky`].
+#[inline(always)]
+pub(crate) fn chol_forward_rows_k<const FMA: bool>(u: &[f64], n: usize, x: &mut [f64], w: usize) {
+    use crate::simd::madd;
+    for k in 0..n {
+        let (head, tail) = x.split_at_mut((k + 1) * w);
+        let xk = &mut head[k * w..];
+        let inv = u[k * n + k];
+        for v in xk.iter_mut() {
+            *v *= inv;
+        }
+        for (i, xi) in (k + 1..n).zip(tail.chunks_exact_mut(w)) {
+            let uki = -u[k * n + i];
+            if uki != 0.0 {
+                for (a, b) in xi.iter_mut().zip(xk.iter()) {
+                    *a = madd::<FMA>(uki, *b, *a);
+                }
+            }
         }
     }
 }

@@ -134,6 +134,12 @@ pub struct PipelineConfig {
     pub ft: Option<FtConfig>,
     /// Feet and hypotheses; the detector runs on every hypothesis.
     pub wrench: WrenchConfig,
+    /// A foot stays in the wrench estimate's contact set this long after its contact flag
+    /// clears (s; 0 = the flags as given, the thesis). The observer's τ̂ holds a lifted foot's
+    /// force for a while after lift-off (it decays as `exp(-K_O t)` for the momentum observer);
+    /// without the foot's columns in Eq. (3) of Paper 2 that residual is attributed to the
+    /// hypotheses — hundreds of newtons at every lift-off of a trot. Bumper's addition.
+    pub contact_hold: f64,
     /// Filter kind.
     pub filter: FilterChoice,
     /// Band for stance and arm motion.
@@ -167,6 +173,7 @@ impl PipelineConfig {
             estimator: EstimatorConfig::ContinuousMbo(defaults::mbo(&roles, ts)),
             ft: None,
             wrench: defaults::anymal_wrench(),
+            contact_hold: defaults::CONTACT_HOLD_S,
             filter: FilterChoice::BandPass,
             band: BandPassConfig::stance(ts),
             band_trot: BandPassConfig::trot(ts),
@@ -559,6 +566,10 @@ pub struct Pipeline {
     ts: f64,
     last_t: Option<f64>,
     last_contact: Vec<bool>,
+    /// Ticks each foot stays in the contact set after its flag cleared ([`PipelineConfig::contact_hold`]).
+    hold_ticks: u32,
+    hold_left: Vec<u32>,
+    contact_held: Vec<bool>,
     stats: PipelineStats,
 }
 
@@ -587,6 +598,14 @@ impl Pipeline {
             });
         }
         let rule = ModeRule::new(r.arm_dofs.clone(), r.vdes_bound, r.trot_hold, r.arm_hold, cfg.ts)?;
+        if !(cfg.contact_hold.is_finite() && (0.0..=10.0).contains(&cfg.contact_hold)) {
+            return Err(ConfigError::OutOfRange {
+                what: "contact hold (s)".into(),
+                value: cfg.contact_hold,
+                requirement: "must be in [0, 10]".into(),
+            });
+        }
+        let nfeet = cfg.wrench.feet.len();
         Ok(Pipeline {
             terms: Terms::with_need(model, estimator.terms_need()),
             estimator,
@@ -600,7 +619,10 @@ impl Pipeline {
             mode: Mode::Stance,
             ts: cfg.ts,
             last_t: None,
-            last_contact: vec![true; cfg.wrench.feet.len()],
+            last_contact: vec![true; nfeet],
+            hold_ticks: (cfg.contact_hold / cfg.ts).round() as u32,
+            hold_left: vec![0; nfeet],
+            contact_held: vec![true; nfeet],
             stats: PipelineStats::default(),
             model: model.clone(),
         })
@@ -707,7 +729,17 @@ impl Pipeline {
             }
         }
         let tau_hat = self.estimator.step(&EstimatorInput { terms: &self.terms, tau: self.tau.as_slice(), gap });
-        let est = self.wrench.step(&self.model, self.terms.data(), tau_hat.as_slice(), input.contact);
+        // The contact set of Eq. (3): the flags, each foot held for `contact_hold` after it lifts.
+        let contact: &[bool] = if input.contact.len() == self.contact_held.len() && self.hold_ticks > 0 {
+            for ((held, left), &c) in self.contact_held.iter_mut().zip(self.hold_left.iter_mut()).zip(input.contact) {
+                *left = if c { self.hold_ticks } else { left.saturating_sub(1) };
+                *held = c || *left > 0;
+            }
+            &self.contact_held
+        } else {
+            input.contact
+        };
+        let est = self.wrench.step(&self.model, self.terms.data(), tau_hat.as_slice(), contact);
         let mut rank_deficient = false;
         for ((f, r), e) in self.forces.iter_mut().zip(self.rank.iter_mut()).zip(est) {
             *f = e.force;

@@ -4,8 +4,8 @@
 mod common;
 
 use bumper_pipeline::estimate::{
-    ContinuousMbo, DirectConfig, DirectEstimator, DiscreteMbo, Estimator, HigherOrderMbo, HigherOrderMboConfig, Mbko,
-    MbkoConfig, MboConfig,
+    ContinuousMbo, CovarianceUpdate, DirectConfig, DirectEstimator, DiscreteMbo, Estimator, HigherOrderMbo,
+    HigherOrderMboConfig, Mbko, MbkoConfig, MboConfig,
 };
 use bumper_pipeline::{ConfigError, EstimatorInput, Terms, TorqueEstimator};
 use common::{Sim, anymal, anymal_stand, panda};
@@ -218,6 +218,7 @@ fn mbko_converges_to_the_true_torque() {
             q_tau: vec![5e3; nv],
             q_qdot: vec![1e-6; nv],
             trapezoidal_input: trapezoidal,
+            covariance_update: CovarianceUpdate::default(),
         };
         let mut est = vec![Estimator::Mbko(Mbko::new(&cfg, nv).expect("mbko"))];
         let res = run_step(&model, model.neutral(), ts, 0.05, 0.4, &tau_ext, &mut est, 0.05);
@@ -249,6 +250,7 @@ fn mbko_van_loan_matches_the_closed_form() {
         q_tau: vec![5e3, 500.0, 5e3],
         q_qdot: vec![1e-4; nv],
         trapezoidal_input: false,
+        covariance_update: CovarianceUpdate::default(),
     };
     let m = Mbko::new(&cfg, nv).expect("mbko");
     let (pp, pt, tt) = m.discrete_process_noise();
@@ -262,15 +264,19 @@ fn mbko_van_loan_matches_the_closed_form() {
 
 #[test]
 fn mbko_covariance_stays_symmetric_positive_definite_over_a_million_ticks() {
+    // Both forms of Eq. (B-28) side by side: each stays symmetric positive definite, and their
+    // estimates agree (they are equal in exact arithmetic) after 10^6 ticks.
     let model = panda();
     let nv = model.nv;
     let mut terms = Terms::new(&model);
     let q = model.neutral();
-    let cfg = bumper_pipeline::defaults::mbko(
+    let joseph = bumper_pipeline::defaults::mbko(
         &bumper_pipeline::DofRoles { roles: vec![bumper_pipeline::Role::Arm; nv] },
         0.0025,
     );
-    let mut mbko = Mbko::new(&cfg, nv).expect("mbko");
+    assert_eq!(joseph.covariance_update, CovarianceUpdate::Joseph);
+    let downdate = MbkoConfig { covariance_update: CovarianceUpdate::Downdate, ..joseph.clone() };
+    let mut mbko = [Mbko::new(&joseph, nv).expect("mbko"), Mbko::new(&downdate, nv).expect("mbko")];
     // A slowly varying configuration and pseudo-random torques.
     let mut seed = 1u64;
     let mut rnd = || {
@@ -279,6 +285,7 @@ fn mbko_covariance_stays_symmetric_positive_definite_over_a_million_ticks() {
     };
     let mut tau = vec![0.0; nv];
     let mut qq = q.clone();
+    let mut worst_diff: f64 = 0.0;
     for k in 0..1_000_000u32 {
         if k % 1000 == 0 {
             for (i, x) in qq.iter_mut().enumerate() {
@@ -289,21 +296,30 @@ fn mbko_covariance_stays_symmetric_positive_definite_over_a_million_ticks() {
         for (i, t) in tau.iter_mut().enumerate() {
             *t = terms.g[i] + rnd();
         }
-        let out = mbko.step(&EstimatorInput { terms: &terms, tau: &tau, gap: false });
-        assert!(out.iter().all(|x| x.is_finite()));
+        for m in mbko.iter_mut() {
+            let out = m.step(&EstimatorInput { terms: &terms, tau: &tau, gap: false });
+            assert!(out.iter().all(|x| x.is_finite()));
+        }
+        let (a, b) = (mbko[0].estimate(), mbko[1].estimate());
+        worst_diff = worst_diff.max((a - b).amax() / a.amax().max(1e-3));
         if k % 200_000 == 0 || k == 999_999 {
-            let (p11, p12, p22) = mbko.covariance();
-            let mut p = DMatrix::zeros(2 * nv, 2 * nv);
-            p.view_mut((0, 0), (nv, nv)).copy_from(p11);
-            p.view_mut((0, nv), (nv, nv)).copy_from(p12);
-            p.view_mut((nv, 0), (nv, nv)).copy_from(&p12.transpose());
-            p.view_mut((nv, nv), (nv, nv)).copy_from(p22);
-            assert!((&p - p.transpose()).amax() <= 1e-12 * p.amax(), "tick {k}: P not symmetric");
-            let eig = p.symmetric_eigenvalues();
-            assert!(eig.min() > 0.0, "tick {k}: P not positive definite (min eigenvalue {})", eig.min());
+            for m in &mbko {
+                let (p11, p12, p22) = m.covariance();
+                let mut p = DMatrix::zeros(2 * nv, 2 * nv);
+                p.view_mut((0, 0), (nv, nv)).copy_from(p11);
+                p.view_mut((0, nv), (nv, nv)).copy_from(p12);
+                p.view_mut((nv, 0), (nv, nv)).copy_from(&p12.transpose());
+                p.view_mut((nv, nv), (nv, nv)).copy_from(p22);
+                assert!((&p - p.transpose()).amax() <= 1e-12 * p.amax(), "tick {k}: P not symmetric");
+                let eig = p.symmetric_eigenvalues();
+                assert!(eig.min() > 0.0, "tick {k}: P not positive definite (min eigenvalue {})", eig.min());
+            }
         }
     }
-    assert_eq!(mbko.stats().regularised, 0);
+    println!("Joseph vs downdate over 10^6 ticks: max relative difference of the estimates {worst_diff:e}");
+    assert!(worst_diff < 1e-9, "Joseph and downdate estimates differ by {worst_diff:e}");
+    assert_eq!(mbko[0].stats().regularised, 0);
+    assert_eq!(mbko[1].stats().regularised, 0);
 }
 
 #[test]
@@ -423,6 +439,7 @@ fn bad_configurations_are_refused_at_construction() {
         q_tau: vec![1.0; nv],
         q_qdot: vec![1e-4; nv],
         trapezoidal_input: true,
+        covariance_update: CovarianceUpdate::default(),
     };
     let e = Mbko::new(
         &MbkoConfig {
@@ -474,14 +491,16 @@ fn mbko_covariance_equals_the_dense_textbook_kalman_filter() {
     .expect("fixed anymal");
     for baseline in [false, true] {
         bumper_pipeline::simd::force_baseline(baseline);
-        mbko_against_dense(&panda());
-        mbko_against_dense(&fixed);
-        mbko_against_dense(&common::anymal());
+        for update in [CovarianceUpdate::Joseph, CovarianceUpdate::Downdate] {
+            mbko_against_dense(&panda(), update);
+            mbko_against_dense(&fixed, update);
+            mbko_against_dense(&common::anymal(), update);
+        }
     }
     bumper_pipeline::simd::force_baseline(false);
 }
 
-fn mbko_against_dense(model: &bumper_dynamics::Model) {
+fn mbko_against_dense(model: &bumper_dynamics::Model, update: CovarianceUpdate) {
     let model = model.clone();
     let n = model.nv;
     let ts = 0.0025;
@@ -492,14 +511,17 @@ fn mbko_against_dense(model: &bumper_dynamics::Model) {
         q_tau: (0..n).map(|i| 500.0 * (1.0 + (i % 3) as f64)).collect(),
         q_qdot: vec![2.5e-5; n],
         trapezoidal_input: true,
+        covariance_update: update,
     };
     let mut k = Mbko::new(&cfg, n).expect("mbko");
     let mut terms = Terms::new(&model);
     let mut q = model.neutral();
     let v = vec![0.05; n];
-    let tau = vec![0.3; n];
+    let mut tau = vec![0.3; n];
     // Dense reference state.
     let nn = 2 * n;
+    let mut x = DVector::<f64>::zeros(nn);
+    let mut u_prev = DVector::<f64>::zeros(n);
     let mut p = DMatrix::<f64>::identity(nn, nn);
     let mut a = DMatrix::<f64>::identity(nn, nn);
     let mut qd = DMatrix::<f64>::zeros(nn, nn);
@@ -517,19 +539,36 @@ fn mbko_against_dense(model: &bumper_dynamics::Model) {
     }
     for step in 0..6 {
         q[0] += 0.01;
+        tau[step % n] += 1.5; // an external torque the state has to pick up
         terms.update(&model, &q, &v).expect("terms");
         k.step(&EstimatorInput { terms: &terms, tau: &tau, gap: false });
+        let u = DVector::from_iterator(n, (0..n).map(|i| tau[i] - terms.n[i]));
         if step == 0 {
-            continue; // the first tick initialises the state, P stays the identity
+            // The first tick initialises the state: x = [p; 0], P stays the identity.
+            x.rows_mut(0, n).copy_from(&terms.p);
+            u_prev = u;
+            continue;
         }
         let m = &terms.m;
         let r = m * DMatrix::from_diagonal(&DVector::from_vec(cfg.q_qdot.clone())) * m.transpose() / ts;
+        // x = A_d x + B_d (u(k-1) + u(k)) / 2, B_d = [T_s I; 0] for A_τ = 0.
+        x = &a * &x;
+        for i in 0..n {
+            x[i] += ts * 0.5 * (u_prev[i] + u[i]);
+        }
+        u_prev = u;
         p = &a * &p * a.transpose() + &qd;
         let s = &c * &p * c.transpose() + &r;
         let kk = &p * c.transpose() * s.try_inverse().expect("S invertible");
+        x += &kk * (&terms.p - &c * &x);
         let l = DMatrix::<f64>::identity(nn, nn) - &kk * &c;
         p = &l * &p * l.transpose() + &kk * &r * kk.transpose();
     }
+    let est = k.estimate();
+    let xscale = x.rows(n, n).amax();
+    let xerr = (0..n).map(|i| (est[i] - x[n + i]).abs()).fold(0.0, f64::max);
+    assert!(xscale > 0.05, "the reference picked up the external torque: {xscale}");
+    assert!(xerr < 1e-9 * xscale, "{update:?}, N = {n}: max |τ̂ - τ̂_dense| = {xerr:e} (scale {xscale:e})");
     let (p11, p12, p22) = k.covariance();
     let scale = p.amax();
     let mut worst: f64 = 0.0;
@@ -540,5 +579,5 @@ fn mbko_against_dense(model: &bumper_dynamics::Model) {
             worst = worst.max((p22[(i, j)] - p[(n + i, n + j)]).abs());
         }
     }
-    assert!(worst < 1e-9 * scale, "N = {n}: max |P_block - P_dense| = {worst:e} (scale {scale:e})");
+    assert!(worst < 1e-9 * scale, "{update:?}, N = {n}: max |P_block - P_dense| = {worst:e} (scale {scale:e})");
 }

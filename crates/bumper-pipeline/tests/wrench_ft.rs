@@ -360,3 +360,82 @@ fn wrench_is_the_svd_pseudo_inverse_solution_for_inconsistent_torques() {
         }
     }
 }
+
+/// Foot lift-off seen through the momentum observer: a standing robot (v = 0) shifts the load of
+/// its LF foot onto the other three within one tick, and the flag of LF clears. The true external
+/// wrench on the arm is zero throughout. τ̂ still holds the lifted foot's force for a few observer
+/// time constants, which Eq. (3) of Paper 2 without the foot's columns puts on the hypotheses;
+/// holding the foot in the contact set for `contact_hold` absorbs it.
+#[test]
+fn contact_hold_absorbs_the_observer_lag_at_lift_off() {
+    use bumper_pipeline::pipeline::{Mode, Pipeline, PipelineConfig, TickInput};
+    let model = anymal();
+    let q = anymal_stand(&model);
+    let nv = model.nv;
+    let v = vec![0.0; nv];
+    let mut terms = Terms::new(&model);
+    terms.update(&model, &q, &v).expect("terms");
+    let feet: Vec<usize> = defaults::ANYMAL_FEET.iter().map(|f| model.frame_id(f).expect("foot")).collect();
+    // Joint torques holding the robot still with the given feet carrying it: the feet forces are
+    // the minimum-norm solution of the base rows (unactuated: Sᵀτ has zero base rows).
+    let torques = |on: &[bool]| -> Vec<f64> {
+        let mut jac = Matrix6xX::zeros(nv);
+        let cols: Vec<usize> = (0..4).filter(|&k| on[k]).collect();
+        let mut a = nalgebra::DMatrix::zeros(nv, 3 * cols.len());
+        for (c, &k) in cols.iter().enumerate() {
+            frame_jacobian(&model, terms.data(), feet[k], ReferenceFrame::LocalWorldAligned, &mut jac).expect("j");
+            for r in 0..3 {
+                a.column_mut(3 * c + r).copy_from(&jac.row(r).transpose());
+            }
+        }
+        let ab = a.rows(0, 6).into_owned();
+        let gb = terms.g.rows(0, 6).into_owned();
+        let f = ab.transpose() * (&ab * ab.transpose()).try_inverse().expect("invertible") * gb;
+        let tau_ext = &a * f;
+        let mut tau: Vec<f64> = (0..nv).map(|i| terms.g[i] - tau_ext[i]).collect();
+        tau[..6].fill(0.0);
+        tau
+    };
+    let all = [true; 4];
+    let lifted = [false, true, true, true];
+    let (tau4, tau3) = (torques(&all), torques(&lifted));
+    let run = |hold: f64| -> (f64, f64, f64) {
+        let mut cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
+        cfg.contact_hold = hold;
+        let mut pipe = Pipeline::new(&cfg, &model).expect("pipeline");
+        let (mut before, mut after, mut late) = (0.0f64, 0.0f64, 0.0f64);
+        for k in 0..2400 {
+            let t = k as f64 * 0.0025;
+            let up = t >= 4.0;
+            let out = pipe.step(&TickInput {
+                t,
+                q: &q,
+                v: &v,
+                tau: if up { &tau3 } else { &tau4 },
+                vdes: &[],
+                contact: if up { &lifted } else { &all },
+                mode: Some(Mode::Stance),
+                ft: None,
+                gap: false,
+            });
+            let f = out[0].force;
+            let mag = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
+            if (3.5..4.0).contains(&t) {
+                before = before.max(mag);
+            } else if (4.0..4.3).contains(&t) {
+                after = after.max(mag);
+            } else if t >= 5.0 {
+                late = late.max(mag);
+            }
+        }
+        (before, after, late)
+    };
+    let (b0, a0, l0) = run(0.0);
+    let (b1, a1, l1) = run(0.1);
+    println!("max |F_arm| (N): flags as given {b0:.3e} / {a0:.2} / {l0:.3}, held 0.1 s {b1:.3e} / {a1:.2} / {l1:.3}");
+    assert!(b0 < 1e-2 && b1 < 1e-2, "converged before the lift-off: {b0}, {b1}");
+    // Without the hold the residual of a ~100 N foot force shows on the arm.
+    assert!(a0 > 10.0, "no spike without the hold: {a0}");
+    assert!(a1 < 0.1 * a0, "the hold does not absorb the lag: {a1} vs {a0}");
+    assert!(l0 < 0.5 && l1 < 0.5, "both settle: {l0}, {l1}");
+}

@@ -17,7 +17,7 @@
 
 use super::{EstimatorInput, EstimatorStats, TorqueEstimator};
 use crate::error::{ConfigError, check_len, check_ts};
-use crate::linalg::{chol_solve_rows_k, cholesky_k, dot};
+use crate::linalg::{chol_forward_rows_k, chol_solve_rows_k, cholesky_k, dot};
 use crate::simd::{Kernel, madd};
 use nalgebra::{DMatrix, DVector};
 
@@ -38,6 +38,26 @@ pub struct MbkoConfig {
     /// error on a moving robot); `true` (default) uses `(u(k-1) + u(k)) / 2`, the trapezoidal
     /// rule of the other observers (O(T_s²)).
     pub trapezoidal_input: bool,
+    /// Form of the covariance update, Eq. (B-28).
+    pub covariance_update: CovarianceUpdate,
+}
+
+/// How the corrected covariance of Eq. (B-28) is formed. Both equal
+/// `P⁺ = P - Bᵀ S⁻¹ B` (`B = C P = [P11 P12]`, `S = P11 + R_d`) in exact arithmetic when `K`
+/// is the gain of Eq. (B-26): expanding the Joseph form with `K = Bᵀ S⁻¹` gives
+/// `P - K B - Bᵀ Kᵀ + K S Kᵀ = P - Bᵀ S⁻¹ B`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum CovarianceUpdate {
+    /// `P⁺ = (I - K C) P (I - K C)ᵀ + K R_d Kᵀ` as written in Eq. (B-28): six N x N products
+    /// per tick. The default (the thesis's form).
+    #[default]
+    Joseph,
+    /// `P⁺ = P - Zᵀ Z` with `Z = U⁻ᵀ B` and `S = Uᵀ U` (Cholesky): the symmetric downdate,
+    /// formed without `K` (so, like the Joseph form, free of first-order errors in the gain;
+    /// symmetric by construction); half a triangular solve fewer and two products instead of
+    /// six. The correction of the state is `K e = Zᵀ (U⁻ᵀ e)`. About half the time of
+    /// [`CovarianceUpdate::Joseph`].
+    Downdate,
 }
 
 /// The momentum-based Kalman observer.
@@ -45,6 +65,7 @@ pub struct MbkoConfig {
 pub struct Mbko {
     n: usize,
     trapezoidal: bool,
+    update: CovarianceUpdate,
     ts: f64,
     d12: DVector<f64>,
     d22: DVector<f64>,
@@ -159,6 +180,7 @@ impl Mbko {
         Ok(Mbko {
             n,
             trapezoidal: cfg.trapezoidal_input,
+            update: cfg.covariance_update,
             ts,
             d12,
             d22,
@@ -201,8 +223,8 @@ impl Mbko {
         (&self.q_pp, &self.q_pt, &self.q_tt)
     }
 
-    /// Gain (B-26), correction (B-27) and Joseph-form covariance update (B-28) given this tick's
-    /// `M` (column-major n x n) and momentum `p`; false (state untouched) when `P11 + R_d` is not
+    /// Gain (B-26), correction (B-27) and covariance update (B-28) given this tick's `M`
+    /// (column-major n x n) and momentum `p`; false (state untouched) when `P11 + R_d` is not
     /// positive definite.
     #[inline(always)]
     fn correct<const FMA: bool>(&mut self, m: &[f64], p: &[f64]) -> bool {
@@ -218,13 +240,13 @@ impl Mbko {
         self.r.fill(0.0);
         gemm_nn_lower::<FMA>(self.r.as_mut_slice(), 1.0, self.mq.as_slice(), m, n);
         mirror_lower(self.r.as_mut_slice(), n);
-        // S = P11 + R_d; Kᵀ = S⁻¹ [P11 P12] (Eq. (B-26)).
+        // S = P11 + R_d = Uᵀ U (Eq. (B-26)).
         self.chol.copy_from(&self.p11);
         self.chol += &self.r;
         // S is symmetric, so its column-major buffer reads as row-major for the factorisation.
-        // Kᵀ = S⁻¹ B with B = [P11 P12] is solved for all 2N right-hand sides at once, row by
-        // row (contiguous rows of length 2N: vectorised axpys). Row i of B is
-        // [P11[:, i]; P21[:, i]] (P11 symmetric, P12 = P21ᵀ); row i of Kᵀ is column i of K.
+        // B = C P = [P11 P12] (N x 2N) in `kc`, row by row (contiguous rows of length 2N, for
+        // the vectorised axpys of the triangular solves): row i of B is [P11[:, i]; P21[:, i]]
+        // (P11 symmetric, P12 = P21ᵀ).
         {
             let (p11, p21, kc) = (self.p11.as_slice(), self.p21.as_slice(), self.kc.as_mut_slice());
             for i in 0..n {
@@ -235,6 +257,64 @@ impl Mbko {
         if !cholesky_k::<FMA>(self.chol.as_mut_slice(), n) {
             return false;
         }
+        for ((e, pi), xi) in self.innov.iter_mut().zip(p).zip(self.xp.iter()) {
+            *e = pi - xi;
+        }
+        match self.update {
+            CovarianceUpdate::Joseph => self.joseph::<FMA>(),
+            CovarianceUpdate::Downdate => self.downdate::<FMA>(),
+        }
+        true
+    }
+
+    /// [`CovarianceUpdate::Downdate`]: `Z = U⁻ᵀ B`, `x += Zᵀ (U⁻ᵀ e)` (Eq. (B-27)),
+    /// `P⁺ = P - Zᵀ Z` (Eq. (B-28) with the gain of Eq. (B-26)), by N x N blocks
+    /// `P11 -= Z1ᵀ Z1`, `P21 -= Z2ᵀ Z1`, `P22 -= Z2ᵀ Z2` for `Z = [Z1 Z2]`.
+    #[inline(always)]
+    fn downdate<const FMA: bool>(&mut self) {
+        let n = self.n;
+        let u = self.chol.as_slice();
+        chol_forward_rows_k::<FMA>(u, n, self.kc.as_mut_slice(), 2 * n);
+        chol_forward_rows_k::<FMA>(u, n, self.innov.as_mut_slice(), 1);
+        // Z1, Z2 row-major (= Z1ᵀ, Z2ᵀ column-major: the left factors) and column-major (the
+        // right factors).
+        {
+            let kc = self.kc.as_slice();
+            let (z1r, z2r) = (self.k1.as_mut_slice(), self.k2.as_mut_slice());
+            let (z1c, z2c) = self.kt.as_mut_slice().split_at_mut(n * n);
+            for i in 0..n {
+                let row = &kc[2 * n * i..2 * n * (i + 1)];
+                z1r[i * n..(i + 1) * n].copy_from_slice(&row[..n]);
+                z2r[i * n..(i + 1) * n].copy_from_slice(&row[n..]);
+                for j in 0..n {
+                    z1c[j * n + i] = row[j];
+                    z2c[j * n + i] = row[n + j];
+                }
+            }
+        }
+        let (z1r, z2r) = (self.k1.as_slice(), self.k2.as_slice());
+        let (z1c, z2c) = self.kt.as_slice().split_at(n * n);
+        // Correction (Eq. (B-27)): x += Zᵀ w with w = U⁻ᵀ e (in `innov`).
+        let w = self.innov.as_slice();
+        for i in 0..n {
+            self.xp[i] += dot(&z1c[i * n..(i + 1) * n], w);
+            self.xt[i] += dot(&z2c[i * n..(i + 1) * n], w);
+        }
+        gemm_nn_lower::<FMA>(self.p11.as_mut_slice(), -1.0, z1r, z1c, n);
+        gemm_nn::<FMA>(self.p21.as_mut_slice(), -1.0, z2r, z1c, n);
+        gemm_nn_lower::<FMA>(self.p22.as_mut_slice(), -1.0, z2r, z2c, n);
+        self.p12.tr_copy_from(&self.p21);
+        mirror_lower(self.p11.as_mut_slice(), n);
+        mirror_lower(self.p22.as_mut_slice(), n);
+    }
+
+    /// [`CovarianceUpdate::Joseph`]: `Kᵀ = S⁻¹ B` (Eq. (B-26)), `x += K e` (Eq. (B-27)), and
+    /// the Joseph form of Eq. (B-28) written out in N x N blocks.
+    #[inline(always)]
+    fn joseph<const FMA: bool>(&mut self) {
+        let n = self.n;
+        // Kᵀ = S⁻¹ B is solved for all 2N right-hand sides at once, row by row; row i of Kᵀ
+        // is column i of K.
         chol_solve_rows_k::<FMA>(self.chol.as_slice(), n, self.kc.as_mut_slice(), 2 * n);
         {
             // Kᵀ (N x 2N, column-major) for the correction: Kᵀ[i][c] = K[c][i] = kc[i][c].
@@ -249,9 +329,6 @@ impl Mbko {
         let nn = n * n;
         let (kt1, kt2) = self.kt.as_slice().split_at(nn);
         // Correction (Eq. (B-27)): x += K e with K = Ktᵀ.
-        for ((e, pi), xi) in self.innov.iter_mut().zip(p).zip(self.xp.iter()) {
-            *e = pi - xi;
-        }
         for i in 0..n {
             let (c1, c2) = (&kt1[i * n..(i + 1) * n], &kt2[i * n..(i + 1) * n]);
             self.xp[i] += dot(c1, self.innov.as_slice());
@@ -299,7 +376,6 @@ impl Mbko {
         self.p12.tr_copy_from(&self.p21);
         mirror_lower(self.p11.as_mut_slice(), n);
         mirror_lower(self.p22.as_mut_slice(), n);
-        true
     }
 
     fn predict(&mut self, tau: &[f64], nn: &DVector<f64>) {

@@ -22,7 +22,7 @@ mod kalman;
 mod mbo;
 
 pub use direct::{DirectConfig, DirectEstimator};
-pub use kalman::{Mbko, MbkoConfig};
+pub use kalman::{CovarianceUpdate, Mbko, MbkoConfig};
 pub use mbo::{ContinuousMbo, DiscreteMbo, HigherOrderMbo, HigherOrderMboConfig, MboConfig, gamma_from_gain};
 
 use crate::terms::{Terms, TermsNeed};
