@@ -146,7 +146,10 @@ pub struct PipelineConfig {
     pub band: BandPassConfig,
     /// Band while trotting.
     pub band_trot: BandPassConfig,
-    /// Low-pass applied before the band-pass while trotting (Hz), the author's 1 Hz.
+    /// Low-pass applied before the band-pass while trotting (Hz), the author's 1 Hz; while
+    /// trotting, identification (and the raw peak of an event) also read the low-passed force
+    /// (Paper 2 Sec. IV-C: "we add an LPF to the estimated forces during trotting for all the
+    /// methods").
     pub trot_lowpass_hz: f64,
     /// Constant thresholds per mode (also the trotting set of the dynamic thresholds).
     pub thresholds: ModeThresholds,
@@ -321,6 +324,8 @@ struct Hyp {
     peak_fc: f64,
     filter: HypFilter,
     trot_lp: LowPass<3>,
+    /// The force identification reads (N): `F_ext`, low-passed while trotting.
+    id_force: [f64; 3],
     detector: HypDetector,
     sigma: Option<SigmaThreshold>,
     identifier: Identifier,
@@ -360,6 +365,7 @@ impl Hyp {
             peak_fc: 0.0,
             filter,
             trot_lp: LowPass::new(cfg.ts, cfg.trot_lowpass_hz)?,
+            id_force: [0.0; 3],
             detector,
             sigma,
             identifier: Identifier::new(cfg.ts, cfg.identification_hz)?,
@@ -476,6 +482,7 @@ impl EventStage {
                 continue;
             }
             let lp = h.trot_lp.step(&f);
+            h.id_force = if mode == Mode::Trot { lp } else { f };
             let filtered = match &mut h.filter {
                 HypFilter::Band { band, band_trot } => {
                     let fb = band.step(&f);
@@ -505,7 +512,7 @@ impl EventStage {
             o.detection = det;
         }
         for (h, o) in self.hyps.iter_mut().zip(self.out.iter_mut()) {
-            o.identification = h.identifier.step(&o.force, collision);
+            o.identification = h.identifier.step(&h.id_force, collision);
             h.peak_fc = if collision { h.peak_fc.max(o.identification.magnitude) } else { 0.0 };
         }
         self.body = self.isolator.step(tau_hat, collision);
@@ -519,11 +526,12 @@ impl EventStage {
             self.collisions += 1;
         }
         if collision {
-            for ((p, r), o) in self.peaks.iter_mut().zip(self.raw_peaks.iter_mut()).zip(&self.out) {
+            for (((p, r), o), h) in self.peaks.iter_mut().zip(self.raw_peaks.iter_mut()).zip(&self.out).zip(&self.hyps)
+            {
                 if o.identification.magnitude > p.0 {
                     *p = (o.identification.magnitude, o.identification.direction);
                 }
-                let f = o.force;
+                let f = h.id_force;
                 *r = r.max((f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt());
             }
             self.current.body = self.body.unwrap_or(0);

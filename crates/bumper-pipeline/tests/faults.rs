@@ -21,7 +21,7 @@ fn model() -> Model {
     Model::from_urdf_str(urdf, "anymal-kinova.urdf", RootJoint::Floating).expect("model")
 }
 
-/// The stance demo log: collisions at 4.08-5.82 s (arm), 9.08-9.33 s (arm), 11.71-15.29 s (base).
+/// The stance demo log: collisions at 4.08-5.82 s (arm), 9.08-9.32 s (arm), 11.73-15.28 s (base).
 fn rows(model: &Model) -> Vec<Row> {
     let mut r = DEMO_LOGS[0].reader(model).expect("reader");
     let mut s = r.new_sample(model);
@@ -84,10 +84,10 @@ fn run(model: &Model, rows: &[Row], mut fault: impl FnMut(usize, &mut Row, &mut 
     Outcome { starts, stats: pipe.stats() }
 }
 
-/// The collisions after the fault window (9.08 s on the arm, 11.71 s on the base) are detected
+/// The collisions after the fault window (9.08 s on the arm, 11.73 s on the base) are detected
 /// within their intervals.
 fn detects_the_later_collisions(o: &Outcome, what: &str) {
-    for (a, b) in [(9.08, 9.33), (11.71, 15.29)] {
+    for (a, b) in [(9.08, 9.32), (11.73, 15.28)] {
         assert!(
             o.starts.iter().any(|s| *s >= a - 0.05 && *s <= b),
             "{what}: no detection in {a}-{b} s: {:?}",
