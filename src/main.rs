@@ -64,12 +64,15 @@ enum Command {
     /// false positives, times a margin) and report the result on held-apart validation logs.
     #[command(after_help = "Examples:\n  \
         bumper tune --out tuned.toml suite/*.csv.gz\n  \
-        bumper tune --urdf my.urdf --floating-base --config my.toml --margin 1.5 --validation-every 4 --out tuned.toml logs/*.csv\n\n\
+        bumper tune --urdf my.urdf --floating-base --config my.toml --margin 1.5 --validation-every 4 --out tuned.toml logs/*.csv\n  \
+        bumper tune --auto-margin --config my.toml --out tuned.toml logs/*.csv.gz\n\n\
         Every --validation-every-th log (in the order given) is held apart for validation; the others tune.\n\
         Per mode and force component: threshold = margin x the largest |F'| on collision-free ticks (outside\n\
         each true collision, 0.3 s before to 2.5 s after); isolation thresholds: those maximising the balanced\n\
         arm/base isolation accuracy on the tuning collisions. The tuned file is the input configuration with these\n\
-        values; its header records what was chosen and the validation metrics.")]
+        values; its header records what was chosen and the validation metrics. --auto-margin evaluates each\n\
+        candidate margin on the tuning logs (the thesis's rule: as low as possible with no false positives or\n\
+        negatives) and keeps the one with the fewest false positives + misses.")]
     Tune(TuneArgs),
     /// Compare the thesis's method choices on the same logs: every torque estimator, band-pass vs
     /// frequency-domain filter (rectangular, half-Hann), constant vs dynamic thresholds, conventional
@@ -169,6 +172,10 @@ struct TuneArgs {
     /// Factor on the largest collision-free filtered force.
     #[arg(long, default_value_t = 1.25)]
     margin: f64,
+    /// Choose the margin instead: of 1.25, 1.5, 1.75, 2, 2.5 and 3 (and --margin), the one with
+    /// the fewest false positives + missed collisions on the tuning logs (ties: the lowest).
+    #[arg(long)]
+    auto_margin: bool,
     /// Hold every N-th log apart for validation (0: none).
     #[arg(long, default_value_t = 3, value_name = "N")]
     validation_every: usize,
@@ -795,16 +802,6 @@ fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
     let Some(tuned) = run.tuned else { bail!("no tuning log could be read") };
     let default = run.default_group;
     let ok_logs = run.logs;
-    let mut file = base.clone();
-    let mut notes = vec![format!(
-        "tuned by `bumper tune` on {} logs (margin {}), validated on {} held-apart logs",
-        ok_logs,
-        args.margin,
-        validation.len()
-    )];
-    notes.extend(apply_tuning(&mut file, &tuned, &default));
-    // Validate.
-    let tuned_cfg = file.to_pipeline(&model, &args.out)?;
     let eval_on = |logs: &[&str], cfg: &bumper_pipeline::PipelineConfig| -> Result<bumper_eval::Evaluation> {
         let sources: Vec<LogSource> = logs.iter().map(|p| LogSource::File(p)).collect();
         let res: Vec<bumper_eval::LogResult> =
@@ -814,6 +811,47 @@ fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
                 .collect();
         Ok(bumper_eval::evaluate(&res, &bumper_eval::BodyMap::new(&model, &cfg.isolation)))
     };
+    // The margin: given, or chosen by the thesis's rule ("as low as possible with no false
+    // positives or negatives") on the tuning logs: the fewest FP + FN, the lowest on a tie. The
+    // statistics do not depend on the margin; only the choice and the evaluation are repeated.
+    let (margin, tuned, mut margin_notes) = if args.auto_margin {
+        let mut candidates = vec![1.25, 1.5, 1.75, 2.0, 2.5, 3.0, args.margin];
+        candidates.sort_by(f64::total_cmp);
+        candidates.dedup();
+        let mut best: Option<(usize, f64, bumper_eval::tune::Tuned)> = None;
+        let mut lines = Vec::new();
+        for m in candidates {
+            let o = bumper_eval::tune::TuneOptions { margin: m, ..opts.clone() };
+            let t = bumper_eval::tune::choose(std::slice::from_ref(&tuned.stats), &o, &cfg.isolation.thresholds);
+            let mut f = base.clone();
+            apply_tuning(&mut f, &t, &default);
+            let e = eval_on(&tuning, &f.to_pipeline(&model, &args.out)?)?;
+            let errors = e.overall.false_positives + e.overall.false_negatives;
+            lines.push(format!(
+                "margin {m}: {} false positives + {} missed on the tuning logs",
+                e.overall.false_positives, e.overall.false_negatives
+            ));
+            if best.as_ref().is_none_or(|b| errors < b.0) {
+                best = Some((errors, m, t));
+            }
+        }
+        let Some((_, m, t)) = best else { bail!("no margin candidate") };
+        lines.push(format!("chosen margin {m} (fewest false positives + misses on the tuning logs, lowest on a tie)"));
+        (m, t, lines)
+    } else {
+        (args.margin, tuned, Vec::new())
+    };
+    let mut file = base.clone();
+    let mut notes = vec![format!(
+        "tuned by `bumper tune` on {} logs (margin {}), validated on {} held-apart logs",
+        ok_logs,
+        margin,
+        validation.len()
+    )];
+    notes.append(&mut margin_notes);
+    notes.extend(apply_tuning(&mut file, &tuned, &default));
+    // Validate.
+    let tuned_cfg = file.to_pipeline(&model, &args.out)?;
     let mut text = String::new();
     for (what, logs) in [("tuning", &tuning), ("validation", &validation)] {
         if logs.is_empty() {

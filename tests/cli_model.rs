@@ -382,6 +382,28 @@ fn tune_writes_a_valid_configuration_with_its_reasons() {
     assert!(c.status.success(), "{}", String::from_utf8_lossy(&c.stderr));
     fails(&["tune", "--margin", "0.5", "--out", "/tmp/x.toml", "a.csv"], 2, &["--margin"]);
     assert!(String::from_utf8_lossy(&bumper(&["tune", "--help"]).stdout).contains("Example"));
+    // --auto-margin: every candidate evaluated on the tuning logs, the choice recorded; the
+    // chosen margin's thresholds are the largest collision-free |F'| times that margin.
+    let mut args = vec!["tune", "--auto-margin", "--out", out.to_str().expect("utf8")];
+    args.extend(logs.iter().map(String::as_str));
+    let o = bumper(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&out).expect("tuned");
+    for m in ["1.25", "1.5", "1.75", "2", "2.5", "3"] {
+        assert!(text.contains(&format!("# margin {m}: ")), "margin {m} not evaluated: {text}");
+    }
+    let chosen = text.lines().find_map(|l| l.strip_prefix("# chosen margin ")).expect("chosen margin");
+    let m: f64 = chosen.split_whitespace().next().expect("value").parse().expect("number");
+    let stance = text.lines().find_map(|l| l.strip_prefix("# stance: [")).expect("stance line");
+    let nums = |s: &str| -> Vec<f64> {
+        s.split(']').next().expect("list").split(',').map(|x| x.trim().parse().expect("num")).collect()
+    };
+    let tuned = nums(stance);
+    let quiet = nums(stance.split("largest collision-free |F'| [").nth(1).expect("quiet"));
+    for (t, q) in tuned.iter().zip(&quiet) {
+        // Both printed to two decimals.
+        assert!((t - (q * m).max(0.3)).abs() <= 0.005 * (1.0 + m) + 1e-9, "stance threshold {t} != {m} x {q}");
+    }
 }
 
 /// The same logs and configuration give bit-identical outputs across runs and thread counts.

@@ -21,7 +21,7 @@ $B eval --quiet --no-timeseries --plots 2 --out "$OUT/thesis_defaults" "$LOGS"/*
 # 2. The one parameter changed for the simulated robot (docs/results/world.toml: base gains 15 /s).
 $B eval --quiet --no-timeseries --plots 2 --config "$OUT/world.toml" --out "$OUT/world" "$LOGS"/*.csv.gz
 # 3. Thresholds tuned from it on two thirds of the logs, validated on the rest.
-$B tune --margin 1.5 --config "$OUT/world.toml" --out "$OUT/tuned.toml" "$LOGS"/*.csv.gz > "$OUT/tune.txt"
+$B tune --auto-margin --config "$OUT/world.toml" --out "$OUT/tuned.toml" "$LOGS"/*.csv.gz > "$OUT/tune.txt"
 $B eval --quiet --no-timeseries --plots 2 --config "$OUT/tuned.toml" --out "$OUT/tuned" "$LOGS"/*.csv.gz
 # 4. The method comparison (each variant tuned the same way, metrics on the validation logs).
 $B compare --out "$OUT/compare" "$LOGS"/*.csv.gz > "$OUT/compare.txt"

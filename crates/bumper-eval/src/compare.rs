@@ -129,6 +129,8 @@ pub fn torque_detection(
         rank_deficient: st.rank_deficient,
         stats: st,
         noise: Default::default(),
+        quiet_ticks: 0,
+        quiet_alarm_ticks: 0,
         step_ns: 0,
         trace: None,
         feet_without_contact: Vec::new(),

@@ -148,6 +148,12 @@ pub struct Metrics {
     pub force_rise_pct: Summary,
     /// Std of each force component between collisions (N).
     pub noise_n: [Option<f64>; 3],
+    /// Share of the collision-free time (after the warm-up, more than 2.5 s = T_no2peaks after
+    /// any ground-truth force) flagged as in collision:
+    /// detections that overlap no collision and the parts of long detections that outlast one.
+    /// Success and precision count events, not their length; this shows a pipeline that flags
+    /// most of the time.
+    pub false_alarm_time: Option<f64>,
     /// Isolated body = true body group (fraction of detected collisions with a known link).
     pub isolation_accuracy: Option<f64>,
     /// Raw observer peak error (%), for comparison with identification.
@@ -179,6 +185,8 @@ struct Acc {
     fp: usize,
     tp_events: usize,
     noise: [Welford; 3],
+    quiet_ticks: u64,
+    quiet_alarm_ticks: u64,
     ticks: u64,
     step_ns: u64,
 }
@@ -208,6 +216,7 @@ impl Acc {
             time_span_error_pct: col(|r| r.time_span_error_pct),
             force_rise_pct: col(|r| r.force_rise_pct),
             noise_n: [0, 1, 2].map(|j| Some(self.noise[j].std()).filter(|x| x.is_finite())),
+            false_alarm_time: (self.quiet_ticks > 0).then(|| self.quiet_alarm_ticks as f64 / self.quiet_ticks as f64),
             isolation_accuracy: ratio(iso.iter().filter(|x| **x).count(), iso.len()),
             raw_force_error_pct: col(|r| r.raw_force_error_pct),
             ticks: self.ticks,
@@ -293,6 +302,8 @@ pub fn evaluate(results: &[LogResult], bodies: &BodyMap) -> Evaluation {
             }
             acc.ticks += r.ticks;
             acc.step_ns += r.step_ns;
+            acc.quiet_ticks += r.quiet_ticks;
+            acc.quiet_alarm_ticks += r.quiet_alarm_ticks;
         }
         fps.extend(fp);
     }

@@ -34,16 +34,17 @@ fn cells(m: &Metrics) -> [String; 8] {
 /// One row of the per-scenario table.
 fn row(name: &str, m: &Metrics) -> String {
     format!(
-        "| {name} | {} | {} | {} | {} |",
+        "| {name} | {} | {} | {} | {} | {} |",
         cells(m).join(" | "),
         med(&m.force_rise_pct, " %"),
         pct(m.isolation_accuracy),
+        pct(m.false_alarm_time),
         m.noise_n.iter().map(|x| num(*x, "")).collect::<Vec<_>>().join(" / "),
     )
 }
 
-const HEADER: &str = "| scenario | N | FP | success | precision | delay (median) | time-span error | identification error | raw observer error | force rise at detection | isolation | noise x/y/z (N) |\n\
-|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|";
+const HEADER: &str = "| scenario | N | FP | success | precision | delay (median) | time-span error | identification error | raw observer error | force rise at detection | isolation | false-alarm time | noise x/y/z (N) |\n\
+|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|";
 
 /// `report.md` of an evaluation: what was run, the metrics per scenario, every missed collision
 /// and every false positive.
@@ -108,13 +109,13 @@ pub fn text_table(ev: &Evaluation) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{:<20} {:>4} {:>4} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
-        "scenario", "N", "FP", "success", "precision", "delay", "span err", "id. err", "raw err", "isolation"
+        "{:<20} {:>4} {:>4} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "scenario", "N", "FP", "success", "precision", "delay", "span err", "id. err", "raw err", "isolation", "alarm"
     );
     let line = |name: &str, m: &Metrics| {
         let c = cells(m);
         format!(
-            "{:<20} {:>4} {:>4} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+            "{:<20} {:>4} {:>4} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
             name,
             c[0],
             c[1],
@@ -124,7 +125,8 @@ pub fn text_table(ev: &Evaluation) -> String {
             c[5],
             c[6],
             c[7],
-            pct(m.isolation_accuracy)
+            pct(m.isolation_accuracy),
+            pct(m.false_alarm_time)
         )
     };
     for (k, m) in &ev.scenarios {

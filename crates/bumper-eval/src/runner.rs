@@ -44,11 +44,21 @@ pub struct RunOptions {
     /// A tick is "between collisions" for the noise statistics when no ground-truth force above
     /// the threshold occurred within this time before it (s).
     pub noise_quiet: f64,
+    /// The false-alarm time counts ticks more than this long after any ground-truth force (s;
+    /// 2.5 = T_no2peaks: a detection may end that long after its collision).
+    pub alarm_quiet: f64,
 }
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions { gt_threshold: 1.0, gt_merge: 0.1, trace_ticks: 0, noise_skip: 2.5, noise_quiet: 1.0 }
+        RunOptions {
+            gt_threshold: 1.0,
+            gt_merge: 0.1,
+            trace_ticks: 0,
+            noise_skip: 2.5,
+            noise_quiet: 1.0,
+            alarm_quiet: 2.5,
+        }
     }
 }
 
@@ -109,6 +119,11 @@ pub struct LogResult {
     pub stats: bumper_pipeline::pipeline::PipelineStats,
     /// Std of the first hypothesis's F_ext components between collisions.
     pub noise: [Welford; 3],
+    /// Collision-free ticks for the false-alarm time: after the warm-up and more than
+    /// `RunOptions::alarm_quiet` after any ground-truth force.
+    pub quiet_ticks: u64,
+    /// Of `quiet_ticks`, those in collision.
+    pub quiet_alarm_ticks: u64,
     /// Wall time spent in `Pipeline::step` (ns).
     pub step_ns: u64,
     /// Plot trace, when asked for.
@@ -327,6 +342,7 @@ pub fn run_log(
     let mut step_ns = 0u64;
     let mut row: Vec<u8> = Vec::with_capacity(4096);
     let mut pending_start: Option<f64> = None;
+    let (mut quiet_ticks, mut quiet_alarm_ticks) = (0u64, 0u64);
     let mut n = 0u64;
     while reader.next_into(&mut s)? {
         n += 1;
@@ -349,6 +365,10 @@ pub fn run_log(
                     w.push(x);
                 }
             }
+        }
+        if s.t - t_start >= opts.noise_skip && s.t - last_gt_active > opts.alarm_quiet && !s.flags.nonfinite {
+            quiet_ticks += 1;
+            quiet_alarm_ticks += u64::from(out.iter().any(|o| o.detection.collision));
         }
         if let Some(tr) = trace.as_mut().filter(|tr| tr.t.len() < opts.trace_ticks) {
             tr.t.push(s.t);
@@ -425,6 +445,8 @@ pub fn run_log(
         rank_deficient: st.rank_deficient,
         stats: st,
         noise,
+        quiet_ticks,
+        quiet_alarm_ticks,
         step_ns,
         trace,
         feet_without_contact,

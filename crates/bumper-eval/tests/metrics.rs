@@ -38,6 +38,8 @@ fn log(file: &str, events: Vec<DetectedEvent>, gts: Vec<GtCollision>) -> LogResu
         rank_deficient: 0,
         stats: Default::default(),
         noise: Default::default(),
+        quiet_ticks: 0,
+        quiet_alarm_ticks: 0,
         step_ns: 5_000_000,
         trace: None,
         feet_without_contact: Vec::new(),
@@ -54,7 +56,7 @@ fn matching_and_metrics_by_hand() {
     assert_eq!(bodies.group_of("base"), Some("base"));
     assert_eq!(bodies.group_of("LF_FOOT"), Some("base"));
     assert_eq!(bodies.group_of("no_such_link"), None);
-    let a = log(
+    let mut a = log(
         "stance__r00.csv.gz",
         vec![
             // Collision 1 (2.0-3.0 s, 40 N on the forearm): detected 100 ms late, ends 0.2 s early,
@@ -70,8 +72,13 @@ fn matching_and_metrics_by_hand() {
         vec![gt(2.0, 3.0, 40.0, "j2s6s200_link_3", "stance/r00-c0"), gt(5.0, 7.0, 50.0, "base", "stance/r00-c1")],
     );
     // Another scenario with one missed collision and nothing detected.
-    let b = log("trot__r00.csv.gz", vec![], vec![gt(1.0, 2.0, 80.0, "base", "trot/r00-c0")]);
+    let mut b = log("trot__r00.csv.gz", vec![], vec![gt(1.0, 2.0, 80.0, "base", "trot/r00-c0")]);
+    // False-alarm time: 100 of 400 collision-free ticks flagged in one log, none of 200 in the other.
+    (a.quiet_ticks, a.quiet_alarm_ticks, b.quiet_ticks, b.quiet_alarm_ticks) = (400, 100, 200, 0);
     let e = evaluate(&[a, b], &bodies);
+    assert_eq!(e.scenarios["stance"].false_alarm_time, Some(0.25));
+    assert_eq!(e.scenarios["trot"].false_alarm_time, Some(0.0));
+    assert_eq!(e.overall.false_alarm_time, Some(100.0 / 600.0));
     let s = &e.scenarios["stance"];
     assert_eq!((s.collisions, s.detected, s.false_positives, s.false_negatives), (2, 2, 1, 0));
     assert_eq!(s.success_rate, Some(1.0));
