@@ -461,8 +461,23 @@ pub struct GroupSection {
 pub struct IsolationSection {
     /// Group when no configured joint responds (a hypothesis name).
     pub default_group: String,
+    /// "joint_torques" (default, the thesis's rule) or "residual" (the group whose hypothesis
+    /// leaves the least of τ̂ unexplained).
+    #[serde(default)]
+    pub method: IsolationMethodKind,
     /// Groups.
     pub group: Vec<GroupSection>,
+}
+
+/// `[isolation] method` (see `bumper_pipeline::isolate::IsolationMethod`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IsolationMethodKind {
+    /// The most distal joint whose band-passed τ̂' crosses its threshold (Paper 2 Sec. III-B).
+    #[default]
+    JointTorques,
+    /// The smallest residual of the wrench estimate over the collision.
+    Residual,
 }
 
 /// `[identification]`.
@@ -550,6 +565,7 @@ impl ConfigFile {
             },
             isolation: IsolationSection {
                 default_group: "base".into(),
+                method: IsolationMethodKind::JointTorques,
                 group: vec![GroupSection {
                     name: "arm".into(),
                     joints: d::anymal_arm_joints(),
@@ -664,7 +680,8 @@ impl ConfigFile {
             ),
             (
                 "[isolation]",
-                "# Step 3, isolation (Paper 2 Sec. III-B): body groups of joints with thresholds (N m); default group.",
+                "# Step 3, isolation (Paper 2 Sec. III-B): body groups of joints with thresholds (N m); default group;\n\
+                 # method = joint_torques (the thesis's rule) | residual (the group whose wrench hypothesis explains tau_ext best).",
             ),
             ("[[isolation.group]]", "# A body group: a hypothesis name, its joints and their thresholds (N m)."),
             (
@@ -902,6 +919,10 @@ impl ConfigFile {
                 groups,
                 thresholds,
                 default_group: self.isolation.default_group.clone(),
+                method: match self.isolation.method {
+                    IsolationMethodKind::JointTorques => bumper_pipeline::isolate::IsolationMethod::JointTorques,
+                    IsolationMethodKind::Residual => bumper_pipeline::isolate::IsolationMethod::Residual,
+                },
             },
             identification_hz: self.identification.cutoff_hz,
             mode_rule: ModeRuleConfig {

@@ -41,7 +41,18 @@ fn every_configuration_steps_without_allocating() {
     let mut base = ConfigFile::anymal_kinova();
     base.detector.warmup = 0.2;
     let mut checked = 0;
-    for (label, c) in base.kind_combinations() {
+    // Every kind combination, and the options that add per-tick work: isolation by residual, the
+    // MBKO's downdate form, the release guard.
+    let mut configs = base.kind_combinations();
+    let mut residual = base.clone();
+    residual.isolation.method = bumper_io::config::IsolationMethodKind::Residual;
+    residual.detector.release_fraction = 0.3;
+    configs.push(("residual isolation + release guard".into(), residual));
+    let mut downdate = base.clone();
+    downdate.estimator.kind = bumper_io::config::EstimatorKind::Mbko;
+    downdate.estimator.mbko.covariance_update = bumper_io::config::CovarianceUpdateKind::Downdate;
+    configs.push(("MBKO downdate".into(), downdate));
+    for (label, c) in configs {
         let cfg = c.to_pipeline(&model, "c.toml").expect("cfg");
         let mut pipe = Pipeline::new(&cfg, &model).expect("pipeline");
         let step = |pipe: &mut Pipeline, row: &Row, k: usize| {
@@ -75,5 +86,5 @@ fn every_configuration_steps_without_allocating() {
         assert_eq!(allocs, 0, "{label}: {allocs} allocations");
         checked += 1;
     }
-    assert_eq!(checked, 54);
+    assert_eq!(checked, 56);
 }

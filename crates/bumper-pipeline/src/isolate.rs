@@ -33,6 +33,24 @@ pub struct IsolationConfig {
     pub thresholds: Vec<f64>,
     /// The group when no configured joint responds.
     pub default_group: String,
+    /// How the body is decided.
+    pub method: IsolationMethod,
+}
+
+/// How the isolation stage decides the colliding body.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum IsolationMethod {
+    /// The thesis's rule (Paper 2 Sec. III-B): the group of the most distal configured joint
+    /// whose band-passed τ̂'_j crosses its threshold, else the default group.
+    #[default]
+    JointTorques,
+    /// Bumper's addition: the group whose wrench hypothesis leaves the least of τ̂ unexplained
+    /// ([`crate::wrench::WrenchDiagnostics::residual`]), summed from the collision's start over
+    /// its ticks, each tick's residual less its value when the collision was detected (the
+    /// model errors then present are common to the collision's ticks, as `F_dis` in
+    /// identification). No thresholds. While trotting the joint-torque rule decides (the feet's
+    /// impacts dominate the residuals there).
+    Residual,
 }
 
 /// The isolation stage.

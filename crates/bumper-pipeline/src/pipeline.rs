@@ -18,7 +18,7 @@ use crate::error::ConfigError;
 use crate::estimate::{Estimator, EstimatorConfig, EstimatorInput, TorqueEstimator};
 use crate::ft::{FtConfig, FtSensor};
 use crate::identify::{Identification, Identifier};
-use crate::isolate::{BodyGroup, IsolationConfig, Isolator};
+use crate::isolate::{BodyGroup, IsolationConfig, IsolationMethod, Isolator};
 use crate::terms::{Role, Terms};
 use crate::wrench::{WrenchConfig, WrenchEstimator};
 use crate::{defaults, terms::DofRoles};
@@ -190,6 +190,7 @@ impl PipelineConfig {
                 groups: vec![BodyGroup { name: "arm".into(), joints: defaults::anymal_arm_joints() }],
                 thresholds: defaults::ISOLATION_THRESHOLDS.to_vec(),
                 default_group: "base".into(),
+                method: crate::isolate::IsolationMethod::JointTorques,
             },
             identification_hz: defaults::IDENTIFICATION_HZ,
             mode_rule: ModeRuleConfig {
@@ -384,6 +385,14 @@ pub struct EventStage {
     isolator: Isolator,
     /// Hypothesis index per isolation group.
     group_hyp: Vec<usize>,
+    /// [`IsolationMethod::Residual`]: this tick's residual per hypothesis (set by the pipeline
+    /// before [`EventStage::step`]), its low-pass outside collisions, the sum over the collision.
+    method: IsolationMethod,
+    residuals: Vec<f64>,
+    residuals_set: bool,
+    residual_lp: Vec<LowPass<1>>,
+    residual_dis: Vec<f64>,
+    residual_sum: Vec<f64>,
     in_collision: bool,
     peaks: Vec<(f64, [f64; 3])>,
     raw_peaks: Vec<f64>,
@@ -438,7 +447,15 @@ impl EventStage {
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;
+        let residual_lp =
+            (0..hyps.len()).map(|_| LowPass::new(cfg.ts, cfg.identification_hz)).collect::<Result<Vec<_>, _>>()?;
         Ok(EventStage {
+            method: cfg.isolation.method,
+            residuals: vec![0.0; hyps.len()],
+            residuals_set: false,
+            residual_lp,
+            residual_dis: vec![0.0; hyps.len()],
+            residual_sum: vec![0.0; hyps.len()],
             out: vec![HypothesisOutput::default(); hyps.len()],
             peaks: vec![(0.0, [0.0; 3]); hyps.len()],
             raw_peaks: vec![0.0; hyps.len()],
@@ -459,6 +476,19 @@ impl EventStage {
     /// Names of the isolation body groups (the `body` of events indexes this).
     pub fn body_names(&self) -> &[String] {
         self.isolator.group_names()
+    }
+
+    /// The residual `‖τ̂ - A x̂‖²` of each hypothesis for the next [`EventStage::step`]
+    /// ([`crate::wrench::WrenchDiagnostics::residual`]), which [`IsolationMethod::Residual`]
+    /// reads; without them that method falls back to the joint-torque rule. Non-finite values
+    /// are ignored.
+    pub fn set_residuals(&mut self, residuals: &[f64]) {
+        for (r, x) in self.residuals.iter_mut().zip(residuals) {
+            if x.is_finite() {
+                *r = *x;
+            }
+        }
+        self.residuals_set = true;
     }
 
     /// One tick: `forces[h]` the force of hypothesis h (N, world; as many as configured, extra
@@ -516,6 +546,28 @@ impl EventStage {
             h.peak_fc = if collision { h.peak_fc.max(o.identification.magnitude) } else { 0.0 };
         }
         self.body = self.isolator.step(tau_hat, collision);
+        if self.method == IsolationMethod::Residual && self.residuals_set {
+            // Outside collisions the residuals' low-pass (their model-error level); during one,
+            // the sum of each hypothesis's residual above that level; the body is the group of
+            // the hypothesis with the smallest sum.
+            for h in 0..self.residuals.len() {
+                if collision {
+                    if !self.in_collision {
+                        self.residual_sum[h] = 0.0;
+                    }
+                    self.residual_sum[h] += self.residuals[h] - self.residual_dis[h];
+                } else {
+                    self.residual_dis[h] = self.residual_lp[h].step(&[self.residuals[h]])[0];
+                }
+            }
+            // While trotting the feet's impacts dominate the residuals (their low-pass is no
+            // level to compare against): the joint-torque rule decides there.
+            if collision && mode != Mode::Trot {
+                let sums = &self.residual_sum;
+                self.body = (0..self.group_hyp.len())
+                    .min_by(|&a, &b| sums[self.group_hyp[a]].total_cmp(&sums[self.group_hyp[b]]));
+            }
+        }
         // Events: peaks are tracked for every hypothesis; the event reports the isolated body's.
         if collision && !self.in_collision {
             self.current = CollisionEvent { start: t, end: t, ..Default::default() };
@@ -568,6 +620,7 @@ pub struct Pipeline {
     wrench: WrenchEstimator,
     forces: Vec<[f64; 3]>,
     rank: Vec<bool>,
+    residual_buf: Vec<f64>,
     events: EventStage,
     rule: ModeRule,
     mode: Mode,
@@ -621,6 +674,7 @@ impl Pipeline {
             tau: DVector::zeros(model.nv),
             forces: vec![[0.0; 3]; cfg.wrench.hypotheses.len()],
             rank: vec![false; cfg.wrench.hypotheses.len()],
+            residual_buf: vec![0.0; cfg.wrench.hypotheses.len()],
             wrench,
             events,
             rule,
@@ -755,6 +809,10 @@ impl Pipeline {
             rank_deficient |= e.diag.rank_deficient;
         }
         self.stats.rank_deficient += u64::from(rank_deficient);
+        for (r, e) in self.residual_buf.iter_mut().zip(est) {
+            *r = e.diag.residual;
+        }
+        self.events.set_residuals(&self.residual_buf);
         self.events.step(input.t, self.mode, &self.forces, self.estimator.estimate().as_slice(), input.vdes);
         for (o, r) in self.events.out.iter_mut().zip(&self.rank) {
             o.rank_deficient = *r;

@@ -72,6 +72,10 @@ pub struct WrenchDiagnostics {
     pub condition: f64,
     /// True when σ_min / σ_max < rank_tolerance.
     pub rank_deficient: bool,
+    /// Squared residual of Eq. (3) of Paper 2 over all nv rows, `‖τ̂ - A x̂‖²` (mixed units:
+    /// N² on the base's linear rows, (N·m)² elsewhere): how much of τ̂ the hypothesis and the
+    /// feet leave unexplained ([`crate::isolate::IsolationMethod::Residual`]).
+    pub residual: f64,
 }
 
 /// The estimate of one hypothesis.
@@ -126,6 +130,8 @@ pub struct WrenchEstimator {
     tol: f64,
     damping: f64,
     nv: usize,
+    /// ‖τ̂‖² of this tick.
+    tau2: f64,
     // Scratch (m_max = 3 feet + 6; f = 3 x feet in contact).
     /// Feet block `G_ff` (f x f, both triangles) and its factor.
     gff: Vec<f64>,
@@ -296,6 +302,7 @@ impl WrenchEstimator {
             cols: Vec::with_capacity(m_max),
             out,
             stats: WrenchStats::default(),
+            tau2: 0.0,
         })
     }
 
@@ -308,6 +315,7 @@ impl WrenchEstimator {
             self.stats.skipped_nonfinite += 1;
             return &self.out;
         }
+        self.tau2 = dot(tau_hat, tau_hat);
         self.cols.clear();
         self.slot = 0;
         let slotted = self.feet.len() <= MAX_SLOT_FEET;
@@ -637,6 +645,8 @@ impl WrenchEstimator {
             sigma_max: smax,
             condition: if smin > 0.0 { smax / smin } else { f64::MAX },
             rank_deficient: deficient,
+            // For the least-squares x̂, A x̂ is the projection of τ̂: ‖τ̂ - A x̂‖² = ‖τ̂‖² - bᵀx̂.
+            residual: (self.tau2 - dot(&self.b[..m], &self.x[..m])).max(0.0),
         };
     }
 }

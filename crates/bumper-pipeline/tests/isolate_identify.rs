@@ -63,6 +63,7 @@ fn isolation_bounds_the_hit_body_by_the_most_distal_responding_joint() {
         ],
         thresholds: vec![1.30, 3.50, 1.70, 0.075],
         default_group: "base".into(),
+        method: Default::default(),
     };
     let idx = |n: &str| model.joints[model.joint_id(n).expect("joint")].idx_v;
     let cases: [(&str, &[(&str, f64)]); 3] = [

@@ -106,6 +106,7 @@ fn detection_isolation_identification_do_not_allocate() {
             }],
             thresholds: vec![1.3, 3.5, 1.7, 0.075],
             default_group: "base".into(),
+            method: Default::default(),
         },
         &model,
     )

@@ -340,6 +340,15 @@ fn wrench_is_the_svd_pseudo_inverse_solution_for_inconsistent_torques() {
                     }
                 }
                 if damping == 0.0 {
+                    // The residual of Eq. (3): ‖τ̂ - A A⁺ τ̂‖².
+                    let r2 = (&tv - &a * &x).norm_squared();
+                    let tol = 1e-9 * tv.norm_squared();
+                    assert!(
+                        (e.diag.residual - r2).abs() < tol,
+                        "{} {contact:?}: residual {} vs {r2}",
+                        h.name,
+                        e.diag.residual
+                    );
                     // A force on the LF foot is also a wrench on the LF shank: with that foot in
                     // contact the shank hypothesis has three dependent columns.
                     let sv = a.svd(false, false).singular_values;
@@ -438,4 +447,78 @@ fn contact_hold_absorbs_the_observer_lag_at_lift_off() {
     assert!(a0 > 10.0, "no spike without the hold: {a0}");
     assert!(a1 < 0.1 * a0, "the hold does not absorb the lag: {a1} vs {a0}");
     assert!(l0 < 0.5 && l1 < 0.5, "both settle: {l0}, {l1}");
+}
+
+/// Isolation by residual (`IsolationMethod::Residual`): a standing robot (v = 0) pushed on the base,
+/// then on the forearm; the feet carry the rest. The hypothesis that explains τ̂ with the feet is
+/// the pushed body's, and the events say so.
+#[test]
+fn residual_isolation_names_the_pushed_body() {
+    use bumper_pipeline::isolate::IsolationMethod;
+    use bumper_pipeline::pipeline::{Mode, Pipeline, PipelineConfig, TickInput};
+    let model = anymal();
+    let q = anymal_stand(&model);
+    let nv = model.nv;
+    let v = vec![0.0; nv];
+    let mut terms = Terms::new(&model);
+    terms.update(&model, &q, &v).expect("terms");
+    let feet: Vec<usize> = defaults::ANYMAL_FEET.iter().map(|f| model.frame_id(f).expect("foot")).collect();
+    let base = model.frame_id("base").expect("base");
+    let forearm = model.frame_id("j2s6s200_link_3").expect("forearm");
+    // Sᵀτ_m holding the robot still under a push F at `point` on `link`: the feet forces are the
+    // minimum-norm solution of the (unactuated) base rows.
+    let torques = |link: usize, point: [f64; 3], f: [f64; 3]| -> Vec<f64> {
+        let mut jac = Matrix6xX::zeros(nv);
+        point_jacobian(&model, terms.data(), link, &Vector3::from(point), ReferenceFrame::LocalWorldAligned, &mut jac)
+            .expect("pj");
+        let push = jac.transpose() * Vector6::new(f[0], f[1], f[2], 0.0, 0.0, 0.0);
+        let mut a = nalgebra::DMatrix::zeros(nv, 12);
+        for (c, &fr) in feet.iter().enumerate() {
+            frame_jacobian(&model, terms.data(), fr, ReferenceFrame::LocalWorldAligned, &mut jac).expect("j");
+            for r in 0..3 {
+                a.column_mut(3 * c + r).copy_from(&jac.row(r).transpose());
+            }
+        }
+        let ab = a.rows(0, 6).into_owned();
+        let rhs = terms.g.rows(0, 6) - push.rows(0, 6);
+        let ff = ab.transpose() * (&ab * ab.transpose()).try_inverse().expect("invertible") * rhs;
+        let tau_ext = &a * ff + push;
+        let mut tau: Vec<f64> = (0..nv).map(|i| terms.g[i] - tau_ext[i]).collect();
+        tau[..6].fill(0.0);
+        tau
+    };
+    let still = torques(base, [0.0; 3], [0.0; 3]);
+    let on_base = torques(base, [0.2, 0.1, 0.1], [0.0, 40.0, -10.0]);
+    let on_forearm = torques(forearm, [0.0, 0.0, -0.1], [0.0, -30.0, 5.0]);
+    let mut cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
+    cfg.isolation.method = IsolationMethod::Residual;
+    let mut pipe = Pipeline::new(&cfg, &model).expect("pipeline");
+    let mut bodies = Vec::new();
+    for k in 0..6400 {
+        let t = k as f64 * 0.0025;
+        let tau = if (4.0..5.5).contains(&t) {
+            &on_base
+        } else if (10.0..11.5).contains(&t) {
+            &on_forearm
+        } else {
+            &still
+        };
+        pipe.step(&TickInput {
+            t,
+            q: &q,
+            v: &v,
+            tau,
+            vdes: &[],
+            contact: &[true; 4],
+            mode: Some(Mode::Stance),
+            ft: None,
+            gap: false,
+        });
+        if let Some(e) = pipe.take_event() {
+            bodies.push((e.start, pipe.body_names()[e.body].clone()));
+        }
+    }
+    let names: Vec<&str> = bodies.iter().map(|(_, b)| b.as_str()).collect();
+    assert_eq!(names, ["base", "arm"], "events {bodies:?}");
+    assert!((4.0..4.5).contains(&bodies[0].0) && (10.0..10.5).contains(&bodies[1].0), "{bodies:?}");
 }
