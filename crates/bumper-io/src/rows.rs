@@ -68,7 +68,7 @@ impl Rows {
                 continue;
             }
             self.ends.clear();
-            self.ends.extend(memchr::memchr_iter(b',', &self.buf));
+            push_commas(&self.buf, &mut self.ends);
             self.ends.push(self.buf.len());
             return Ok(true);
         }
@@ -90,5 +90,67 @@ impl Rows {
     /// The line on which the current row starts (1-based).
     pub(crate) fn line(&self) -> u64 {
         self.line
+    }
+}
+
+/// Appends the offset of every ',' in `buf` to `ends`, eight bytes at a time: a byte of
+/// `x = word ^ ",,,,,,,,"` is zero exactly where the word has a comma; `(x & 0x7f..) + 0x7f..`
+/// sets the high bit of every byte whose low seven bits are non-zero without carrying between
+/// bytes, so `!(that | x)` keeps the high bit of the zero bytes only (exact, unlike the borrowing
+/// `x - 0x01..` form, which also flags a '-' after a comma).
+fn push_commas(buf: &[u8], ends: &mut Vec<usize>) {
+    const COMMAS: u64 = 0x2C2C_2C2C_2C2C_2C2C;
+    const LOW7: u64 = 0x7F7F_7F7F_7F7F_7F7F;
+    let mut chunks = buf.chunks_exact(8);
+    let mut base = 0;
+    for c in &mut chunks {
+        let mut w = [0u8; 8];
+        w.copy_from_slice(c);
+        let x = u64::from_le_bytes(w) ^ COMMAS;
+        let mut m = !(((x & LOW7).wrapping_add(LOW7)) | x) & !LOW7;
+        while m != 0 {
+            ends.push(base + (m.trailing_zeros() / 8) as usize);
+            m &= m - 1;
+        }
+        base += 8;
+    }
+    for (k, &b) in chunks.remainder().iter().enumerate() {
+        if b == b',' {
+            ends.push(base + k);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::push_commas;
+
+    #[test]
+    fn commas_are_found_exactly() {
+        // Against a byte-by-byte scan, on every length up to 40 and every byte value next to
+        // commas (the '-' after a comma broke the borrowing zero-byte test).
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for len in 0..40 {
+            for _ in 0..200 {
+                let buf: Vec<u8> = (0..len)
+                    .map(|_| match next() % 4 {
+                        0 => b',',
+                        1 => b'-',
+                        2 => (next() % 256) as u8,
+                        _ => b'0' + (next() % 10) as u8,
+                    })
+                    .collect();
+                let mut got = Vec::new();
+                push_commas(&buf, &mut got);
+                let want: Vec<usize> = (0..buf.len()).filter(|&i| buf[i] == b',').collect();
+                assert_eq!(got, want, "{buf:?}");
+            }
+        }
     }
 }

@@ -394,4 +394,14 @@ fn numbers_parse_exactly_like_std() {
     for bad in ["1e", "--1", "1.2.3", "e5", "."] {
         assert!(bumper_io::parse_number(bad.as_bytes()).is_none(), "{bad}");
     }
+    // Bytes around the eight-byte digit test: non-ASCII (a carry out of 0xFA..0xFF), ':' and '/'
+    // next to the digits, runs of exactly 8 and 9 digits.
+    for bad in [&b"12\xfa9"[..], b"1\xff", b"\xfa12", b"123:4", b"12/3", b"1234567\xfb8", b"0.1234567:"] {
+        assert!(bumper_io::parse_number(bad).is_none(), "{bad:?}");
+    }
+    for (text, want) in
+        [("12345678", 12345678.0), ("123456789", 123456789.0), ("0.12345678", 0.12345678), ("-9.87654321", -9.87654321)]
+    {
+        assert_eq!(bumper_io::parse_number(text.as_bytes()), Some(want), "{text}");
+    }
 }
