@@ -384,30 +384,9 @@ fn contact_hold_absorbs_the_observer_lag_at_lift_off() {
     let v = vec![0.0; nv];
     let mut terms = Terms::new(&model);
     terms.update(&model, &q, &v).expect("terms");
-    let feet: Vec<usize> = defaults::ANYMAL_FEET.iter().map(|f| model.frame_id(f).expect("foot")).collect();
-    // Joint torques holding the robot still with the given feet carrying it: the feet forces are
-    // the minimum-norm solution of the base rows (unactuated: Sᵀτ has zero base rows).
-    let torques = |on: &[bool]| -> Vec<f64> {
-        let mut jac = Matrix6xX::zeros(nv);
-        let cols: Vec<usize> = (0..4).filter(|&k| on[k]).collect();
-        let mut a = nalgebra::DMatrix::zeros(nv, 3 * cols.len());
-        for (c, &k) in cols.iter().enumerate() {
-            frame_jacobian(&model, terms.data(), feet[k], ReferenceFrame::LocalWorldAligned, &mut jac).expect("j");
-            for r in 0..3 {
-                a.column_mut(3 * c + r).copy_from(&jac.row(r).transpose());
-            }
-        }
-        let ab = a.rows(0, 6).into_owned();
-        let gb = terms.g.rows(0, 6).into_owned();
-        let f = ab.transpose() * (&ab * ab.transpose()).try_inverse().expect("invertible") * gb;
-        let tau_ext = &a * f;
-        let mut tau: Vec<f64> = (0..nv).map(|i| terms.g[i] - tau_ext[i]).collect();
-        tau[..6].fill(0.0);
-        tau
-    };
     let all = [true; 4];
     let lifted = [false, true, true, true];
-    let (tau4, tau3) = (torques(&all), torques(&lifted));
+    let (tau4, tau3) = (holding_torques(&model, &terms, &all, None), holding_torques(&model, &terms, &lifted, None));
     let run = |hold: f64| -> (f64, f64, f64) {
         let mut cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
         cfg.contact_hold = hold;
@@ -462,34 +441,12 @@ fn residual_isolation_names_the_pushed_body() {
     let v = vec![0.0; nv];
     let mut terms = Terms::new(&model);
     terms.update(&model, &q, &v).expect("terms");
-    let feet: Vec<usize> = defaults::ANYMAL_FEET.iter().map(|f| model.frame_id(f).expect("foot")).collect();
     let base = model.frame_id("base").expect("base");
     let forearm = model.frame_id("j2s6s200_link_3").expect("forearm");
-    // Sᵀτ_m holding the robot still under a push F at `point` on `link`: the feet forces are the
-    // minimum-norm solution of the (unactuated) base rows.
-    let torques = |link: usize, point: [f64; 3], f: [f64; 3]| -> Vec<f64> {
-        let mut jac = Matrix6xX::zeros(nv);
-        point_jacobian(&model, terms.data(), link, &Vector3::from(point), ReferenceFrame::LocalWorldAligned, &mut jac)
-            .expect("pj");
-        let push = jac.transpose() * Vector6::new(f[0], f[1], f[2], 0.0, 0.0, 0.0);
-        let mut a = nalgebra::DMatrix::zeros(nv, 12);
-        for (c, &fr) in feet.iter().enumerate() {
-            frame_jacobian(&model, terms.data(), fr, ReferenceFrame::LocalWorldAligned, &mut jac).expect("j");
-            for r in 0..3 {
-                a.column_mut(3 * c + r).copy_from(&jac.row(r).transpose());
-            }
-        }
-        let ab = a.rows(0, 6).into_owned();
-        let rhs = terms.g.rows(0, 6) - push.rows(0, 6);
-        let ff = ab.transpose() * (&ab * ab.transpose()).try_inverse().expect("invertible") * rhs;
-        let tau_ext = &a * ff + push;
-        let mut tau: Vec<f64> = (0..nv).map(|i| terms.g[i] - tau_ext[i]).collect();
-        tau[..6].fill(0.0);
-        tau
-    };
-    let still = torques(base, [0.0; 3], [0.0; 3]);
-    let on_base = torques(base, [0.2, 0.1, 0.1], [0.0, 40.0, -10.0]);
-    let on_forearm = torques(forearm, [0.0, 0.0, -0.1], [0.0, -30.0, 5.0]);
+    let all = [true; 4];
+    let still = holding_torques(&model, &terms, &all, None);
+    let on_base = holding_torques(&model, &terms, &all, Some((base, [0.2, 0.1, 0.1], [0.0, 40.0, -10.0])));
+    let on_forearm = holding_torques(&model, &terms, &all, Some((forearm, [0.0, 0.0, -0.1], [0.0, -30.0, 5.0])));
     let mut cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
     cfg.isolation.method = IsolationMethod::Residual;
     let mut pipe = Pipeline::new(&cfg, &model).expect("pipeline");
@@ -521,4 +478,39 @@ fn residual_isolation_names_the_pushed_body() {
     let names: Vec<&str> = bodies.iter().map(|(_, b)| b.as_str()).collect();
     assert_eq!(names, ["base", "arm"], "events {bodies:?}");
     assert!((4.0..4.5).contains(&bodies[0].0) && (10.0..10.5).contains(&bodies[1].0), "{bodies:?}");
+}
+
+/// `Sᵀτ_m` that holds a standing robot still (v = 0) with the feet `on` (of the four) carrying it
+/// and a push (link, point in the link frame, world force) if any: the feet forces are the
+/// minimum-norm solution of the base rows (unactuated: `Sᵀτ_m` has zero base rows).
+fn holding_torques(
+    model: &bumper_dynamics::Model,
+    terms: &Terms,
+    on: &[bool],
+    push: Option<(usize, [f64; 3], [f64; 3])>,
+) -> Vec<f64> {
+    let nv = model.nv;
+    let feet: Vec<usize> = defaults::ANYMAL_FEET.iter().map(|f| model.frame_id(f).expect("foot")).collect();
+    let mut jac = Matrix6xX::zeros(nv);
+    let mut tau_push = DVector::zeros(nv);
+    if let Some((link, point, f)) = push {
+        point_jacobian(model, terms.data(), link, &Vector3::from(point), ReferenceFrame::LocalWorldAligned, &mut jac)
+            .expect("pj");
+        tau_push = jac.transpose() * Vector6::new(f[0], f[1], f[2], 0.0, 0.0, 0.0);
+    }
+    let cols: Vec<usize> = (0..4).filter(|&k| on[k]).collect();
+    let mut a = nalgebra::DMatrix::zeros(nv, 3 * cols.len());
+    for (c, &k) in cols.iter().enumerate() {
+        frame_jacobian(model, terms.data(), feet[k], ReferenceFrame::LocalWorldAligned, &mut jac).expect("j");
+        for r in 0..3 {
+            a.column_mut(3 * c + r).copy_from(&jac.row(r).transpose());
+        }
+    }
+    let ab = a.rows(0, 6).into_owned();
+    let rhs = terms.g.rows(0, 6) - tau_push.rows(0, 6);
+    let ff = ab.transpose() * (&ab * ab.transpose()).try_inverse().expect("invertible") * rhs;
+    let tau_ext = &a * ff + tau_push;
+    let mut tau: Vec<f64> = (0..nv).map(|i| terms.g[i] - tau_ext[i]).collect();
+    tau[..6].fill(0.0);
+    tau
 }
