@@ -16,7 +16,8 @@ use bumper_pipeline::detect::{
     VelocityThreshold, VelocityThresholdConfig,
 };
 use bumper_pipeline::estimate::{
-    ContinuousMbo, DirectConfig, DirectEstimator, DiscreteMbo, Estimator, HigherOrderMbo, Mbko, MboConfig,
+    ContinuousMbo, CovarianceUpdate, DirectConfig, DirectEstimator, DiscreteMbo, Estimator, HigherOrderMbo, Mbko,
+    MbkoConfig, MboConfig,
 };
 use bumper_pipeline::identify::Identifier;
 use bumper_pipeline::isolate::Isolator;
@@ -216,13 +217,21 @@ pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchR
         ),
         ("estimator.mbko", Estimator::Mbko(Mbko::new(&defaults::mbko(&roles, ts), model.nv)?)),
         (
+            "estimator.mbko_downdate",
+            Estimator::Mbko(Mbko::new(
+                &MbkoConfig { covariance_update: CovarianceUpdate::Downdate, ..defaults::mbko(&roles, ts) },
+                model.nv,
+            )?),
+        ),
+        (
             "estimator.direct",
             Estimator::Direct(DirectEstimator::new(&DirectConfig { ts, ..Default::default() }, model.nv)?),
         ),
     ];
     for (name, e) in ests.iter_mut() {
-        let batch = if name.ends_with("mbko") { 1 } else { 32 };
-        let ticks = if name.ends_with("mbko") { ticks.min(5000) } else { ticks };
+        let kalman = name.contains("mbko");
+        let batch = if kalman { 1 } else { 32 };
+        let ticks = if kalman { ticks.min(5000) } else { ticks };
         stages.insert(
             name.to_string(),
             time(ticks, batch, |k| {
