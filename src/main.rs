@@ -76,7 +76,8 @@ enum Command {
     Tune(TuneArgs),
     /// Compare the thesis's method choices on the same logs: every torque estimator, band-pass vs
     /// frequency-domain filter (rectangular, half-Hann), constant vs dynamic thresholds, conventional
-    /// vs time-span detector, identification vs raw observer force. DIR/compare.md, compare.json, plots.
+    /// vs time-span detector, identification vs raw observer force, isolation by joint torques vs by
+    /// residual. DIR/compare.md, compare.json, plots.
     #[command(after_help = "Examples:\n  \
         bumper compare --out cmp/ suite/*.csv.gz\n  \
         bumper compare --urdf my.urdf --floating-base --config my.toml --validation-every 4 --out cmp/ logs/*.csv\n\n\

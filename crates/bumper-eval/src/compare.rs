@@ -10,7 +10,9 @@
 //! the metrics come from the held-apart validation logs; the dynamic thresholds keep their
 //! Table D-7/D-8 parameters.
 
-use bumper_io::config::{ConfigFile, DetectorKind, EstimatorKind, FilterKind, ThresholdKind, WindowKind};
+use bumper_io::config::{
+    ConfigFile, DetectorKind, EstimatorKind, FilterKind, IsolationMethodKind, ThresholdKind, WindowKind,
+};
 
 /// A named configuration.
 #[derive(Clone, Debug)]
@@ -57,6 +59,12 @@ pub fn variants(base: &ConfigFile) -> Vec<Variant> {
     }
     out.push(mk("threshold", "dynamic on q̇_des (Eq. 15)", &|f| f.thresholds.kind = ThresholdKind::Velocity));
     out.push(mk("threshold", "dynamic on σ (Eq. 16)", &|f| f.thresholds.kind = ThresholdKind::Sigma));
+    // Bumper's addition beside the thesis's rule (the base configuration's isolation).
+    let other = match base.isolation.method {
+        IsolationMethodKind::JointTorques => ("isolation by residual", IsolationMethodKind::Residual),
+        IsolationMethodKind::Residual => ("isolation by joint torques", IsolationMethodKind::JointTorques),
+    };
+    out.push(mk("isolation", other.0, &|f| f.isolation.method = other.1));
     out
 }
 
