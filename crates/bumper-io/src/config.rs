@@ -123,7 +123,7 @@ pub struct MbkoSection {
     /// Trapezoidal input over a tick (true) or zero-order hold as Eq. (B-24) (false).
     pub trapezoidal_input: bool,
     /// Covariance update, Eq. (B-28): "joseph" (default, the thesis's form) or "downdate"
-    /// (P - Zᵀ Z, about twice as fast); equal in exact arithmetic.
+    /// (P - Zᵀ Z, 1.6x faster on the 24-DoF robot); equal in exact arithmetic.
     #[serde(default)]
     pub covariance_update: CovarianceUpdateKind,
 }
@@ -642,7 +642,7 @@ impl ConfigFile {
             (
                 "[estimator.mbko]",
                 "# Momentum-based Kalman observer (Eq. (6)/(7)): A_tau diagonal, input discretisation,\n\
-                 # covariance_update = joseph (Eq. (B-28) as written) | downdate (P - Z^T Z: equal, about twice as fast).",
+                 # covariance_update = joseph (Eq. (B-28) as written) | downdate (P - Z^T Z: equal, 1.6x faster).",
             ),
             ("[estimator.mbko.q_p]", "# Q_p diagonal per role (Table D-6)."),
             ("[estimator.mbko.q_tau]", "# Q_tau diagonal per role (Table D-6)."),

@@ -55,7 +55,7 @@ pub enum CovarianceUpdate {
     /// `P⁺ = P - Zᵀ Z` with `Z = U⁻ᵀ B` and `S = Uᵀ U` (Cholesky): the symmetric downdate,
     /// formed without `K` (so, like the Joseph form, free of first-order errors in the gain;
     /// symmetric by construction); half a triangular solve fewer and two products instead of
-    /// six. The correction of the state is `K e = Zᵀ (U⁻ᵀ e)`. About half the time of
+    /// six. The correction of the state is `K e = Zᵀ (U⁻ᵀ e)`. About 60 % of the time of
     /// [`CovarianceUpdate::Joseph`].
     Downdate,
 }
