@@ -82,7 +82,10 @@ class Controller:
         # its foot by the placement target, and the offsets held at the last touchdown.
         self.placement = {leg: np.zeros(3) for leg in ("LF", "LH", "RF", "RH")}
         self.touchdown = {leg: np.zeros(3) for leg in ("LF", "LH", "RF", "RH")}
+        self.in_stance = {leg: False for leg in ("LF", "LH", "RF", "RH")}
+        self.prev_offset = {leg: None for leg in ("LF", "LH", "RF", "RH")}
         self.raibert_gain = raibert_gain
+        self.dt = 0.0025  # the control period; set by torques()
 
     def freeze_feedforward(self):
         """Ends settling: the leg integral becomes a constant feed-forward."""
@@ -131,17 +134,15 @@ class Controller:
                     off = self.touchdown[leg] + (target - self.touchdown[leg]) * b
                     self.placement[leg] = off
                 else:
-                    if not getattr(self, "_in_stance", {}).get(leg, False):
+                    if not self.in_stance[leg]:
                         self.touchdown[leg] = self.placement[leg].copy()
                     off = self.touchdown[leg] * (2.0 - swing_frac)
-                self._in_stance = getattr(self, "_in_stance", {})
-                self._in_stance[leg] = swing_frac >= 1.0
-                prev = getattr(self, "_prev_off", {}).get(leg, off)
-                self._prev_off = getattr(self, "_prev_off", {})
-                self._prev_off[leg] = off.copy()
+                self.in_stance[leg] = swing_frac >= 1.0
+                prev = off if self.prev_offset[leg] is None else self.prev_offset[leg]
+                self.prev_offset[leg] = off.copy()
                 for k, j in enumerate(joints):
                     self.q_des[j] += off[k]
-                    self.v_des[j] += (off[k] - prev[k]) / self._dt
+                    self.v_des[j] += (off[k] - prev[k]) / self.dt
 
     def _placement_offsets(self, leg: str, joints) -> np.ndarray:
         """Joint offsets (rad) that move the foot of `leg` horizontally by the placement target
@@ -160,7 +161,7 @@ class Controller:
 
     def torques(self, t, q: dict, v: dict, dt: float):
         """Joint torques (N m) from measured joint positions/velocities (by name)."""
-        self._dt = dt
+        self.dt = dt
         self.desired(t)
         d, w = self.w.data, self.w
         tau = {}
