@@ -276,30 +276,12 @@ impl Mbko {
         let u = self.chol.as_slice();
         chol_forward_rows_k::<FMA>(u, n, self.kc.as_mut_slice(), 2 * n);
         chol_forward_rows_k::<FMA>(u, n, self.innov.as_mut_slice(), 1);
-        // Z1, Z2 row-major (= Z1ᵀ, Z2ᵀ column-major: the left factors) and column-major (the
-        // right factors).
-        {
-            let kc = self.kc.as_slice();
-            let (z1r, z2r) = (self.k1.as_mut_slice(), self.k2.as_mut_slice());
-            let (z1c, z2c) = self.kt.as_mut_slice().split_at_mut(n * n);
-            for i in 0..n {
-                let row = &kc[2 * n * i..2 * n * (i + 1)];
-                z1r[i * n..(i + 1) * n].copy_from_slice(&row[..n]);
-                z2r[i * n..(i + 1) * n].copy_from_slice(&row[n..]);
-                for j in 0..n {
-                    z1c[j * n + i] = row[j];
-                    z2c[j * n + i] = row[n + j];
-                }
-            }
-        }
+        // Z1, Z2 row-major in k1, k2 (= Z1ᵀ, Z2ᵀ column-major: the left factors) and column-major
+        // in kt (the right factors); correction (Eq. (B-27)): x += Zᵀ w with w = U⁻ᵀ e.
+        self.unpack_rows();
+        self.correct_state();
         let (z1r, z2r) = (self.k1.as_slice(), self.k2.as_slice());
         let (z1c, z2c) = self.kt.as_slice().split_at(n * n);
-        // Correction (Eq. (B-27)): x += Zᵀ w with w = U⁻ᵀ e (in `innov`).
-        let w = self.innov.as_slice();
-        for i in 0..n {
-            self.xp[i] += dot(&z1c[i * n..(i + 1) * n], w);
-            self.xt[i] += dot(&z2c[i * n..(i + 1) * n], w);
-        }
         gemm_nn_lower::<FMA>(self.p11.as_mut_slice(), -1.0, z1r, z1c, n);
         gemm_nn::<FMA>(self.p21.as_mut_slice(), -1.0, z2r, z1c, n);
         gemm_nn_lower::<FMA>(self.p22.as_mut_slice(), -1.0, z2r, z2c, n);
@@ -316,33 +298,13 @@ impl Mbko {
         // Kᵀ = S⁻¹ B is solved for all 2N right-hand sides at once, row by row; row i of Kᵀ
         // is column i of K.
         chol_solve_rows_k::<FMA>(self.chol.as_slice(), n, self.kc.as_mut_slice(), 2 * n);
-        {
-            // Kᵀ (N x 2N, column-major) for the correction: Kᵀ[i][c] = K[c][i] = kc[i][c].
-            let (kc, kt) = (self.kc.as_slice(), self.kt.as_mut_slice());
-            for i in 0..n {
-                let row = &kc[2 * n * i..2 * n * (i + 1)];
-                for (c, x) in row.iter().enumerate() {
-                    kt[c * n + i] = *x;
-                }
-            }
-        }
+        // Kᵀ column-major in kt (for the correction x += K e, Eq. (B-27)); K1 = kt1ᵀ, K2 = kt2ᵀ
+        // as explicit buffers so that every product below is a column-major "A B" product
+        // (vectorised axpy form).
+        self.unpack_rows();
+        self.correct_state();
         let nn = n * n;
         let (kt1, kt2) = self.kt.as_slice().split_at(nn);
-        // Correction (Eq. (B-27)): x += K e with K = Ktᵀ.
-        for i in 0..n {
-            let (c1, c2) = (&kt1[i * n..(i + 1) * n], &kt2[i * n..(i + 1) * n]);
-            self.xp[i] += dot(c1, self.innov.as_slice());
-            self.xt[i] += dot(c2, self.innov.as_slice());
-        }
-        // K1 = kt1ᵀ, K2 = kt2ᵀ as explicit buffers so that every product below is a
-        // column-major "A B" product (vectorised axpy form).
-        {
-            let (kc, k1, k2) = (self.kc.as_slice(), self.k1.as_mut_slice(), self.k2.as_mut_slice());
-            for i in 0..n {
-                k1[i * n..(i + 1) * n].copy_from_slice(&kc[2 * n * i..2 * n * i + n]);
-                k2[i * n..(i + 1) * n].copy_from_slice(&kc[2 * n * i + n..2 * n * (i + 1)]);
-            }
-        }
         let (k1, k2) = (self.k1.as_slice(), self.k2.as_slice());
         // Joseph form (Eq. (B-28)) with I - K C = [[I - K1, 0], [-K2, I]].
         let (p11, p12, p21, p22) =
@@ -376,6 +338,36 @@ impl Mbko {
         self.p12.tr_copy_from(&self.p21);
         mirror_lower(self.p11.as_mut_slice(), n);
         mirror_lower(self.p22.as_mut_slice(), n);
+    }
+
+    /// The N x 2N row-major matrix in `kc` (Kᵀ for the Joseph form, Z for the downdate) as
+    /// column-major storage in `kt` and as its two N x N row-major halves in `k1`, `k2`.
+    #[inline(always)]
+    fn unpack_rows(&mut self) {
+        let n = self.n;
+        let (kc, kt) = (self.kc.as_slice(), self.kt.as_mut_slice());
+        let (k1, k2) = (self.k1.as_mut_slice(), self.k2.as_mut_slice());
+        for i in 0..n {
+            let row = &kc[2 * n * i..2 * n * (i + 1)];
+            for (c, x) in row.iter().enumerate() {
+                kt[c * n + i] = *x;
+            }
+            k1[i * n..(i + 1) * n].copy_from_slice(&row[..n]);
+            k2[i * n..(i + 1) * n].copy_from_slice(&row[n..]);
+        }
+    }
+
+    /// `x += ktᵀ innov` ([`Mbko::unpack_rows`]'s `kt`): `K e` for the Joseph form, `Zᵀ (U⁻ᵀ e)`
+    /// for the downdate (Eq. (B-27)).
+    #[inline(always)]
+    fn correct_state(&mut self) {
+        let n = self.n;
+        let (kt1, kt2) = self.kt.as_slice().split_at(n * n);
+        let v = self.innov.as_slice();
+        for i in 0..n {
+            self.xp[i] += dot(&kt1[i * n..(i + 1) * n], v);
+            self.xt[i] += dot(&kt2[i * n..(i + 1) * n], v);
+        }
     }
 
     fn predict(&mut self, tau: &[f64], nn: &DVector<f64>) {
