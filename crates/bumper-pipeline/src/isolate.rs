@@ -46,10 +46,10 @@ pub enum IsolationMethod {
     JointTorques,
     /// Bumper's addition: the group whose wrench hypothesis leaves the least of τ̂ unexplained
     /// ([`crate::wrench::WrenchDiagnostics::residual`]), summed from the collision's start over
-    /// its ticks, each tick's residual less its value when the collision was detected (the
-    /// model errors then present are common to the collision's ticks, as `F_dis` in
-    /// identification). No thresholds. While trotting the joint-torque rule decides (the feet's
-    /// impacts dominate the residuals there).
+    /// its ticks, each tick's residual less its level before the collision (a low-pass at the
+    /// identification cut-off, frozen during collisions as `F_dis` in identification: the model
+    /// errors then present are common to the collision's ticks). No thresholds. While trotting
+    /// the joint-torque rule decides (the feet's impacts dominate the residuals there).
     Residual,
 }
 

@@ -803,15 +803,15 @@ impl Pipeline {
         };
         let est = self.wrench.step(&self.model, self.terms.data(), tau_hat.as_slice(), contact);
         let mut rank_deficient = false;
-        for ((f, r), e) in self.forces.iter_mut().zip(self.rank.iter_mut()).zip(est) {
+        for (((f, r), res), e) in
+            self.forces.iter_mut().zip(self.rank.iter_mut()).zip(self.residual_buf.iter_mut()).zip(est)
+        {
             *f = e.force;
             *r = e.diag.rank_deficient;
+            *res = e.diag.residual;
             rank_deficient |= e.diag.rank_deficient;
         }
         self.stats.rank_deficient += u64::from(rank_deficient);
-        for (r, e) in self.residual_buf.iter_mut().zip(est) {
-            *r = e.diag.residual;
-        }
         self.events.set_residuals(&self.residual_buf);
         self.events.step(input.t, self.mode, &self.forces, self.estimator.estimate().as_slice(), input.vdes);
         for (o, r) in self.events.out.iter_mut().zip(&self.rank) {
