@@ -815,11 +815,11 @@ fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
     // The margin: given, or chosen by the thesis's rule ("as low as possible with no false
     // positives or negatives") on the tuning logs: the fewest FP + FN, the lowest on a tie. The
     // statistics do not depend on the margin; only the choice and the evaluation are repeated.
-    let (margin, tuned, mut margin_notes) = if args.auto_margin {
+    let (margin, tuned, mut margin_notes, mut tuning_after) = if args.auto_margin {
         let mut candidates = vec![1.25, 1.5, 1.75, 2.0, 2.5, 3.0, args.margin];
         candidates.sort_by(f64::total_cmp);
         candidates.dedup();
-        let mut best: Option<(usize, f64, bumper_eval::tune::Tuned)> = None;
+        let mut best: Option<(usize, f64, bumper_eval::tune::Tuned, bumper_eval::Evaluation)> = None;
         let mut lines = Vec::new();
         for m in candidates {
             let o = bumper_eval::tune::TuneOptions { margin: m, ..opts.clone() };
@@ -833,14 +833,14 @@ fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
                 e.overall.false_positives, e.overall.false_negatives
             ));
             if best.as_ref().is_none_or(|b| errors < b.0) {
-                best = Some((errors, m, t));
+                best = Some((errors, m, t, e));
             }
         }
-        let Some((_, m, t)) = best else { bail!("no margin candidate") };
+        let Some((_, m, t, e)) = best else { bail!("no margin candidate") };
         lines.push(format!("chosen margin {m} (fewest false positives + misses on the tuning logs, lowest on a tie)"));
-        (m, t, lines)
+        (m, t, lines, Some(e))
     } else {
-        (args.margin, tuned, Vec::new())
+        (args.margin, tuned, Vec::new(), None)
     };
     let mut file = base.clone();
     let mut notes = vec![format!(
@@ -859,7 +859,11 @@ fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
             continue;
         }
         let before = eval_on(logs, &cfg)?;
-        let after = eval_on(logs, &tuned_cfg)?;
+        // The chosen margin's evaluation of the tuning logs is the "after" already.
+        let after = match tuning_after.take().filter(|_| what == "tuning") {
+            Some(e) => e,
+            None => eval_on(logs, &tuned_cfg)?,
+        };
         for (label, e) in [("before", &before), ("after", &after)] {
             let o = &e.overall;
             notes.push(format!(
