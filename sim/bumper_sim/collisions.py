@@ -2,8 +2,8 @@
 
 A push is like a human's (Paper 2 Sec. IV, Table I): smooth rise, hold with variation, release;
 durations 0.3-6 s; magnitudes 5-165 N on the base, 10-55 N on the arm, with the horizontal part
-capped where the simulated robot would tip over (see `Scenario.force_horizontal_max_base`). A short impact (< 0.3 s) is a
-half-sine pulse. The force is applied in the world frame at a point fixed on the link, through
+capped where the simulated robot would tip over (see `Scenario.force_horizontal_max_base`). A
+short impact (< 0.3 s) is a half-sine pulse. The force is applied in the world frame at a point fixed on the link, through
 `xfrc_applied` with the moment about the body's centre of mass, so MuJoCo sees exactly the wrench
 (F, (p - c) x F).
 """
