@@ -21,7 +21,8 @@ mod rows;
 pub mod state;
 
 pub use log::{
-    GroundTruth, GtCollision, GtIntervals, LogError, LogReader, Mode, ReadOptions, ReadStats, Sample, parse_number,
+    GroundTruth, GtCollision, GtIntervals, LogError, LogReader, Mode, ReadOptions, ReadStats, Sample, Wanted,
+    parse_number,
 };
 pub use report::{ModelReport, ModelSummary, model_report, model_summary};
 pub use robots::{BUNDLED, BundledRobot, RobotSource, load_robot};

@@ -332,23 +332,7 @@ fn map_columns(headers: &csv::StringRecord, model: &Model, file: &str) -> Result
         group(&["ft.fx", "ft.fy", "ft.fz", "ft.mx", "ft.my", "ft.mz"])?.map(|v| [v[0], v[1], v[2], v[3], v[4], v[5]]);
     let gt_f = group(&["gt.fx", "gt.fy", "gt.fz"])?.map(|v| [v[0], v[1], v[2]]);
     let gt_p = group(&["gt.px", "gt.py", "gt.pz"])?.map(|v| [v[0], v[1], v[2]]);
-    let mut data_cols = vec![t];
-    if let Some(b) = base {
-        data_cols.extend(b);
-    }
-    for j in &joints {
-        data_cols.extend([j.q, j.v, j.tau]);
-        data_cols.extend(j.vdes);
-    }
-    let num_cols = data_cols
-        .iter()
-        .copied()
-        .chain(contact.iter().map(|(c, _)| *c))
-        .chain(ft.into_iter().flatten())
-        .chain(gt_f.into_iter().flatten())
-        .chain(gt_p.into_iter().flatten())
-        .collect();
-    Ok(Columns {
+    let mut cols = Columns {
         t,
         base,
         joints,
@@ -360,9 +344,51 @@ fn map_columns(headers: &csv::StringRecord, model: &Model, file: &str) -> Result
         gt_link: find("gt.link"),
         gt_label: find("gt.label"),
         names,
-        num_cols,
-        data_cols,
-    })
+        num_cols: Vec::new(),
+        data_cols: Vec::new(),
+    };
+    cols.index();
+    Ok(cols)
+}
+
+impl Columns {
+    /// The columns parsed per row (`num_cols`) and those with dropout semantics (`data_cols`)
+    /// from the columns mapped.
+    fn index(&mut self) {
+        self.data_cols = vec![self.t];
+        self.data_cols.extend(self.base.into_iter().flatten());
+        for j in &self.joints {
+            self.data_cols.extend([j.q, j.v, j.tau]);
+            self.data_cols.extend(j.vdes);
+        }
+        self.num_cols = self
+            .data_cols
+            .iter()
+            .copied()
+            .chain(self.contact.iter().map(|(c, _)| *c))
+            .chain(self.ft.into_iter().flatten())
+            .chain(self.gt_f.into_iter().flatten())
+            .chain(self.gt_p.into_iter().flatten())
+            .collect();
+    }
+}
+
+/// Optional column groups a consumer of a [`LogReader`] reads ([`LogReader::select`]); the others
+/// are treated as extra columns: not parsed, not validated, and a dropout in them does not flag
+/// the tick.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Wanted {
+    /// `vdes.*` (the velocity-based threshold, and the mode rule of a log without `mode`).
+    pub vdes: bool,
+    /// `ft.*` (the F/T sensor path).
+    pub ft: bool,
+    /// `gt.px gt.py gt.pz` (the ground-truth contact point).
+    pub gt_point: bool,
+}
+
+impl Wanted {
+    /// Every column group the reader knows.
+    pub const ALL: Wanted = Wanted { vdes: true, ft: true, gt_point: true };
 }
 
 /// Streaming reader of one log for one model.
@@ -562,6 +588,24 @@ impl LogReader {
             intervals_seen: 0,
             stats: ReadStats::default(),
         })
+    }
+
+    /// Reads only the optional column groups in `wanted` from now on (all of them by default):
+    /// the others count as absent ([`Sample::has_vdes`], [`Sample::ft`], [`GroundTruth::point`]
+    /// stays zero). Call before [`LogReader::new_sample`].
+    pub fn select(&mut self, wanted: Wanted) {
+        if !wanted.vdes {
+            for j in &mut self.cols.joints {
+                j.vdes = None;
+            }
+        }
+        if !wanted.ft {
+            self.cols.ft = None;
+        }
+        if !wanted.gt_point {
+            self.cols.gt_p = None;
+        }
+        self.cols.index();
     }
 
     /// A sample sized for this reader's model and columns (reuse it for every row).

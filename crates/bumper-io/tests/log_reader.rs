@@ -1,7 +1,7 @@
 //! The log reader: parsing, conventions against MuJoCo, and every kind of bad input.
 
 use bumper_dynamics::{Data, Matrix6xX, Model, ReferenceFrame, RootJoint, compute_joint_jacobians, frame_jacobian};
-use bumper_io::{GtIntervals, LogError, LogReader, Mode, ReadOptions};
+use bumper_io::{GtIntervals, LogError, LogReader, Mode, ReadOptions, Wanted};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -404,4 +404,40 @@ fn numbers_parse_exactly_like_std() {
     {
         assert_eq!(bumper_io::parse_number(text.as_bytes()), Some(want), "{text}");
     }
+}
+
+#[test]
+fn unselected_column_groups_are_extra_columns() {
+    // A dropout in vdes, a word in an F/T column and in a ground-truth point column.
+    let text = panda_log(
+        &[(0.0, 0.1), (0.0025, 0.2)],
+        ",vdes.panda_joint1,ft.fx,ft.fy,ft.fz,ft.mx,ft.my,ft.mz,gt.fx,gt.fy,gt.fz,gt.px,gt.py,gt.pz",
+        &[",nan,x,0,0,0,0,0,0,0,5,y,0,0", ",0.3,1,2,3,4,5,6,0,0,0,1,2,3"],
+    );
+    let p = tmp("unselected.csv", text.as_bytes());
+    let m = panda();
+    // All groups read: the word is an error, naming its column.
+    let e = read_all(&p, &m, ReadOptions::default()).expect_err("a word in ft.fx");
+    assert!(e.to_string().contains("column 'ft.fx': \"x\" is not a number"), "{e}");
+    let mut r = LogReader::open(&p, &m, ReadOptions::default()).expect("open");
+    r.select(Wanted { vdes: false, ft: false, gt_point: false });
+    assert!(!r.has_ft());
+    let mut s = r.new_sample(&m);
+    assert!(!s.has_vdes && s.ft.is_none());
+    assert!(r.next_into(&mut s).expect("row 1"));
+    // The vdes NaN no longer flags the tick; ground-truth force is still read.
+    assert!(!s.flags.nonfinite);
+    assert_eq!(s.gt.as_ref().map(|g| g.force), Some([0.0, 0.0, 5.0]));
+    assert_eq!(s.gt.as_ref().map(|g| g.point), Some([0.0; 3]));
+    assert!(r.next_into(&mut s).expect("row 2"));
+    assert!(!r.next_into(&mut s).expect("end"));
+    // vdes selected alone: its dropout flags the tick, the F/T word is still ignored.
+    let mut r = LogReader::open(&p, &m, ReadOptions::default()).expect("open");
+    r.select(Wanted { vdes: true, ft: false, gt_point: false });
+    let mut s = r.new_sample(&m);
+    assert!(s.has_vdes);
+    assert!(r.next_into(&mut s).expect("row 1"));
+    assert!(s.flags.nonfinite);
+    assert!(r.next_into(&mut s).expect("row 2"));
+    assert_eq!(s.vdes[0], 0.3);
 }
