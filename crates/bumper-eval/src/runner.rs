@@ -167,48 +167,50 @@ pub fn push_fixed(buf: &mut Vec<u8>, x: f64, decimals: u32) {
     }
     let n = (y.abs() + 0.5) as u64;
     let (mut int, mut frac) = if d == 4 { (n / 10_000, n % 10_000) } else { (n / POW10U[d], n % POW10U[d]) };
-    let mut tmp = [0u8; 40];
-    let mut k = tmp.len();
+    // The length first (sign, up to 19 integer digits, point, up to 9 decimals: <= 30), then the
+    // digits right to left straight into a fixed 32-byte extension of `buf`, cut to the length:
+    // constant-size copies only (a variable-length copy is a `memcpy` call per number).
+    let neg = y < 0.0 && n > 0;
+    let int_len = int.checked_ilog10().map_or(1, |l| l as usize + 1);
+    let len = usize::from(neg) + int_len + if d > 0 { d + 1 } else { 0 };
+    let at = buf.len();
+    buf.extend_from_slice(&[0u8; 32]);
+    let Ok(out) = <&mut [u8; 32]>::try_from(&mut buf[at..at + 32]) else {
+        return;
+    };
+    let mut k = len;
     if d > 0 {
         let mut left = d;
         while left >= 2 {
             let r = (frac % 100) as usize;
             frac /= 100;
             k -= 2;
-            tmp[k..k + 2].copy_from_slice(&DIGIT_PAIRS[2 * r..2 * r + 2]);
+            out[k..k + 2].copy_from_slice(&DIGIT_PAIRS[2 * r..2 * r + 2]);
             left -= 2;
         }
         if left == 1 {
             k -= 1;
-            tmp[k] = b'0' + frac as u8;
+            out[k] = b'0' + frac as u8;
         }
         k -= 1;
-        tmp[k] = b'.';
+        out[k] = b'.';
     }
-    if int == 0 {
-        k -= 1;
-        tmp[k] = b'0';
+    while int >= 100 {
+        let r = (int % 100) as usize;
+        int /= 100;
+        k -= 2;
+        out[k..k + 2].copy_from_slice(&DIGIT_PAIRS[2 * r..2 * r + 2]);
+    }
+    if int >= 10 {
+        let r = int as usize;
+        out[k - 2..k].copy_from_slice(&DIGIT_PAIRS[2 * r..2 * r + 2]);
     } else {
-        while int >= 100 {
-            let r = (int % 100) as usize;
-            int /= 100;
-            k -= 2;
-            tmp[k..k + 2].copy_from_slice(&DIGIT_PAIRS[2 * r..2 * r + 2]);
-        }
-        if int >= 10 {
-            let r = int as usize;
-            k -= 2;
-            tmp[k..k + 2].copy_from_slice(&DIGIT_PAIRS[2 * r..2 * r + 2]);
-        } else {
-            k -= 1;
-            tmp[k] = b'0' + int as u8;
-        }
+        out[k - 1] = b'0' + int as u8;
     }
-    if y < 0.0 && n > 0 {
-        k -= 1;
-        tmp[k] = b'-';
+    if neg {
+        out[0] = b'-';
     }
-    buf.extend_from_slice(&tmp[k..]);
+    buf.truncate(at + len);
 }
 
 /// "00" "01" .. "99".
@@ -346,11 +348,22 @@ pub fn run_log(
     let mut t0 = None;
     let mut last_gt_active = f64::NEG_INFINITY;
     let mut step_ns = 0u64;
-    let mut row: Vec<u8> = Vec::with_capacity(4096);
+    let mut row: Vec<u8> = Vec::with_capacity((1 << 16) + 4096);
     let mut pending_start: Option<f64> = None;
     let (mut quiet_ticks, mut quiet_alarm_ticks) = (0u64, 0u64);
     let mut n = 0u64;
-    while reader.next_into(&mut s)? {
+    loop {
+        match reader.next_into(&mut s) {
+            Ok(true) => {}
+            Ok(false) => break,
+            Err(e) => {
+                // The rows before a bad one are still written.
+                if let Some((w, _)) = timeseries.as_mut() {
+                    let _ = w.write_all(&row);
+                }
+                return Err(e.into());
+            }
+        }
         n += 1;
         if n % 8192 == 0 {
             progress(s.t, n);
@@ -391,7 +404,11 @@ pub fn run_log(
             }
         }
         if let Some((w, file)) = timeseries.as_mut() {
-            row.clear();
+            // Rows accumulate in `row` and go to the writer 64 KiB at a time.
+            if row.len() >= 1 << 16 {
+                w.write_all(&row).map_err(|e| write_err(file, e))?;
+                row.clear();
+            }
             push_fixed(&mut row, s.t, 4);
             row.push(b',');
             row.extend_from_slice(pipe.mode().name().as_bytes());
@@ -416,7 +433,6 @@ pub fn run_log(
                 row.extend_from_slice(if o.rank_deficient { b",1" } else { b",0" });
             }
             row.push(b'\n');
-            w.write_all(&row).map_err(|e| write_err(file, e))?;
         }
         if pipe.take_start().is_some() {
             pending_start = Some(gt_mag);
@@ -431,6 +447,9 @@ pub fn run_log(
         if let Some(g) = &s.gt {
             gt.push(s.t, g);
         }
+    }
+    if let Some((w, file)) = timeseries.as_mut() {
+        w.write_all(&row).map_err(|e| write_err(file, e))?;
     }
     if let Some(e) = pipe.ongoing() {
         events.push(DetectedEvent {
