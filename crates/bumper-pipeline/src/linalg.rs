@@ -32,7 +32,22 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// order chains every entry of a row through the one before). The strict lower triangle is
 /// left as it was. Only [`chol_solve`] and [`chol_solve_rows`] read the factor.
 pub(crate) fn cholesky(a: &mut [f64], m: usize) -> bool {
-    cholesky_k::<false>(a, m)
+    // The wrench estimate's sizes (feet blocks of 1..4 feet, the 6 x 6 Schur complement) with
+    // the size a compile-time constant: the loops unrolled.
+    match m {
+        3 => cholesky_n::<3>(a),
+        6 => cholesky_n::<6>(a),
+        9 => cholesky_n::<9>(a),
+        12 => cholesky_n::<12>(a),
+        _ => cholesky_k::<false>(a, m),
+    }
+}
+
+fn cholesky_n<const N: usize>(a: &mut [f64]) -> bool {
+    match a.get_mut(..N * N) {
+        Some(a) => cholesky_k::<false>(a, N),
+        None => false,
+    }
 }
 
 /// [`cholesky`], fused multiply-adds when `FMA` (for [`crate::simd::dispatch`]).
@@ -118,7 +133,20 @@ fn chol_solve_dyn(u: &[f64], m: usize, x: &mut [f64]) {
 /// contiguous), with the factor of [`cholesky`]: every step is an axpy over a whole row, so the
 /// work vectorises and has no chain of dependent additions.
 pub(crate) fn chol_solve_rows(u: &[f64], n: usize, x: &mut [f64], w: usize) {
-    chol_solve_rows_k::<false>(u, n, x, w)
+    // The wrench estimate's shapes (1..4 feet, a floating base's six coupling rows) unrolled.
+    match (n, w) {
+        (3, 6) => chol_solve_rows_n::<3, 6>(u, x),
+        (6, 6) => chol_solve_rows_n::<6, 6>(u, x),
+        (9, 6) => chol_solve_rows_n::<9, 6>(u, x),
+        (12, 6) => chol_solve_rows_n::<12, 6>(u, x),
+        _ => chol_solve_rows_k::<false>(u, n, x, w),
+    }
+}
+
+fn chol_solve_rows_n<const N: usize, const W: usize>(u: &[f64], x: &mut [f64]) {
+    if let (Some(u), Some(x)) = (u.get(..N * N), x.get_mut(..N * W)) {
+        chol_solve_rows_k::<false>(u, N, x, W);
+    }
 }
 
 /// [`chol_solve_rows`], fused multiply-adds when `FMA` (for [`crate::simd::dispatch`]).

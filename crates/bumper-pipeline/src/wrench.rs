@@ -329,12 +329,27 @@ impl WrenchEstimator {
                     frame_jacobian(model, data, self.feet[j], ReferenceFrame::LocalWorldAligned, &mut self.foot_jac[j]);
             }
         }
+        // The shapes of a quadruped on a floating base (1..4 feet in contact, six coupling rows)
+        // get their own copy of the solve with the sizes compile-time constants (the small loops
+        // unrolled); any other shape runs the same code with the sizes as variables.
+        let (f, nr) = (3 * self.cols.len(), self.coupling.len());
+        match (f, nr) {
+            (12, 6) => self.solve_all(model, data, tau_hat, 12, 6),
+            (9, 6) => self.solve_all(model, data, tau_hat, 9, 6),
+            (6, 6) => self.solve_all(model, data, tau_hat, 6, 6),
+            (3, 6) => self.solve_all(model, data, tau_hat, 3, 6),
+            _ => self.solve_all(model, data, tau_hat, f, nr),
+        }
+        &self.out
+    }
+
+    /// The rest of [`WrenchEstimator::step`] for `f` = 3 x feet in contact and `nr` coupling rows.
+    #[inline(always)]
+    fn solve_all(&mut self, model: &Model, data: &Data, tau_hat: &[f64], f: usize, nr: usize) {
         // The feet columns of A, their block G_ff of G = AᵀA, its factor and G_ff⁻¹ b_f are shared
         // by all hypotheses; each hypothesis adds its six columns through the Schur complement.
         // A's entries are read from the Jacobians' columns (velocity entry i of a foot's
         // translational Jacobian: entries 6 i .. 6 i + 3 of its column-major storage).
-        let c = self.cols.len();
-        let f = 3 * c;
         let nf = self.feet.len();
         let (jacs, gff) = (&self.foot_jac, &mut self.gff[..f * f]);
         for (r, &i) in self.coupling.iter().enumerate() {
@@ -376,7 +391,6 @@ impl WrenchEstimator {
         self.lff[..f * f].copy_from_slice(gff);
         self.feet_ok = cholesky(&mut self.lff[..f * f], f);
         self.yf[..f].copy_from_slice(&self.b[..f]);
-        let nr = self.coupling.len();
         if self.feet_ok {
             chol_solve(&self.lff[..f * f], f, &mut self.yf[..f]);
             // W = G_ff⁻¹ A_f,Rᵀ (r right-hand sides side by side), P = A_f,R W, u = A_f,R y_f.
@@ -404,9 +418,8 @@ impl WrenchEstimator {
         for hi in 0..self.hyps.len() {
             let h = &mut self.hyps[hi];
             let _ = point_jacobian(model, data, h.frame, &h.offset, ReferenceFrame::LocalWorldAligned, &mut h.jac);
-            self.solve(hi, tau_hat);
+            self.solve(hi, tau_hat, f, nr);
         }
-        &self.out
     }
 
     /// The last estimates.
@@ -445,13 +458,13 @@ impl WrenchEstimator {
         }
     }
 
-    fn solve(&mut self, hi: usize, tau: &[f64]) {
-        let c = self.cols.len();
-        let m = 3 * c + 6;
+    /// One hypothesis (`f` = 3 x feet in contact, `nr` coupling rows).
+    #[inline(always)]
+    fn solve(&mut self, hi: usize, tau: &[f64], f: usize, nr: usize) {
+        let c = f / 3;
+        let m = f + 6;
         // The hypothesis's columns of A (its 6 Jacobian rows, read from the Jacobian's columns):
         // G_ww and b_w over its supporting rows, A_w,R over the coupling rows.
-        let f = 3 * c;
-        let nr = self.coupling.len();
         let hj = &self.hyps[hi].jac;
         self.gww = [0.0; 36];
         self.b[f..m].fill(0.0);
@@ -669,6 +682,7 @@ struct Blocks<'a> {
 impl Blocks<'_> {
     /// `y = G x` without forming G (`s` scratch of r): `y_f = G_ff x_f + A_f,Rᵀ (A_w,R x_w)`,
     /// `y_w = A_w,Rᵀ (A_f,R x_f) + G_ww x_w`.
+    #[inline(always)]
     fn mul(&self, x: &[f64], y: &mut [f64], s: &mut [f64]) {
         let (f, nr) = (self.f, self.nr);
         let (xf, xw) = x.split_at(f);
@@ -691,6 +705,7 @@ impl Blocks<'_> {
 
     /// Solves `G x = r` in place (`x` = r on entry, length f + 6; `s` scratch of r + 6):
     /// `x_f' = G_ff⁻¹ r_f`, `x_w = S⁻¹ (r_w - G_fwᵀ x_f')`, `x_f = x_f' - G_ff⁻¹ G_fw x_w`.
+    #[inline(always)]
     fn solve(&self, x: &mut [f64], s: &mut [f64]) {
         let f = self.f;
         chol_solve(self.lff, f, &mut x[..f]);
@@ -701,6 +716,7 @@ impl Blocks<'_> {
     }
 
     /// The rest of [`Blocks::solve`] once `x_f'` is in `x[..f]` and `A_f,R x_f'` in `s[..r]`.
+    #[inline(always)]
     fn finish(&self, x: &mut [f64], s: &mut [f64]) {
         let (f, nr) = (self.f, self.nr);
         let (xf, xw) = x.split_at_mut(f);
@@ -733,6 +749,7 @@ const SWITCH_ITERATIONS: usize = 6;
 /// Power/inverse iterations per refresh once warm (σ estimates track a slowly moving robot).
 const WARM_ITERATIONS: usize = 2;
 
+#[inline(always)]
 fn normalize(v: &mut [f64]) -> f64 {
     let n = dot(v, v).sqrt();
     if n > 0.0 && n.is_finite() {
@@ -749,6 +766,7 @@ fn normalize(v: &mut [f64]) -> f64 {
 }
 
 /// `y = G x` for the row-major m x m `g`.
+#[inline(always)]
 fn dense_mul(g: &[f64], m: usize, x: &[f64], y: &mut [f64]) {
     for (i, yi) in y.iter_mut().enumerate().take(m) {
         *yi = dot(&g[i * m..(i + 1) * m], x);
@@ -756,6 +774,7 @@ fn dense_mul(g: &[f64], m: usize, x: &[f64], y: &mut [f64]) {
 }
 
 /// Largest eigenvalue of the symmetric G (`mv(x, y)`: y = G x) by power iteration from `v` (updated).
+#[inline(always)]
 fn power_iteration(mut mv: impl FnMut(&[f64], &mut [f64]), v: &mut [f64], y: &mut [f64], iters: usize) -> f64 {
     normalize(v);
     let mut lam = 0.0;
@@ -774,6 +793,7 @@ fn power_iteration(mut mv: impl FnMut(&[f64], &mut [f64]), v: &mut [f64], y: &mu
 }
 
 /// Smallest eigenvalue of G (its block factor `b`) by inverse iteration from `v` (updated).
+#[inline(always)]
 fn inverse_iteration(b: &Blocks, v: &mut [f64], y: &mut [f64], w: &mut [f64], iters: usize) -> f64 {
     normalize(v);
     let mut lam = f64::INFINITY;

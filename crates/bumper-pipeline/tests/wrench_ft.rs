@@ -308,14 +308,23 @@ fn wrench_is_the_svd_pseudo_inverse_solution_for_inconsistent_torques() {
     q[3..7].copy_from_slice(qn.as_slice());
     let mut terms = Terms::new(&model);
     terms.update(&model, &q, &vec![0.0; model.nv]).expect("terms");
-    let mut cfg = defaults::anymal_wrench();
-    cfg.hypotheses.push(HypothesisConfig { name: "shank".into(), frame: "LF_SHANK".into(), offset: [0.0; 3] });
+    // The thesis's two hypotheses (six coupling rows: the shapes with compile-time sizes) and
+    // the three with the shank (nine coupling rows: the general code).
+    let thesis = defaults::anymal_wrench();
+    let mut with_shank = thesis.clone();
+    with_shank.hypotheses.push(HypothesisConfig { name: "shank".into(), frame: "LF_SHANK".into(), offset: [0.0; 3] });
     let feet: Vec<usize> = defaults::ANYMAL_FEET.iter().map(|f| model.frame_id(f).expect("foot")).collect();
-    for damping in [0.0, 0.05] {
+    for (cfg, damping) in [(&thesis, 0.0), (&with_shank, 0.0), (&thesis, 0.05), (&with_shank, 0.05)] {
         let mut w = WrenchEstimator::new(&WrenchConfig { damping, ..cfg.clone() }, &model).expect("wrench");
-        for (t, contact) in
-            [[true; 4], [true, false, true, true], [false, true, true, false], [false; 4]].iter().enumerate()
-        {
+        let subsets = [
+            [true; 4],
+            [true, false, true, true],
+            [false, true, true, false],
+            [false, false, true, false],
+            [false; 4],
+            [true; 4],
+        ];
+        for (t, contact) in subsets.iter().enumerate() {
             let tau: Vec<f64> = (0..model.nv).map(|k| 5.0 * ((k * 7 + t) as f64 * 0.61).sin()).collect();
             let est = w.step(&model, terms.data(), &tau, contact).to_vec();
             let on: Vec<usize> = (0..4).filter(|&j| contact[j]).map(|j| feet[j]).collect();
