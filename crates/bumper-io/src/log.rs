@@ -351,6 +351,15 @@ fn map_columns(headers: &csv::StringRecord, model: &Model, file: &str) -> Result
     Ok(cols)
 }
 
+/// Per column of a `width`-column log: whether it is read as a number.
+fn numeric_mask(cols: &Columns, width: usize) -> Vec<bool> {
+    let mut m = vec![false; width];
+    for &c in &cols.num_cols {
+        m[c] = true;
+    }
+    m
+}
+
 impl Columns {
     /// The columns parsed per row (`num_cols`) and those with dropout semantics (`data_cols`)
     /// from the columns mapped.
@@ -404,6 +413,10 @@ pub struct LogReader {
     width: usize,
     /// This row's numbers by column (the columns of `cols.num_cols`).
     vals: Vec<f64>,
+    /// Per column: read as a number (in `cols.num_cols`).
+    numeric: Vec<bool>,
+    /// This row's numeric fields for the general parser ([`Rows::split_parse`]).
+    slow: Vec<usize>,
 }
 
 /// A data field: a decimal number, a NaN/Inf spelling, or empty (a dropout, NaN). Plain decimals
@@ -429,13 +442,26 @@ const POW10: [f64; 23] = [
 ];
 
 /// Appends the run of ASCII digits starting at `s[i]` to `mant` (wrapping: the caller checks
-/// `digits`) and returns the index after it.
+/// `digits`) and returns the index after it. Up to eight digits per step from one 64-bit load
+/// ([`leading_digits`], [`digits_value`]); the last seven bytes of a slice one at a time (a row
+/// of the log reader has eight bytes of padding, so its fields never get there).
 #[inline]
 fn digit_run(s: &[u8], mut i: usize, mant: &mut u64, digits: &mut u32) -> usize {
-    while let Some(x) = eight_digits(s, i) {
-        *mant = mant.wrapping_mul(100_000_000).wrapping_add(x);
-        *digits += 8;
-        i += 8;
+    while let Some(chunk) = s.get(i..i + 8) {
+        let Ok(w) = <[u8; 8]>::try_from(chunk) else {
+            break;
+        };
+        let v = u64::from_le_bytes(w);
+        let len = leading_digits(v);
+        if len == 0 {
+            return i;
+        }
+        *mant = mant.wrapping_mul(POW10U[len]).wrapping_add(digits_value(v, len));
+        *digits += len as u32;
+        i += len;
+        if len < 8 {
+            return i;
+        }
     }
     while let Some(&c) = s.get(i) {
         if !c.is_ascii_digit() {
@@ -448,35 +474,58 @@ fn digit_run(s: &[u8], mut i: usize, mant: &mut u64, digits: &mut u32) -> usize 
     i
 }
 
-/// The value of the eight ASCII digits at `s[i..i + 8]`, if they are eight digits (SWAR: one
-/// 64-bit load, a check for '0'..'9' in every byte, three multiply-shift steps).
+/// `10^k` for k = 0..=8.
+const POW10U: [u64; 9] = [1, 10, 100, 1_000, 10_000, 100_000, 1_000_000, 10_000_000, 100_000_000];
+
+/// How many of the eight bytes of `v` (first byte lowest) are ASCII digits before the first that
+/// is not (0..=8), without a branch: a byte is a digit when its high nibble is 3 and stays 3
+/// after adding 6. The addition carries out of a byte only for bytes 0xFA..0xFF, which are not
+/// digits, and a carry only reaches the bytes after it, so the first non-digit is found exactly.
 #[inline]
-fn eight_digits(s: &[u8], i: usize) -> Option<u64> {
-    let chunk: [u8; 8] = s.get(i..i + 8)?.try_into().ok()?;
-    let v = u64::from_le_bytes(chunk);
+fn leading_digits(v: u64) -> usize {
     const HI: u64 = 0xF0F0_F0F0_F0F0_F0F0;
     const ZEROS: u64 = 0x3030_3030_3030_3030;
-    if v & HI != ZEROS || v.wrapping_add(0x0606_0606_0606_0606) & HI != ZEROS {
-        return None;
-    }
-    let v = v - ZEROS;
+    const LOW7: u64 = 0x7F7F_7F7F_7F7F_7F7F;
+    // Non-zero bytes: not a digit.
+    let z = ((v & HI) ^ ZEROS) | ((v.wrapping_add(0x0606_0606_0606_0606) & HI) ^ ZEROS);
+    // High bit of every non-zero byte (no carry between bytes: at most 0x7F + 0x7F).
+    let t = (((z & LOW7).wrapping_add(LOW7)) | z) & !LOW7;
+    (t.trailing_zeros() / 8) as usize
+}
+
+/// The value of the first `len` (1..=8) bytes of `v`, ASCII digits, as a decimal number: the
+/// digits moved to the top of the word (leading zeros below them) and combined pairwise by
+/// three multiply-shift steps.
+#[inline]
+fn digits_value(v: u64, len: usize) -> u64 {
+    const ZEROS: u64 = 0x3030_3030_3030_3030;
+    // A borrow of the subtraction starts at a byte below '0', after the digits: it only reaches
+    // bytes that the shift drops.
+    let v = v.wrapping_sub(ZEROS) << (8 * (8 - len.clamp(1, 8)));
     let v = v.wrapping_mul(10).wrapping_add(v >> 8);
     const MASK: u64 = 0x0000_00FF_0000_00FF;
-    let v = (v & MASK)
-        .wrapping_mul(100 + (1_000_000 << 32))
-        .wrapping_add(((v >> 16) & MASK).wrapping_mul(1 + (10_000 << 32)))
-        >> 32;
-    Some(v)
+    (v & MASK).wrapping_mul(100 + (1_000_000 << 32)).wrapping_add(((v >> 16) & MASK).wrapping_mul(1 + (10_000 << 32)))
+        >> 32
 }
 
 /// `[+-]digits[.digits][(e|E)[+-]digits]` on Clinger's fast path, or None (not that shape, or
 /// outside the exact range: the caller falls back to the general parser).
 #[inline]
 fn parse_plain_decimal(s: &[u8]) -> Option<f64> {
-    let (neg, mut i) = match s.first()? {
-        b'-' => (true, 1),
-        b'+' => (false, 1),
-        _ => (false, 0),
+    match parse_prefix(s, 0) {
+        Some((x, end)) if end == s.len() => Some(x),
+        _ => None,
+    }
+}
+
+/// [`parse_plain_decimal`] of the number that starts at `s[i0]`, wherever it ends: the value and
+/// the index after it (the caller checks what follows).
+#[inline]
+pub(crate) fn parse_prefix(s: &[u8], i0: usize) -> Option<(f64, usize)> {
+    let (neg, mut i) = match s.get(i0)? {
+        b'-' => (true, i0 + 1),
+        b'+' => (false, i0 + 1),
+        _ => (false, i0),
     };
     let mut mant: u64 = 0;
     let mut digits = 0u32;
@@ -521,7 +570,7 @@ fn parse_plain_decimal(s: &[u8]) -> Option<f64> {
         }
         exp10 += if eneg { -e } else { e };
     }
-    if i != s.len() || mant > (1u64 << 53) {
+    if mant > (1u64 << 53) {
         return None;
     }
     let m = mant as f64;
@@ -531,7 +580,7 @@ fn parse_plain_decimal(s: &[u8]) -> Option<f64> {
         -22..=-1 => m / POW10[(-exp10) as usize],
         _ => return None,
     };
-    Some(if neg { -v } else { v })
+    Some((if neg { -v } else { v }, i))
 }
 
 impl LogReader {
@@ -563,6 +612,7 @@ impl LogReader {
         let io = |e: std::io::Error| LogError::Io { file: file.into(), message: e.to_string() };
         let mut headers = csv::StringRecord::new();
         if rows.next_row().map_err(io)? {
+            rows.split();
             for i in 0..rows.len() {
                 let f = rows.get(i).unwrap_or(b"");
                 let name = std::str::from_utf8(f).map_err(|_| LogError::Io {
@@ -581,6 +631,8 @@ impl LogReader {
             file: file.into(),
             width: headers.len(),
             vals: vec![f64::NAN; headers.len()],
+            numeric: numeric_mask(&cols, headers.len()),
+            slow: Vec::with_capacity(headers.len()),
             cols,
             opts,
             last_t: None,
@@ -606,6 +658,7 @@ impl LogReader {
             self.cols.gt_p = None;
         }
         self.cols.index();
+        self.numeric = numeric_mask(&self.cols, self.width);
     }
 
     /// A sample sized for this reader's model and columns (reuse it for every row).
@@ -690,6 +743,7 @@ impl LogReader {
             return Ok(false);
         }
         let line = self.rows.line();
+        self.rows.split_parse(&self.numeric, &mut self.vals, &mut self.slow);
         if self.rows.len() != self.width {
             return Err(LogError::Ragged {
                 file: self.file.clone(),
@@ -700,9 +754,10 @@ impl LogReader {
         }
         s.line = line;
         s.flags = SampleFlags::default();
-        // Every numeric field once; then the data columns: numbers or dropouts.
-        for k in 0..self.cols.num_cols.len() {
-            let c = self.cols.num_cols[k];
+        // Every numeric field once (plain decimals parsed while splitting, the rest here, with
+        // the error naming the field); then the data columns: numbers or dropouts.
+        for k in 0..self.slow.len() {
+            let c = self.slow[k];
             self.vals[c] = self.num(line, c)?;
         }
         for &c in &self.cols.data_cols {

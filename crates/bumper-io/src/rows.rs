@@ -2,6 +2,7 @@
 //! line that holds a quote (quoted fields, commas or newlines inside them). Splitting a plain
 //! line is one pass over its bytes; logs of numbers never need more.
 
+use crate::log::parse_prefix;
 use std::io::{self, BufRead, BufReader, Read};
 
 /// A CSV row reader over any byte stream; the current row's fields are [`Rows::get`].
@@ -16,7 +17,15 @@ pub(crate) struct Rows {
     /// Lines read so far.
     lines_read: u64,
     quoted: csv::ByteRecord,
+    /// Length of the current row in `buf` (a plain row is followed there by [`PAD`] zero bytes).
+    n: usize,
+    /// `ends` holds the current row's fields.
+    split: bool,
 }
+
+/// Zero bytes after a plain row in [`Rows::buf`]: an eight-byte load at any of its fields stays
+/// inside the buffer.
+const PAD: usize = 8;
 
 impl Rows {
     pub(crate) fn new(inner: Box<dyn Read + Send>) -> Rows {
@@ -27,6 +36,8 @@ impl Rows {
             line: 0,
             lines_read: 0,
             quoted: csv::ByteRecord::new(),
+            n: 0,
+            split: false,
         }
     }
 
@@ -59,6 +70,8 @@ impl Rows {
                     packed.push(b',');
                 }
                 self.buf = packed;
+                self.n = self.buf.len();
+                self.split = true;
                 return Ok(true);
             }
             while let Some(b'\n' | b'\r') = self.buf.last() {
@@ -67,11 +80,59 @@ impl Rows {
             if self.buf.is_empty() {
                 continue;
             }
+            self.n = self.buf.len();
+            self.buf.extend_from_slice(&[0; PAD]);
             self.ends.clear();
-            push_commas(&self.buf, &mut self.ends);
-            self.ends.push(self.buf.len());
+            self.split = false;
             return Ok(true);
         }
+    }
+
+    /// Splits the current row into fields ([`Rows::len`], [`Rows::get`]) if not done yet.
+    pub(crate) fn split(&mut self) {
+        if !self.split {
+            self.ends.clear();
+            push_commas(&self.buf[..self.n], &mut self.ends);
+            self.ends.push(self.n);
+            self.split = true;
+        }
+    }
+
+    /// Splits the current row and, in the same pass, parses each field `c` with `numeric[c]`
+    /// into `vals[c]` when it is a plain decimal followed by its comma ([`parse_prefix`]); the
+    /// other numeric fields (NaN spellings, blanks, spaces, long or exotic numbers, and every
+    /// field of a quoted row) are listed in `slow` for the general parser.
+    pub(crate) fn split_parse(&mut self, numeric: &[bool], vals: &mut [f64], slow: &mut Vec<usize>) {
+        slow.clear();
+        if self.split {
+            slow.extend((0..self.ends.len().min(numeric.len())).filter(|&c| numeric[c]));
+            return;
+        }
+        self.ends.clear();
+        let (buf, n) = (&self.buf[..], self.n);
+        let (mut pos, mut c) = (0, 0);
+        loop {
+            let mut end = None;
+            if numeric.get(c) == Some(&true) {
+                match parse_prefix(buf, pos) {
+                    Some((x, e)) if e == n || buf.get(e) == Some(&b',') => {
+                        if let Some(v) = vals.get_mut(c) {
+                            *v = x;
+                        }
+                        end = Some(e);
+                    }
+                    _ => slow.push(c),
+                }
+            }
+            let end = end.unwrap_or_else(|| field_end(buf, pos, n));
+            self.ends.push(end);
+            if end >= n {
+                break;
+            }
+            pos = end + 1;
+            c += 1;
+        }
+        self.split = true;
     }
 
     /// Number of fields of the current row.
@@ -91,6 +152,32 @@ impl Rows {
     pub(crate) fn line(&self) -> u64 {
         self.line
     }
+}
+
+/// The offset of the first ',' in `buf[i..n]`, or `n`: eight bytes at a time as in
+/// [`push_commas`] (`buf` extends at least [`PAD`] bytes past `n`, with no comma there).
+#[inline]
+fn field_end(buf: &[u8], mut i: usize, n: usize) -> usize {
+    const COMMAS: u64 = 0x2C2C_2C2C_2C2C_2C2C;
+    const LOW7: u64 = 0x7F7F_7F7F_7F7F_7F7F;
+    while i < n {
+        let Some(Ok(w)) = buf.get(i..i + 8).map(<[u8; 8]>::try_from) else {
+            break;
+        };
+        let x = u64::from_le_bytes(w) ^ COMMAS;
+        let m = !(((x & LOW7).wrapping_add(LOW7)) | x) & !LOW7;
+        if m != 0 {
+            return (i + (m.trailing_zeros() / 8) as usize).min(n);
+        }
+        i += 8;
+    }
+    while i < n {
+        if buf.get(i) == Some(&b',') {
+            return i;
+        }
+        i += 1;
+    }
+    n
 }
 
 /// Appends the offset of every ',' in `buf` to `ends`, eight bytes at a time: a byte of

@@ -441,3 +441,85 @@ fn unselected_column_groups_are_extra_columns() {
     assert!(r.next_into(&mut s).expect("row 2"));
     assert_eq!(s.vdes[0], 0.3);
 }
+
+#[test]
+fn fields_parsed_while_splitting_equal_std() {
+    // The reader parses plain decimals in the pass that splits the row (eight-byte digit runs
+    // that read into the next field and the row's padding); every value must still be std's,
+    // bit for bit, wherever the field sits in the row (first, middle, last), and the fields the
+    // fast path leaves (NaN spellings, blanks, spaces, long mantissas) go to the general parser.
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    let m = panda();
+    let joints: Vec<&str> = m.actuated_joint_names().collect();
+    let mut header = vec!["t".to_string()];
+    for j in &joints {
+        header.extend([format!("q.{j}"), format!("v.{j}"), format!("tau.{j}")]);
+    }
+    let mut text = header.join(",") + "\n";
+    let mut want: Vec<Vec<f64>> = Vec::new();
+    let specials = ["nan", "", " 1.5", "2.5 ", "-inf", "123456789012345678901234", "1e-320", "00012.5000", "7."];
+    for k in 0..3000 {
+        let mut fields = vec![format!("{}", k as f64 * 0.0025)];
+        for _ in 0..3 * joints.len() {
+            let f = if next() % 10 == 0 {
+                specials[(next() % specials.len() as u64) as usize].to_string()
+            } else {
+                let digits = 1 + next() % 19;
+                let mut s = String::new();
+                if next() % 3 == 0 {
+                    s.push('-');
+                }
+                let point = next() % (digits + 1);
+                for i in 0..digits {
+                    if i == point && i > 0 {
+                        s.push('.');
+                    }
+                    s.push((b'0' + (next() % 10) as u8) as char);
+                }
+                if next() % 4 == 0 {
+                    s += &format!("e{}", (next() % 61) as i64 - 30);
+                }
+                s
+            };
+            fields.push(f);
+        }
+        want.push(
+            fields
+                .iter()
+                .map(|f| if f.trim().is_empty() { f64::NAN } else { f.trim().parse().expect("std") })
+                .collect(),
+        );
+        text += &(fields.join(",") + "\n");
+    }
+    let p = tmp("fused.csv", text.as_bytes());
+    let mut r = LogReader::open(&p, &m, ReadOptions::default()).expect("open");
+    let mut s = r.new_sample(&m);
+    let mut row = 0;
+    while r.next_into(&mut s).expect("row") {
+        let w = &want[row];
+        assert_eq!(s.t.to_bits(), w[0].to_bits(), "row {row}: t");
+        for (ji, _) in joints.iter().enumerate() {
+            let got = [s.q[ji], s.v[ji], s.tau[ji]];
+            for (a, g) in got.iter().enumerate() {
+                let x = w[1 + 3 * ji + a];
+                assert!(
+                    g.to_bits() == x.to_bits() || (g.is_nan() && x.is_nan()),
+                    "row {row} joint {ji} field {a}: {g:e} vs {x:e}"
+                );
+            }
+        }
+        assert_eq!(s.flags.nonfinite, w.iter().any(|x| !x.is_finite()), "row {row}");
+        row += 1;
+    }
+    assert_eq!(row, want.len());
+    // A bad value in the last field of a row is still an error naming its column.
+    let bad = panda_log(&[(0.0, 0.1)], "", &[]).trim_end().to_string() + "x\n";
+    let e = err_of(&bad, "bad_last.csv", ReadOptions::default());
+    assert!(e.contains("line 2, column 'tau.panda_finger_joint2': \"9x\" is not a number"), "{e}");
+}
