@@ -147,9 +147,8 @@ pub struct WrenchEstimator {
     w: Vec<f64>,
     p: Vec<f64>,
     u: Vec<f64>,
-    /// Per hypothesis: `A_w,R` (r x 6) and `P A_w,R` (r x 6), row-major.
+    /// Per hypothesis: `A_w,R` (r x 6), row-major.
     aw: Vec<f64>,
-    paw: Vec<f64>,
     /// `G_fw` (f x 6), only to assemble the whole G.
     gfw: Vec<f64>,
     /// Link block `G_ww` (6 x 6) and the factor of its Schur complement
@@ -282,7 +281,6 @@ impl WrenchEstimator {
             p: vec![0.0; nr * nr],
             u: vec![0.0; nr],
             aw: vec![0.0; nr * 6],
-            paw: vec![0.0; nr * 6],
             gfw: vec![0.0; fmax * 6],
             gww: [0.0; 36],
             ls: [0.0; 36],
@@ -466,53 +464,53 @@ impl WrenchEstimator {
         // The hypothesis's columns of A (its 6 Jacobian rows, read from the Jacobian's columns):
         // G_ww and b_w over its supporting rows, A_w,R over the coupling rows.
         let hj = &self.hyps[hi].jac;
-        self.gww = [0.0; 36];
-        self.b[f..m].fill(0.0);
+        // Accumulated in locals (registers), stored once.
+        let (mut gww, mut bw) = ([0.0; 36], [0.0; 6]);
+        let js = hj.as_slice();
         for &i in &self.hyps[hi].support {
-            let col = hj.column(i);
+            let Some(Ok(col)) = js.get(6 * i..6 * i + 6).map(<&[f64; 6]>::try_from) else {
+                continue;
+            };
             let ti = tau[i];
             for h in 0..6 {
                 let y = col[h];
-                self.b[f + h] += y * ti;
+                bw[h] += y * ti;
                 for k in h..6 {
-                    self.gww[h * 6 + k] += y * col[k];
+                    gww[h * 6 + k] += y * col[k];
                 }
             }
         }
         for h in 0..6 {
             for k in 0..h {
-                self.gww[h * 6 + k] = self.gww[k * 6 + h];
+                gww[h * 6 + k] = gww[k * 6 + h];
             }
         }
+        self.gww = gww;
+        self.b[f..m].copy_from_slice(&bw);
         for (r, &i) in self.coupling.iter().enumerate() {
-            let col = hj.column(i);
-            for k in 0..6 {
-                self.aw[r * 6 + k] = col[k];
-            }
+            self.aw[r * 6..r * 6 + 6].copy_from_slice(&js[6 * i..6 * i + 6]);
         }
         // Block Cholesky: the factor of G is that of G_ff continued by that of the Schur
         // complement S = G_ww - A_w,Rᵀ P A_w,R (its pivots are theirs).
         let mut schur_ok = false;
         if self.feet_ok {
-            let (aw, paw) = (&self.aw[..nr * 6], &mut self.paw[..nr * 6]);
-            paw.fill(0.0);
+            // S = G_ww - Σ_r A_w,R[r]ᵀ (P A_w,R)[r], row r of P A_w,R formed in a local.
+            let aw = &self.aw[..nr * 6];
+            let mut ls = gww;
             for r in 0..nr {
-                let pr = &mut paw[r * 6..r * 6 + 6];
+                let mut qr = [0.0; 6];
                 for (s, &prs) in self.p[r * nr..(r + 1) * nr].iter().enumerate() {
-                    for (x, y) in pr.iter_mut().zip(&aw[s * 6..s * 6 + 6]) {
+                    for (x, y) in qr.iter_mut().zip(&aw[s * 6..s * 6 + 6]) {
                         *x += prs * y;
                     }
                 }
-            }
-            self.ls = self.gww;
-            for r in 0..nr {
-                let (ar, qr) = (&aw[r * 6..r * 6 + 6], &paw[r * 6..r * 6 + 6]);
-                for (h, &a) in ar.iter().enumerate() {
-                    for (s, q) in self.ls[h * 6..h * 6 + 6].iter_mut().zip(qr) {
+                for (h, &a) in aw[r * 6..r * 6 + 6].iter().enumerate() {
+                    for (s, q) in ls[h * 6..h * 6 + 6].iter_mut().zip(&qr) {
                         *s -= a * q;
                     }
                 }
             }
+            self.ls = ls;
             schur_ok = cholesky(&mut self.ls, 6);
         }
         // σ² are refreshed every DIAGNOSTICS_EVERY ticks and whenever the contact set changes
