@@ -744,8 +744,11 @@ const MAX_SLOT_FEET: usize = 8;
 /// Power/inverse iterations when the contact set changes back to one seen before.
 const SWITCH_ITERATIONS: usize = 6;
 
-/// Power/inverse iterations per refresh once warm (σ estimates track a slowly moving robot).
-const WARM_ITERATIONS: usize = 2;
+/// Power/inverse iterations per refresh once warm (σ estimates track a moving robot: the test
+/// `singular_values_track_a_moving_robot` measures a worst relative error of 9e-5 for σ_min and
+/// 6e-4 for σ_max with one iteration, 7e-5 and 6e-4 with two: the staleness between refreshes
+/// dominates; one iteration takes a tenth off the stage's time).
+const WARM_ITERATIONS: usize = 1;
 
 #[inline(always)]
 fn normalize(v: &mut [f64]) -> f64 {

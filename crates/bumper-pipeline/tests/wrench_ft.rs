@@ -523,3 +523,44 @@ fn holding_torques(
     tau[..6].fill(0.0);
     tau
 }
+
+/// σ_min and σ_max of the stacked matrix are tracked between exact decompositions (warm-started
+/// power and inverse iteration every few ticks, Cholesky pivots every tick): on a robot whose arm
+/// sweeps at 1 rad/s per joint and whose base sways, at 400 Hz, they must stay close to the SVD's
+/// at every tick (the rank flag compares their ratio with the tolerance).
+#[test]
+fn singular_values_track_a_moving_robot() {
+    let model = anymal();
+    let stand = anymal_stand(&model);
+    let cfg = defaults::anymal_wrench();
+    let feet: Vec<usize> = defaults::ANYMAL_FEET.iter().map(|f| model.frame_id(f).expect("foot")).collect();
+    let arm: Vec<usize> = (0..model.njoints())
+        .filter(|&j| model.joints[j].name.starts_with("j2s6s200_joint"))
+        .map(|j| model.joints[j].idx_q)
+        .collect();
+    assert_eq!(arm.len(), 6);
+    let mut w = WrenchEstimator::new(&cfg, &model).expect("wrench");
+    let mut terms = Terms::new(&model);
+    let tau = vec![1.0; model.nv];
+    let (mut worst_min, mut worst_max) = (0.0f64, 0.0f64);
+    for k in 0..800 {
+        let t = k as f64 * 0.0025;
+        let mut q = stand.clone();
+        q[2] += 0.02 * (2.0 * t).sin();
+        let h = 0.05 * (1.5 * t).sin() / 2.0;
+        q[3..7].copy_from_slice(&[h.sin(), 0.0, 0.0, h.cos()]);
+        for (i, &qi) in arm.iter().enumerate() {
+            q[qi] += (1.0 / (1.0 + 0.3 * i as f64)) * (t * (1.0 + 0.3 * i as f64)).sin();
+        }
+        terms.update(&model, &q, &vec![0.0; model.nv]).expect("terms");
+        let est = w.step(&model, terms.data(), &tau, &[true; 4]).to_vec();
+        for (hc, e) in cfg.hypotheses.iter().zip(&est) {
+            let a = stacked(&model, &terms, &feet, model.frame_id(&hc.frame).expect("frame"));
+            let sv = a.svd(false, false).singular_values;
+            worst_min = worst_min.max((e.diag.sigma_min - sv.min()).abs() / sv.min());
+            worst_max = worst_max.max((e.diag.sigma_max - sv.max()).abs() / sv.max());
+        }
+    }
+    println!("worst relative error over 800 ticks: sigma_min {worst_min:.2e}, sigma_max {worst_max:.2e}");
+    assert!(worst_min < 1e-3 && worst_max < 1e-3, "sigma_min {worst_min:e}, sigma_max {worst_max:e}");
+}
