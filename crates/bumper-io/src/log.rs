@@ -522,11 +522,11 @@ fn parse_plain_decimal(s: &[u8]) -> Option<f64> {
 /// the index after it (the caller checks what follows).
 #[inline]
 pub(crate) fn parse_prefix(s: &[u8], i0: usize) -> Option<(f64, usize)> {
-    let (neg, mut i) = match s.get(i0)? {
-        b'-' => (true, i0 + 1),
-        b'+' => (false, i0 + 1),
-        _ => (false, i0),
-    };
+    // Signs, the power of ten and its direction are data, not branches (a logged signal's sign
+    // is a coin flip for the branch predictor).
+    let c = *s.get(i0)?;
+    let neg = c == b'-';
+    let mut i = i0 + usize::from(neg | (c == b'+'));
     let mut mant: u64 = 0;
     let mut digits = 0u32;
     let int_start = i;
@@ -573,15 +573,37 @@ pub(crate) fn parse_prefix(s: &[u8], i0: usize) -> Option<(f64, usize)> {
     if mant > (1u64 << 53) {
         return None;
     }
-    let m = mant as f64;
-    let v = match exp10 {
-        0 => m,
-        1..=22 => m * POW10[exp10 as usize],
-        -22..=-1 => m / POW10[(-exp10) as usize],
-        _ => return None,
-    };
-    Some((if neg { -v } else { v }, i))
+    if !(-22..=22).contains(&exp10) {
+        return None;
+    }
+    // m 10^e for e >= 0, m / 10^-e otherwise: one of the two factors is 1 (exact), the other
+    // rounds once.
+    let k = (exp10 + 22) as usize;
+    let v = (mant as f64 * SCALE_UP[k]) / SCALE_DOWN[k];
+    Some((f64::from_bits(v.to_bits() | (u64::from(neg) << 63)), i))
 }
+
+/// `10^e` for e = -22..=22 at index e + 22 when e > 0, else 1.
+const SCALE_UP: [f64; 45] = {
+    let mut t = [1.0; 45];
+    let mut e = 1;
+    while e <= 22 {
+        t[22 + e] = POW10[e];
+        e += 1;
+    }
+    t
+};
+
+/// `10^-e` for e = -22..=22 at index e + 22 when e < 0, else 1.
+const SCALE_DOWN: [f64; 45] = {
+    let mut t = [1.0; 45];
+    let mut e = 1;
+    while e <= 22 {
+        t[22 - e] = POW10[e];
+        e += 1;
+    }
+    t
+};
 
 impl LogReader {
     /// Opens a log file (`.csv` or `.csv.gz`, by content: gzip magic bytes) for `model`.

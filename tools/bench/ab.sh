@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Before/after on this machine, in one run: builds commit REV in a worktree (its own target dir)
+# beside this checkout's build, then alternates the two for ROUNDS rounds:
+#   - the pipeline's criterion benchmarks `mbko|wrench|pipeline_tick` (3 s each),
+#   - with LOGs given, `bumper run --quiet --jobs 1` over them (wall time, ticks/s).
+# Prints one line per side and round; on this shared VM compare the two sides of one round, and
+# the spread over rounds, never figures of separate runs.
+# Usage: tools/bench/ab.sh REV [ROUNDS] [LOG...]
+set -euo pipefail
+root="$(cd "$(dirname "$0")/../.." && pwd)"
+cd "$root"
+rev="$1"
+rounds="${2:-3}"
+shift $(( $# >= 2 ? 2 : 1 ))
+wt="$root/target/ab-$rev"
+[ -d "$wt" ] || git worktree add --detach "$wt" "$rev" >/dev/null
+build() { # dir target-dir
+  (cd "$1" && CARGO_TARGET_DIR="$2" cargo build -q --release --bin bumper &&
+    CARGO_TARGET_DIR="$2" cargo bench -p bumper-pipeline --bench estimators --no-run 2>&1 |
+      sed -n 's/.*(\(.*estimators-[0-9a-f]*\)).*/\1/p' | tail -1)
+}
+old_bench="$(build "$wt" "$root/target/ab-target")"
+new_bench="$(build "$root" "$root/target")"
+ticks=0
+if [ $# -gt 0 ]; then
+  ticks=$("$root/target/release/bumper" log info "$@" 2>/dev/null | sed -n 's/.* \([0-9]*\) ticks, .*/\1/p' | paste -sd+ | bc)
+fi
+for r in $(seq "$rounds"); do
+  for side in "$rev:$old_bench:$root/target/ab-target/release/bumper" "HEAD:$new_bench:$root/target/release/bumper"; do
+    IFS=: read -r name bench bin <<<"$side"
+    line=$("$bench" --bench 'mbko|wrench|pipeline_tick' --warm-up-time 1 --measurement-time 3 2>/dev/null |
+      awk '/^step1/ {n=$1} /time:/ {sub("step1_anymal_kinova/","",n); printf "%s %s%s  ", n, $4, $5}')
+    if [ $# -gt 0 ]; then
+      s=$(date +%s.%N)
+      "$bin" run --quiet --jobs 1 --out "$root/target/ab-run" "$@" >/dev/null 2>&1
+      e=$(date +%s.%N)
+      line="$line run $(echo "$e - $s" | bc | xargs printf '%.2f') s = $(echo "$ticks / ($e - $s)" | bc) ticks/s"
+    fi
+    echo "round $r $name: $line"
+  done
+done
