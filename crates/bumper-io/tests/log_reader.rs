@@ -334,16 +334,41 @@ fn quoted_fields_crlf_and_blank_lines_read_like_plain_ones() {
     assert_eq!([got[0].line, got[1].line, got[2].line], [2, 4, 6]);
 }
 
-#[test]
-fn numbers_parse_exactly_like_std() {
-    // Every shape a logger writes (and some it does not), against `str::parse::<f64>` bit for bit.
-    let mut state = 0x2545_f491_4f6c_dd1du64;
-    let mut next = || {
+/// A xorshift64 generator (deterministic test data).
+fn xorshift(mut state: u64) -> impl FnMut() -> u64 {
+    move || {
         state ^= state << 13;
         state ^= state >> 7;
         state ^= state << 17;
         state
-    };
+    }
+}
+
+/// A decimal as loggers write it: 1..19 digits, a sign a third of the time, the point anywhere,
+/// an exponent -30..30 a quarter of the time.
+fn random_decimal(next: &mut impl FnMut() -> u64) -> String {
+    let digits = 1 + next() % 19;
+    let mut s = String::new();
+    if next() % 3 == 0 {
+        s.push('-');
+    }
+    let point = next() % (digits + 1);
+    for i in 0..digits {
+        if i == point && i > 0 {
+            s.push('.');
+        }
+        s.push((b'0' + (next() % 10) as u8) as char);
+    }
+    if next() % 4 == 0 {
+        s += &format!("e{}", (next() % 61) as i64 - 30);
+    }
+    s
+}
+
+#[test]
+fn numbers_parse_exactly_like_std() {
+    // Every shape a logger writes (and some it does not), against `str::parse::<f64>` bit for bit.
+    let mut next = xorshift(0x2545_f491_4f6c_dd1du64);
     let mut fields: Vec<String> = [
         "0",
         "-0",
@@ -369,22 +394,7 @@ fn numbers_parse_exactly_like_std() {
     .map(|s| s.to_string())
     .collect();
     for _ in 0..200_000 {
-        let digits = 1 + next() % 19;
-        let mut s = String::new();
-        if next() % 3 == 0 {
-            s.push('-');
-        }
-        let point = next() % (digits + 1);
-        for i in 0..digits {
-            if i == point && i > 0 {
-                s.push('.');
-            }
-            s.push((b'0' + (next() % 10) as u8) as char);
-        }
-        if next() % 4 == 0 {
-            s += &format!("e{}", (next() % 61) as i64 - 30);
-        }
-        fields.push(s);
+        fields.push(random_decimal(&mut next));
     }
     for f in &fields {
         let want: f64 = f.parse().expect("std parses");
@@ -448,13 +458,7 @@ fn fields_parsed_while_splitting_equal_std() {
     // that read into the next field and the row's padding); every value must still be std's,
     // bit for bit, wherever the field sits in the row (first, middle, last), and the fields the
     // fast path leaves (NaN spellings, blanks, spaces, long mantissas) go to the general parser.
-    let mut state = 0x9e37_79b9_7f4a_7c15u64;
-    let mut next = || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        state
-    };
+    let mut next = xorshift(0x9e37_79b9_7f4a_7c15u64);
     let m = panda();
     let joints: Vec<&str> = m.actuated_joint_names().collect();
     let mut header = vec!["t".to_string()];
@@ -470,22 +474,7 @@ fn fields_parsed_while_splitting_equal_std() {
             let f = if next() % 10 == 0 {
                 specials[(next() % specials.len() as u64) as usize].to_string()
             } else {
-                let digits = 1 + next() % 19;
-                let mut s = String::new();
-                if next() % 3 == 0 {
-                    s.push('-');
-                }
-                let point = next() % (digits + 1);
-                for i in 0..digits {
-                    if i == point && i > 0 {
-                        s.push('.');
-                    }
-                    s.push((b'0' + (next() % 10) as u8) as char);
-                }
-                if next() % 4 == 0 {
-                    s += &format!("e{}", (next() % 61) as i64 - 30);
-                }
-                s
+                random_decimal(&mut next)
             };
             fields.push(f);
         }
