@@ -140,7 +140,8 @@ struct RunArgs {
     /// No per-file summary lines and no progress line.
     #[arg(long)]
     quiet: bool,
-    /// Worker threads, one log each (default: all cores). Results do not depend on it.
+    /// Worker threads, one log each (default: all cores); with at least twice as many threads as
+    /// logs, each log's gzip decompression gets a thread of its own. Results do not depend on it.
     #[arg(long, value_name = "N", default_value_t = 0)]
     jobs: usize,
 }
@@ -377,7 +378,11 @@ fn cmd_log_info(args: &LogInfoArgs) -> Result<ExitCode> {
     let mut failures = 0;
     let mut reports = Vec::new();
     for path in &args.logs {
-        match bumper_io::info::log_info(path, &model, bumper_io::ReadOptions { strict: args.strict }) {
+        match bumper_io::info::log_info(
+            path,
+            &model,
+            bumper_io::ReadOptions { strict: args.strict, ..Default::default() },
+        ) {
             Ok(info) => {
                 if args.json {
                     reports.push(serde_json::to_value(&info)?);
@@ -435,7 +440,7 @@ fn run_batch(
     let sources: Vec<LogSource> = args.logs.iter().map(|p| LogSource::File(p)).collect();
     let opts = BatchOptions {
         run,
-        read: bumper_io::ReadOptions { strict: args.strict },
+        read: bumper_io::ReadOptions { strict: args.strict, ..Default::default() },
         timeseries_dir: timeseries.then(|| out.to_path_buf()),
         workers: args.jobs,
         progress: !args.quiet,
@@ -792,7 +797,7 @@ fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
         bail!("tune: thresholds.kind must be \"constant\" (the dynamic thresholds' parameters are not tuned)");
     }
     let (tuning, validation) = split_logs(&args.logs, args.validation_every);
-    let read = bumper_io::ReadOptions { strict: args.strict };
+    let read = bumper_io::ReadOptions { strict: args.strict, ..Default::default() };
     let opts = bumper_eval::tune::TuneOptions { margin: args.margin, ..Default::default() };
     let sources: Vec<LogSource> = tuning.iter().map(|p| LogSource::File(p)).collect();
     let run = bumper_eval::tune::tune_logs(&sources, &model, &cfg, read, &opts);

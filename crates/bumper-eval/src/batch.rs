@@ -69,12 +69,16 @@ pub fn run_all(
     opts: &BatchOptions,
 ) -> Vec<Result<LogResult, RunError>> {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let workers = if opts.workers == 0 { cores } else { opts.workers }.min(logs.len()).max(1);
+    let allowed = if opts.workers == 0 { cores } else { opts.workers };
+    let workers = allowed.min(logs.len()).max(1);
+    // Fewer logs than threads allowed: each worker's gzip decompression runs on a thread of its
+    // own (the same rows; `--jobs 1` stays one thread).
+    let read = ReadOptions { read_ahead: opts.read.read_ahead || allowed >= 2 * workers, ..opts.read };
     let rows = AtomicU64::new(0);
     let done = AtomicUsize::new(0);
     let single = logs.len() == 1;
     let one = |i: usize, src: &LogSource| -> Result<LogResult, RunError> {
-        let reader = src.open(model, opts.read)?;
+        let reader = src.open(model, read)?;
         let mut run = opts.run.clone();
         if i >= opts.trace_logs {
             run.trace_ticks = 0;

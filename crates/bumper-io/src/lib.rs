@@ -14,6 +14,7 @@ pub mod demo;
 pub mod fuzz;
 pub mod info;
 pub mod log;
+pub mod prefetch;
 pub mod propose;
 pub mod report;
 pub mod robots;

@@ -130,6 +130,9 @@ pub enum LogError {
 pub struct ReadOptions {
     /// Refuse dropouts and time gaps instead of flagging them.
     pub strict: bool,
+    /// Decompress a gzip log on a thread of its own ([`crate::prefetch::Prefetch`]): the same
+    /// rows, one more core.
+    pub read_ahead: bool,
 }
 
 /// The operating mode of a tick (`mode` column).
@@ -616,7 +619,8 @@ impl LogReader {
         let n = f.read(&mut magic).map_err(io)?;
         let f = File::open(path).map_err(io)?;
         let inner: Box<dyn Read + Send> = if n == 2 && magic == [0x1f, 0x8b] {
-            Box::new(MultiGzDecoder::new(BufReader::with_capacity(1 << 16, f)))
+            let gz = Box::new(MultiGzDecoder::new(BufReader::with_capacity(1 << 16, f)));
+            if opts.read_ahead { Box::new(crate::prefetch::Prefetch::new(gz).map_err(io)?) } else { gz }
         } else {
             Box::new(BufReader::with_capacity(1 << 16, f))
         };

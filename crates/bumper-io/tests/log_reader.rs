@@ -100,6 +100,11 @@ fn gzip_logs_and_truncated_gzip() {
     let cut = tmp("cut.csv.gz", &gz[..gz.len() / 2]);
     let e = read_all(&cut, &m, ReadOptions::default()).expect_err("truncated gzip is an error");
     assert!(e.to_string().contains("cut.csv.gz"), "{e}");
+    // Decompressed on a thread of its own: the same samples, the same error after the same line.
+    let ahead = ReadOptions { read_ahead: true, ..Default::default() };
+    assert_eq!(read_all(&p, &m, ahead).expect("gz reads"), read_all(&p, &m, ReadOptions::default()).expect("gz"));
+    let e2 = read_all(&cut, &m, ahead).expect_err("truncated gzip is an error");
+    assert_eq!(e2.to_string(), e.to_string());
 }
 
 fn err_of(text: &str, name: &str, opts: ReadOptions) -> String {
@@ -171,10 +176,10 @@ fn dropouts_and_gaps_are_flagged_or_refused_with_strict() {
     assert_eq!(flags, vec![(false, false), (true, false), (false, false), (false, true), (false, false)]);
     let st = r.stats();
     assert_eq!((st.rows, st.nonfinite_rows, st.gaps), (5, 1, 1));
-    let e = err_of(&text, "dropouts_strict.csv", ReadOptions { strict: true });
+    let e = err_of(&text, "dropouts_strict.csv", ReadOptions { strict: true, ..Default::default() });
     assert!(e.contains("line 3, column 'q.panda_joint1'") && e.contains("--strict"), "{e}");
     let gap_only = panda_log(&[(0.0, 0.1), (0.0025, 0.2), (1.0, 0.3)], "", &[]);
-    let e = err_of(&gap_only, "gap_strict.csv", ReadOptions { strict: true });
+    let e = err_of(&gap_only, "gap_strict.csv", ReadOptions { strict: true, ..Default::default() });
     assert!(e.contains("line 4, column 't'") && e.contains("gap"), "{e}");
 }
 
