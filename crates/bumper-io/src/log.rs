@@ -243,9 +243,9 @@ struct Columns {
     names: Vec<String>,
     /// Columns read as numbers with dropout semantics.
     data_cols: Vec<usize>,
-    /// Every column read as a number (data, contact, F/T, ground-truth force and point), each
+    /// Per column: read as a number (data, contact, F/T, ground-truth force and point), each
     /// parsed once per row.
-    num_cols: Vec<usize>,
+    numeric: Vec<bool>,
 }
 
 #[derive(Clone, Debug)]
@@ -347,24 +347,15 @@ fn map_columns(headers: &csv::StringRecord, model: &Model, file: &str) -> Result
         gt_link: find("gt.link"),
         gt_label: find("gt.label"),
         names,
-        num_cols: Vec::new(),
+        numeric: Vec::new(),
         data_cols: Vec::new(),
     };
     cols.index();
     Ok(cols)
 }
 
-/// Per column of a `width`-column log: whether it is read as a number.
-fn numeric_mask(cols: &Columns, width: usize) -> Vec<bool> {
-    let mut m = vec![false; width];
-    for &c in &cols.num_cols {
-        m[c] = true;
-    }
-    m
-}
-
 impl Columns {
-    /// The columns parsed per row (`num_cols`) and those with dropout semantics (`data_cols`)
+    /// The columns parsed per row (`numeric`) and those with dropout semantics (`data_cols`)
     /// from the columns mapped.
     fn index(&mut self) {
         self.data_cols = vec![self.t];
@@ -373,15 +364,14 @@ impl Columns {
             self.data_cols.extend([j.q, j.v, j.tau]);
             self.data_cols.extend(j.vdes);
         }
-        self.num_cols = self
-            .data_cols
-            .iter()
-            .copied()
-            .chain(self.contact.iter().map(|(c, _)| *c))
-            .chain(self.ft.into_iter().flatten())
-            .chain(self.gt_f.into_iter().flatten())
-            .chain(self.gt_p.into_iter().flatten())
-            .collect();
+        self.numeric = vec![false; self.names.len()];
+        let others = self.contact.iter().map(|(c, _)| *c).chain(self.ft.into_iter().flatten());
+        let gt = self.gt_f.into_iter().flatten().chain(self.gt_p.into_iter().flatten());
+        for c in self.data_cols.iter().copied().chain(others).chain(gt) {
+            if let Some(m) = self.numeric.get_mut(c) {
+                *m = true;
+            }
+        }
     }
 }
 
@@ -398,11 +388,6 @@ pub struct Wanted {
     pub gt_point: bool,
 }
 
-impl Wanted {
-    /// Every column group the reader knows.
-    pub const ALL: Wanted = Wanted { vdes: true, ft: true, gt_point: true };
-}
-
 /// Streaming reader of one log for one model.
 pub struct LogReader {
     rows: Rows,
@@ -414,10 +399,8 @@ pub struct LogReader {
     intervals_seen: u32,
     stats: ReadStats,
     width: usize,
-    /// This row's numbers by column (the columns of `cols.num_cols`).
+    /// This row's numbers by column (the columns of `cols.numeric`).
     vals: Vec<f64>,
-    /// Per column: read as a number (in `cols.num_cols`).
-    numeric: Vec<bool>,
     /// This row's numeric fields for the general parser ([`Rows::split_parse`]).
     slow: Vec<usize>,
 }
@@ -657,7 +640,6 @@ impl LogReader {
             file: file.into(),
             width: headers.len(),
             vals: vec![f64::NAN; headers.len()],
-            numeric: numeric_mask(&cols, headers.len()),
             slow: Vec::with_capacity(headers.len()),
             cols,
             opts,
@@ -668,8 +650,8 @@ impl LogReader {
         })
     }
 
-    /// Reads only the optional column groups in `wanted` from now on (all of them by default):
-    /// the others count as absent ([`Sample::has_vdes`], [`Sample::ft`], [`GroundTruth::point`]
+    /// Reads only the optional column groups in `wanted` from now on (all of them until the
+    /// first call; a group dropped is not read again): the others count as absent ([`Sample::has_vdes`], [`Sample::ft`], [`GroundTruth::point`]
     /// stays zero). Call before [`LogReader::new_sample`].
     pub fn select(&mut self, wanted: Wanted) {
         if !wanted.vdes {
@@ -684,7 +666,6 @@ impl LogReader {
             self.cols.gt_p = None;
         }
         self.cols.index();
-        self.numeric = numeric_mask(&self.cols, self.width);
     }
 
     /// A sample sized for this reader's model and columns (reuse it for every row).
@@ -769,7 +750,7 @@ impl LogReader {
             return Ok(false);
         }
         let line = self.rows.line();
-        self.rows.split_parse(&self.numeric, &mut self.vals, &mut self.slow);
+        self.rows.split_parse(&self.cols.numeric, &mut self.vals, &mut self.slow);
         if self.rows.len() != self.width {
             return Err(LogError::Ragged {
                 file: self.file.clone(),
