@@ -154,18 +154,15 @@ impl Rows {
     }
 }
 
-/// The offset of the first ',' in `buf[i..n]`, or `n`: eight bytes at a time as in
-/// [`push_commas`] (`buf` extends at least [`PAD`] bytes past `n`, with no comma there).
+/// The offset of the first ',' in `buf[i..n]`, or `n`: eight bytes at a time ([`comma_bits`];
+/// `buf` extends at least [`PAD`] bytes past `n`, with no comma there).
 #[inline]
 fn field_end(buf: &[u8], mut i: usize, n: usize) -> usize {
-    const COMMAS: u64 = 0x2C2C_2C2C_2C2C_2C2C;
-    const LOW7: u64 = 0x7F7F_7F7F_7F7F_7F7F;
     while i < n {
         let Some(Ok(w)) = buf.get(i..i + 8).map(<[u8; 8]>::try_from) else {
             break;
         };
-        let x = u64::from_le_bytes(w) ^ COMMAS;
-        let m = !(((x & LOW7).wrapping_add(LOW7)) | x) & !LOW7;
+        let m = comma_bits(u64::from_le_bytes(w));
         if m != 0 {
             return (i + (m.trailing_zeros() / 8) as usize).min(n);
         }
@@ -180,21 +177,27 @@ fn field_end(buf: &[u8], mut i: usize, n: usize) -> usize {
     n
 }
 
-/// Appends the offset of every ',' in `buf` to `ends`, eight bytes at a time: a byte of
+/// The high bit of every byte of `word` (first byte lowest) that is a ',': a byte of
 /// `x = word ^ ",,,,,,,,"` is zero exactly where the word has a comma; `(x & 0x7f..) + 0x7f..`
 /// sets the high bit of every byte whose low seven bits are non-zero without carrying between
 /// bytes, so `!(that | x)` keeps the high bit of the zero bytes only (exact, unlike the borrowing
 /// `x - 0x01..` form, which also flags a '-' after a comma).
-fn push_commas(buf: &[u8], ends: &mut Vec<usize>) {
+#[inline]
+fn comma_bits(word: u64) -> u64 {
     const COMMAS: u64 = 0x2C2C_2C2C_2C2C_2C2C;
     const LOW7: u64 = 0x7F7F_7F7F_7F7F_7F7F;
+    let x = word ^ COMMAS;
+    !(((x & LOW7).wrapping_add(LOW7)) | x) & !LOW7
+}
+
+/// Appends the offset of every ',' in `buf` to `ends`, eight bytes at a time ([`comma_bits`]).
+fn push_commas(buf: &[u8], ends: &mut Vec<usize>) {
     let mut chunks = buf.chunks_exact(8);
     let mut base = 0;
     for c in &mut chunks {
         let mut w = [0u8; 8];
         w.copy_from_slice(c);
-        let x = u64::from_le_bytes(w) ^ COMMAS;
-        let mut m = !(((x & LOW7).wrapping_add(LOW7)) | x) & !LOW7;
+        let mut m = comma_bits(u64::from_le_bytes(w));
         while m != 0 {
             ends.push(base + (m.trailing_zeros() / 8) as usize);
             m &= m - 1;
