@@ -33,9 +33,7 @@ fn tau_of(
 #[test]
 fn wrench_recovers_a_known_force_with_all_feet_in_contact() {
     let model = anymal();
-    let q = anymal_stand(&model);
-    let mut terms = Terms::new(&model);
-    terms.update(&model, &q, &vec![0.0; model.nv]).expect("terms");
+    let (_, terms) = standing(&model);
     let mut w = WrenchEstimator::new(&defaults::anymal_wrench(), &model).expect("wrench");
     let feet: Vec<(usize, [f64; 3])> = defaults::ANYMAL_FEET
         .iter()
@@ -229,9 +227,7 @@ fn ft_calibration_recovers_offset_mass_and_com() {
 #[test]
 fn ft_path_compensates_the_gripper_and_maps_the_rest_to_joint_torques() {
     let model = anymal();
-    let q = anymal_stand(&model);
-    let mut terms = Terms::new(&model);
-    terms.update(&model, &q, &vec![0.0; model.nv]).expect("terms");
+    let (_, terms) = standing(&model);
     let frame = defaults::ANYMAL_ARM_TIP;
     let fid = model.frame_id(frame).expect("frame");
     let r = frame_placement(&model, terms.data(), fid).rot;
@@ -275,6 +271,14 @@ fn ft_path_compensates_the_gripper_and_maps_the_rest_to_joint_torques() {
     assert!(FtSensor::new(&FtConfig::at("no_such_frame"), &model).is_err());
     assert!(FtSensor::new(&FtConfig { alpha: 0.0, ..FtConfig::at(frame) }, &model).is_err());
     assert!(FtSensor::new(&FtConfig { gripper_mass: -1.0, ..FtConfig::at(frame) }, &model).is_err());
+}
+
+/// The standing pose (SRDF) and its dynamics terms at rest (v = 0).
+fn standing(model: &bumper_dynamics::Model) -> (Vec<f64>, Terms) {
+    let q = anymal_stand(model);
+    let mut terms = Terms::new(model);
+    terms.update(model, &q, &vec![0.0; model.nv]).expect("terms");
+    (q, terms)
 }
 
 /// The stacked matrix `[J_f,1ᵀ … J_f,cᵀ J_iᵀ]` (nv x (3c + 6)) built independently of the stage.
@@ -388,11 +392,8 @@ fn wrench_is_the_svd_pseudo_inverse_solution_for_inconsistent_torques() {
 fn contact_hold_absorbs_the_observer_lag_at_lift_off() {
     use bumper_pipeline::pipeline::{Mode, Pipeline, PipelineConfig, TickInput};
     let model = anymal();
-    let q = anymal_stand(&model);
-    let nv = model.nv;
-    let v = vec![0.0; nv];
-    let mut terms = Terms::new(&model);
-    terms.update(&model, &q, &v).expect("terms");
+    let (q, terms) = standing(&model);
+    let v = vec![0.0; model.nv];
     let all = [true; 4];
     let lifted = [false, true, true, true];
     let (tau4, tau3) = (holding_torques(&model, &terms, &all, None), holding_torques(&model, &terms, &lifted, None));
@@ -445,11 +446,8 @@ fn residual_isolation_names_the_pushed_body() {
     use bumper_pipeline::isolate::IsolationMethod;
     use bumper_pipeline::pipeline::{Mode, Pipeline, PipelineConfig, TickInput};
     let model = anymal();
-    let q = anymal_stand(&model);
-    let nv = model.nv;
-    let v = vec![0.0; nv];
-    let mut terms = Terms::new(&model);
-    terms.update(&model, &q, &v).expect("terms");
+    let (q, terms) = standing(&model);
+    let v = vec![0.0; model.nv];
     let base = model.frame_id("base").expect("base");
     let forearm = model.frame_id("j2s6s200_link_3").expect("forearm");
     let all = [true; 4];
