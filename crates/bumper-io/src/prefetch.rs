@@ -14,15 +14,17 @@ pub const CHUNK: usize = 1 << 18;
 /// Buffers in flight (one being read, the others filled or being filled).
 pub const CHUNKS: usize = 4;
 
-/// What the reading thread sends: a filled buffer (its length is the count), or the inner
-/// reader's error, or an empty buffer at the end.
-type Msg = io::Result<Vec<u8>>;
+/// What the reading thread sends: a buffer and how many of its bytes it filled (0: the end), or
+/// the inner reader's error. Buffers keep their length, so they are zeroed only once.
+type Msg = io::Result<(Vec<u8>, usize)>;
 
 /// [`Read`] of `inner`'s bytes, produced on a background thread.
 pub struct Prefetch {
     full: Option<Receiver<Msg>>,
     empty: Option<SyncSender<Vec<u8>>>,
     cur: Vec<u8>,
+    /// Bytes of `cur` filled, and read so far.
+    len: usize,
     pos: usize,
     done: bool,
     thread: Option<JoinHandle<()>>,
@@ -35,11 +37,13 @@ impl Prefetch {
         let (empty, empty_rx) = sync_channel::<Vec<u8>>(CHUNKS);
         for _ in 0..CHUNKS - 1 {
             // Cannot fail: the channel has room for CHUNKS and its receiver is alive.
-            let _ = empty.send(Vec::with_capacity(CHUNK));
+            let _ = empty.send(vec![0; CHUNK]);
         }
         let thread = std::thread::Builder::new().name("bumper-prefetch".into()).spawn(move || {
             while let Ok(mut buf) = empty_rx.recv() {
-                buf.resize(CHUNK, 0);
+                if buf.len() < CHUNK {
+                    buf.resize(CHUNK, 0);
+                }
                 let mut n = 0;
                 let msg = loop {
                     match inner.read(&mut buf[n..]) {
@@ -54,19 +58,18 @@ impl Prefetch {
                         Err(e) => break Err(e),
                     }
                 };
-                buf.truncate(n);
                 match msg {
                     Err(e) => {
                         // The bytes before an error first, then the error, as a direct read has it.
                         if n > 0 {
-                            let _ = full_tx.send(Ok(buf));
+                            let _ = full_tx.send(Ok((buf, n)));
                         }
                         let _ = full_tx.send(Err(e));
                         return;
                     }
-                    // An empty buffer is the end; a closed channel, a reader that stopped.
+                    // No bytes is the end; a closed channel, a reader that stopped.
                     Ok(()) => {
-                        if full_tx.send(Ok(buf)).is_err() || n == 0 {
+                        if full_tx.send(Ok((buf, n))).is_err() || n == 0 {
                             return;
                         }
                     }
@@ -77,6 +80,7 @@ impl Prefetch {
             full: Some(full),
             empty: Some(empty),
             cur: Vec::new(),
+            len: 0,
             pos: 0,
             done: false,
             thread: Some(thread),
@@ -86,7 +90,7 @@ impl Prefetch {
 
 impl Read for Prefetch {
     fn read(&mut self, out: &mut [u8]) -> io::Result<usize> {
-        while self.pos == self.cur.len() {
+        while self.pos == self.len {
             if self.done {
                 return Ok(0);
             }
@@ -94,14 +98,14 @@ impl Read for Prefetch {
                 return Ok(0);
             };
             match full.recv() {
-                Ok(Ok(buf)) => {
+                Ok(Ok((buf, len))) => {
                     let old = std::mem::replace(&mut self.cur, buf);
-                    self.pos = 0;
+                    (self.len, self.pos) = (len, 0);
                     // The reader may have ended: then the buffer is not needed any more.
                     if let Some(e) = &self.empty {
                         let _ = e.try_send(old);
                     }
-                    if self.cur.is_empty() {
+                    if len == 0 {
                         self.done = true;
                     }
                 }
@@ -115,7 +119,7 @@ impl Read for Prefetch {
                 }
             }
         }
-        let n = out.len().min(self.cur.len() - self.pos);
+        let n = out.len().min(self.len - self.pos);
         out[..n].copy_from_slice(&self.cur[self.pos..self.pos + n]);
         self.pos += n;
         Ok(n)
