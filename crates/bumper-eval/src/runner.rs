@@ -6,7 +6,7 @@ use crate::stats::Welford;
 use bumper_dynamics::Model;
 use bumper_io::{GtCollision, GtIntervals, LogError, LogReader};
 use bumper_pipeline::ConfigError;
-use bumper_pipeline::pipeline::{CollisionEvent, Mode as PMode, Pipeline, PipelineConfig, ThresholdChoice, TickInput};
+use bumper_pipeline::pipeline::{CollisionEvent, Mode as PMode, Pipeline, PipelineConfig, TickInput};
 use std::io::Write;
 use std::time::Instant;
 use thiserror::Error;
@@ -314,11 +314,7 @@ pub fn run_log(
 ) -> Result<LogResult, RunError> {
     let has_mode = reader.has_mode();
     // Only the columns this configuration reads are parsed (the others are extra columns).
-    reader.select(bumper_io::Wanted {
-        vdes: !has_mode || matches!(cfg.threshold, ThresholdChoice::Velocity { .. }),
-        ft: cfg.ft.is_some(),
-        gt_point: false,
-    });
+    reader.select(bumper_io::Wanted { vdes: cfg.reads_vdes(has_mode), ft: cfg.ft.is_some(), gt_point: false });
     let mut s = reader.new_sample(model);
     let mut pipe = Pipeline::new(cfg, model)?;
     let has_gt = reader.has_ground_truth();

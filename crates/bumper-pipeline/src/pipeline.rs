@@ -168,6 +168,13 @@ pub struct PipelineConfig {
 }
 
 impl PipelineConfig {
+    /// Whether a pipeline with this configuration reads [`TickInput::vdes`]: for the
+    /// velocity-based thresholds (Eq. (15)), and for the mode rule when the ticks carry no mode
+    /// (`mode_given` false).
+    pub fn reads_vdes(&self, mode_given: bool) -> bool {
+        !mode_given || matches!(self.threshold, ThresholdChoice::Velocity { .. })
+    }
+
     /// The thesis's parameters (Tables D-6, D-9, D-10) for the bundled anymal-kinova.
     pub fn anymal_kinova(model: &Model, ts: f64) -> Result<PipelineConfig, ConfigError> {
         let roles: DofRoles = defaults::anymal_roles(model)?;

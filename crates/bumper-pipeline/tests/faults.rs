@@ -250,3 +250,38 @@ fn a_singular_arm_held_for_seconds_is_flagged_and_survived() {
     let st = pipe.stats();
     assert!(st.rank_deficient >= 1900, "σ_min/σ_max {} at joint 5 = {}: {st:?}", best.0, best.1);
 }
+
+/// `PipelineConfig::reads_vdes` (which decides whether the log reader parses `vdes.*`) tells the
+/// truth: with the thesis's constant thresholds and the mode given, wild desired velocities change
+/// nothing; without the mode, the mode rule reads them and they do.
+#[test]
+fn desired_velocities_are_read_only_where_reads_vdes_says() {
+    let model = model();
+    let rows = rows(&model);
+    let cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
+    let wild: Vec<f64> = (0..model.nv).map(|k| 3.0 * ((k * 7) as f64).sin()).collect();
+    let trace = |mode: Option<Mode>, vdes: &[f64]| -> Vec<(Mode, [f64; 3], bool)> {
+        let mut pipe = Pipeline::new(&cfg, &model).expect("pipeline");
+        rows.iter()
+            .map(|r| {
+                let out = pipe.step(&TickInput {
+                    t: r.t,
+                    q: &r.q,
+                    v: &r.v,
+                    tau: &r.tau,
+                    vdes,
+                    contact: &r.contact,
+                    mode,
+                    ft: None,
+                    gap: false,
+                });
+                let (filtered, collision) = (out[0].filtered, out[0].detection.collision);
+                (pipe.mode(), filtered, collision)
+            })
+            .collect()
+    };
+    assert!(!cfg.reads_vdes(true) && cfg.reads_vdes(false));
+    let given = Some(Mode::Stance);
+    assert!(trace(given, &[]) == trace(given, &wild), "vdes changed a pipeline that does not read it");
+    assert!(trace(None, &[]) != trace(None, &wild), "the mode rule ignored vdes");
+}
