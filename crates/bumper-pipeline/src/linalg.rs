@@ -152,24 +152,11 @@ fn chol_solve_rows_n<const N: usize, const W: usize>(u: &[f64], x: &mut [f64]) {
 /// [`chol_solve_rows`], fused multiply-adds when `FMA` (for [`crate::simd::dispatch`]).
 #[inline(always)]
 pub(crate) fn chol_solve_rows_k<const FMA: bool>(u: &[f64], n: usize, x: &mut [f64], w: usize) {
-    use crate::simd::madd;
     chol_forward_rows_k::<FMA>(u, n, x, w);
-    // U Y = Z.
+    // U Y = Z: row i is b_i - Σ_{j>i} U_ij y_j (j ascending), times 1 / U_ii.
     for i in (0..n).rev() {
-        let (head, tail) = x.split_at_mut((i + 1) * w);
-        let xi = &mut head[i * w..];
-        for (j, xj) in (i + 1..n).zip(tail.chunks_exact(w)) {
-            let uij = -u[i * n + j];
-            if uij != 0.0 {
-                for (a, b) in xi.iter_mut().zip(xj) {
-                    *a = madd::<FMA>(uij, *b, *a);
-                }
-            }
-        }
-        let inv = u[i * n + i];
-        for v in xi.iter_mut() {
-            *v *= inv;
-        }
+        let scale = u.get(i * n + i).copied().unwrap_or(0.0);
+        combine_rows::<FMA>(x, w, i, 0, i + 1..n, |_, j| -u.get(i * n + j).copied().unwrap_or(0.0), scale);
     }
 }
 
@@ -177,19 +164,214 @@ pub(crate) fn chol_solve_rows_k<const FMA: bool>(u: &[f64], n: usize, x: &mut [f
 /// row-major `x` (w right-hand sides side by side), with the factor of [`cholesky`].
 #[inline(always)]
 pub(crate) fn chol_forward_rows_k<const FMA: bool>(u: &[f64], n: usize, x: &mut [f64], w: usize) {
-    use crate::simd::madd;
-    for k in 0..n {
-        let (head, tail) = x.split_at_mut((k + 1) * w);
-        let xk = &mut head[k * w..];
-        let inv = u[k * n + k];
-        for v in xk.iter_mut() {
-            *v *= inv;
+    // Row i is b_i - Σ_{k<i} U_ki z_k (k ascending), times 1 / U_ii.
+    for i in 0..n {
+        let scale = u.get(i * n + i).copied().unwrap_or(0.0);
+        combine_rows::<FMA>(x, w, i, 0, 0..i, |_, k| -u.get(k * n + i).copied().unwrap_or(0.0), scale);
+    }
+}
+
+/// Columns `lo..w` of row `i` of the n x w row-major `x` become `(x_i + Σ_k c_k x_k) · scale`
+/// for the rows k of `ks`, in their order, with `c_k = coef(x, k)` (terms with `c_k = 0`
+/// skipped), every row `k` read as it is now.
+///
+/// Left-looking: the row is held in registers, up to 32 columns at a time, while the other rows
+/// are added to it, and stored once; a right-looking order (each finished row added to all later
+/// rows) loads and stores every later row once per term instead, which the store port limits.
+/// The additions happen in the same order either way, so the result is the same to the bit.
+/// The work starts at the multiple of 4 at or below `lo` (whole vectors); the columns before
+/// `lo` are computed and not stored.
+#[inline(always)]
+fn combine_rows<const FMA: bool>(
+    x: &mut [f64],
+    w: usize,
+    i: usize,
+    lo: usize,
+    ks: std::ops::Range<usize>,
+    coef: impl Fn(&[f64], usize) -> f64 + Copy,
+    scale: f64,
+) {
+    let mut c0 = lo & !3;
+    // Eight independent 4-wide accumulators with AVX2 hide the latency of the multiply-adds
+    // (four would wait on it); the baseline's sixteen 2-wide registers hold 16 columns.
+    if FMA {
+        while c0 + 32 <= w {
+            combine_columns::<32, FMA>(x, w, i, c0, lo, ks.clone(), coef, scale);
+            c0 += 32;
         }
-        for (i, xi) in (k + 1..n).zip(tail.chunks_exact_mut(w)) {
-            let uki = -u[k * n + i];
-            if uki != 0.0 {
-                for (a, b) in xi.iter_mut().zip(xk.iter()) {
-                    *a = madd::<FMA>(uki, *b, *a);
+    }
+    while c0 + 16 <= w {
+        combine_columns::<16, FMA>(x, w, i, c0, lo, ks.clone(), coef, scale);
+        c0 += 16;
+    }
+    if c0 + 8 <= w {
+        combine_columns::<8, FMA>(x, w, i, c0, lo, ks.clone(), coef, scale);
+        c0 += 8;
+    }
+    if c0 + 4 <= w {
+        combine_columns::<4, FMA>(x, w, i, c0, lo, ks.clone(), coef, scale);
+        c0 += 4;
+    }
+    while c0 < w {
+        combine_columns::<1, FMA>(x, w, i, c0, lo, ks.clone(), coef, scale);
+        c0 += 1;
+    }
+}
+
+/// Columns `c0..c0 + V` of [`combine_rows`] (those at `lo` or after stored).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn combine_columns<const V: usize, const FMA: bool>(
+    x: &mut [f64],
+    w: usize,
+    i: usize,
+    c0: usize,
+    lo: usize,
+    ks: std::ops::Range<usize>,
+    coef: impl Fn(&[f64], usize) -> f64,
+    scale: f64,
+) {
+    use crate::simd::madd;
+    let at = |r: usize| r * w + c0..r * w + c0 + V;
+    let Some(Ok(row)) = x.get(at(i)).map(<[f64; V]>::try_from) else {
+        return;
+    };
+    let mut acc = row;
+    for k in ks {
+        let c = coef(x, k);
+        if c != 0.0 {
+            let Some(Ok(xk)) = x.get(at(k)).map(<&[f64; V]>::try_from) else {
+                continue;
+            };
+            for t in 0..V {
+                acc[t] = madd::<FMA>(c, xk[t], acc[t]);
+            }
+        }
+    }
+    for v in acc.iter_mut() {
+        *v *= scale;
+    }
+    if let Some(out) = x.get_mut(at(i)) {
+        if c0 >= lo {
+            out.copy_from_slice(&acc);
+        } else {
+            for (t, (o, v)) in out.iter_mut().zip(acc).enumerate() {
+                if c0 + t >= lo {
+                    *o = v;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Uniform numbers in [-1, 1) from a fixed seed.
+    fn numbers(seed: u64) -> impl FnMut() -> f64 {
+        let mut s = seed;
+        move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        }
+    }
+
+    /// A random symmetric positive definite m x m matrix `BᵀB + I`, row-major.
+    fn spd(m: usize, seed: u64) -> Vec<f64> {
+        let mut r = numbers(seed);
+        let b: Vec<f64> = (0..m * m).map(|_| r()).collect();
+        let mut a = vec![0.0; m * m];
+        for i in 0..m {
+            for j in 0..m {
+                a[i * m + j] =
+                    (0..m).map(|k| b[k * m + i] * b[k * m + j]).sum::<f64>() + if i == j { 1.0 } else { 0.0 };
+            }
+        }
+        a
+    }
+
+    /// `U` (upper triangle, true diagonal) from the factor of [`cholesky`].
+    fn factor_u(f: &[f64], m: usize) -> Vec<f64> {
+        let mut u = vec![0.0; m * m];
+        for i in 0..m {
+            u[i * m + i] = 1.0 / f[i * m + i];
+            for j in i + 1..m {
+                u[i * m + j] = f[i * m + j];
+            }
+        }
+        u
+    }
+
+    #[test]
+    fn cholesky_reconstructs_the_matrix_and_leaves_the_lower_triangle() {
+        for m in 1..=26 {
+            let a = spd(m, 7 + m as u64);
+            for fma in [false, true] {
+                let mut f = a.clone();
+                let ok = if fma { cholesky_k::<true>(&mut f, m) } else { cholesky(&mut f, m) };
+                assert!(ok, "m = {m}");
+                let u = factor_u(&f, m);
+                for i in 0..m {
+                    for j in 0..m {
+                        let utu: f64 = (0..m).map(|k| u[k * m + i] * u[k * m + j]).sum();
+                        assert!((utu - a[i * m + j]).abs() <= 1e-12 * (1.0 + a[i * m + i]), "m = {m} ({i}, {j})");
+                        if j < i {
+                            assert_eq!(f[i * m + j], a[i * m + j], "m = {m}: lower triangle changed at ({i}, {j})");
+                        }
+                    }
+                }
+            }
+        }
+        let mut not_pd = vec![1.0, 2.0, 2.0, 1.0];
+        assert!(!cholesky(&mut not_pd, 2));
+        assert!(!cholesky_k::<true>(&mut [1.0, 0.0, 0.0, f64::NAN], 2));
+    }
+
+    #[test]
+    fn row_solves_match_the_matrix_for_any_number_of_right_hand_sides() {
+        for m in [1, 2, 3, 5, 6, 9, 12, 13, 24] {
+            let a = spd(m, 100 + m as u64);
+            let mut f = a.clone();
+            assert!(cholesky(&mut f, m));
+            let u = factor_u(&f, m);
+            for w in [1, 2, 3, 4, 5, 6, 7, 8, 15, 16, 17, 31, 32, 33, 48, 50] {
+                let mut r = numbers(1000 + (m * 100 + w) as u64);
+                let b: Vec<f64> = (0..m * w).map(|_| r()).collect();
+                // A X = B.
+                for fma in [false, true] {
+                    let mut x = b.clone();
+                    if fma {
+                        chol_solve_rows_k::<true>(&f, m, &mut x, w);
+                    } else {
+                        chol_solve_rows(&f, m, &mut x, w);
+                    }
+                    for i in 0..m {
+                        for c in 0..w {
+                            let ax: f64 = (0..m).map(|k| a[i * m + k] * x[k * w + c]).sum();
+                            assert!((ax - b[i * w + c]).abs() <= 1e-11, "m = {m}, w = {w}, ({i}, {c})");
+                        }
+                    }
+                }
+                // Uᵀ Z = B.
+                let mut z = b.clone();
+                chol_forward_rows_k::<false>(&f, m, &mut z, w);
+                for i in 0..m {
+                    for c in 0..w {
+                        let uz: f64 = (0..m).map(|k| u[k * m + i] * z[k * w + c]).sum();
+                        assert!((uz - b[i * w + c]).abs() <= 1e-11, "m = {m}, w = {w}, ({i}, {c})");
+                    }
+                }
+                // One right-hand side: chol_solve.
+                if w == 1 {
+                    let mut x = b.clone();
+                    chol_solve(&f, m, &mut x);
+                    for i in 0..m {
+                        let ax: f64 = (0..m).map(|k| a[i * m + k] * x[k]).sum();
+                        assert!((ax - b[i]).abs() <= 1e-11, "m = {m}, row {i}");
+                    }
                 }
             }
         }

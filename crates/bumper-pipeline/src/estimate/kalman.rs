@@ -17,7 +17,7 @@
 
 use super::{EstimatorInput, EstimatorStats, TorqueEstimator};
 use crate::error::{ConfigError, check_len, check_ts};
-use crate::linalg::{chol_forward_rows_k, chol_solve_rows_k, cholesky_k, dot};
+use crate::linalg::{chol_forward_rows_k, chol_solve_rows_k, cholesky_k};
 use crate::simd::{Kernel, madd};
 use nalgebra::{DMatrix, DVector};
 
@@ -85,15 +85,12 @@ pub struct Mbko {
     r: DMatrix<f64>,
     mq: DMatrix<f64>,
     chol: DMatrix<f64>,
-    kt: DMatrix<f64>,
     /// K (2N x N, column-major): the rows of Kᵀ, solved together.
     kc: DMatrix<f64>,
     x11: DMatrix<f64>,
     x21: DMatrix<f64>,
     x22: DMatrix<f64>,
     kr: DMatrix<f64>,
-    k1: DMatrix<f64>,
-    k2: DMatrix<f64>,
     started: bool,
     stats: EstimatorStats,
 }
@@ -200,14 +197,11 @@ impl Mbko {
             r: DMatrix::zeros(n, n),
             mq: DMatrix::zeros(n, n),
             chol: DMatrix::zeros(n, n),
-            kt: DMatrix::zeros(n, 2 * n),
             kc: DMatrix::zeros(2 * n, n),
             x11: DMatrix::zeros(n, n),
             x21: DMatrix::zeros(n, n),
             x22: DMatrix::zeros(n, n),
             kr: DMatrix::zeros(n, n),
-            k1: DMatrix::zeros(n, n),
-            k2: DMatrix::zeros(n, n),
             started: false,
             stats: EstimatorStats::default(),
         })
@@ -237,8 +231,8 @@ impl Mbko {
                 *x = m * s;
             }
         }
-        self.r.fill(0.0);
-        gemm_nn_lower::<FMA>(self.r.as_mut_slice(), 1.0, self.mq.as_slice(), m, n);
+        self.r.as_mut_slice().fill(0.0);
+        gemm_lower::<FMA>(self.r.as_mut_slice(), 1.0, (self.mq.as_slice(), n), (m, n), n);
         mirror_lower(self.r.as_mut_slice(), n);
         // S = P11 + R_d = Uᵀ U (Eq. (B-26)).
         self.chol.copy_from(&self.p11);
@@ -276,15 +270,13 @@ impl Mbko {
         let u = self.chol.as_slice();
         chol_forward_rows_k::<FMA>(u, n, self.kc.as_mut_slice(), 2 * n);
         chol_forward_rows_k::<FMA>(u, n, self.innov.as_mut_slice(), 1);
-        // Z1, Z2 row-major in k1, k2 (= Z1ᵀ, Z2ᵀ column-major: the left factors) and column-major
-        // in kt (the right factors); correction (Eq. (B-27)): x += Zᵀ w with w = U⁻ᵀ e.
-        self.unpack_rows();
+        // Correction (Eq. (B-27)): x += Zᵀ w with w = U⁻ᵀ e. The products read Z in place: row
+        // k of the row-major Z is column k of Z1ᵀ (entries 0..N) and of Z2ᵀ (N..2N).
         self.correct_state();
-        let (z1r, z2r) = (self.k1.as_slice(), self.k2.as_slice());
-        let (z1c, z2c) = self.kt.as_slice().split_at(n * n);
-        gemm_nn_lower::<FMA>(self.p11.as_mut_slice(), -1.0, z1r, z1c, n);
-        gemm_nn::<FMA>(self.p21.as_mut_slice(), -1.0, z2r, z1c, n);
-        gemm_nn_lower::<FMA>(self.p22.as_mut_slice(), -1.0, z2r, z2c, n);
+        let (z1, z2) = ((self.kc.as_slice(), 2 * n), (&self.kc.as_slice()[n..], 2 * n));
+        gemm_lower::<FMA>(self.p11.as_mut_slice(), -1.0, z1, z1, n);
+        gemm::<FMA>(self.p21.as_mut_slice(), -1.0, z2, z1, n);
+        gemm_lower::<FMA>(self.p22.as_mut_slice(), -1.0, z2, z2, n);
         self.p12.tr_copy_from(&self.p21);
         mirror_lower(self.p11.as_mut_slice(), n);
         mirror_lower(self.p22.as_mut_slice(), n);
@@ -298,26 +290,23 @@ impl Mbko {
         // Kᵀ = S⁻¹ B is solved for all 2N right-hand sides at once, row by row; row i of Kᵀ
         // is column i of K.
         chol_solve_rows_k::<FMA>(self.chol.as_slice(), n, self.kc.as_mut_slice(), 2 * n);
-        // Kᵀ column-major in kt (for the correction x += K e, Eq. (B-27)); K1 = kt1ᵀ, K2 = kt2ᵀ
-        // as explicit buffers so that every product below is a column-major "A B" product
-        // (vectorised axpy form).
-        self.unpack_rows();
+        // Correction x += K e (Eq. (B-27)). The products read Kᵀ in place: row k of the
+        // row-major Kᵀ is column k of K1ᵀ (entries 0..N) and of K2ᵀ (N..2N), that is row k of K1
+        // and of K2 — the operands `(K1, 2N)`, `(K2, 2N)` below, as left factors (column k of
+        // K_i) or as the right factors' transposes.
         self.correct_state();
-        let nn = n * n;
-        let (kt1, kt2) = self.kt.as_slice().split_at(nn);
-        let (k1, k2) = (self.k1.as_slice(), self.k2.as_slice());
+        let (k1, k2) = ((self.kc.as_slice(), 2 * n), (&self.kc.as_slice()[n..], 2 * n));
         // Joseph form (Eq. (B-28)) with I - K C = [[I - K1, 0], [-K2, I]].
-        let (p11, p12, p21, p22) =
-            (self.p11.as_mut_slice(), self.p12.as_slice(), self.p21.as_mut_slice(), self.p22.as_mut_slice());
+        let (p11, p21, p22) = (self.p11.as_slice(), self.p21.as_slice(), self.p22.as_slice());
         let (x11, x21, x22, kr) =
             (self.x11.as_mut_slice(), self.x21.as_mut_slice(), self.x22.as_mut_slice(), self.kr.as_mut_slice());
         let r = self.r.as_slice();
         x11.copy_from_slice(p11);
-        gemm_nn::<FMA>(x11, -1.0, k1, p11, n);
+        gemm::<FMA>(x11, -1.0, k1, (p11, n), n); // X11 = P11 - K1 P11 (P11ᵀ = P11)
         x21.copy_from_slice(p21);
-        gemm_nn::<FMA>(x21, -1.0, k2, p11, n);
+        gemm::<FMA>(x21, -1.0, k2, (p11, n), n); // X21 = P21 - K2 P11
         x22.copy_from_slice(p22);
-        gemm_nn_lower::<FMA>(x22, -1.0, k2, p12, n); // only P22's lower triangle is formed from it
+        gemm_lower::<FMA>(x22, -1.0, k2, (p21, n), n); // X22 = P22 - K2 P12 (P12ᵀ = P21), lower triangle
         // With W1 = X11 - K1 R and W2 = X21 - K2 R (the same algebra, grouped: 6 products
         // instead of 9 for the second half of the Joseph form):
         // P11 = X11 (I - K1)ᵀ + K1 R K1ᵀ = X11 - W1 K1ᵀ
@@ -325,13 +314,12 @@ impl Mbko {
         // P22 = X22 - X21 K2ᵀ + K2 R K2ᵀ = X22 - W2 K2ᵀ
         // The new blocks are formed in the X buffers, which then swap places with P.
         kr.copy_from_slice(x11);
-        gemm_nn::<FMA>(kr, -1.0, k1, r, n); // W1
-        gemm_nn_lower::<FMA>(x11, -1.0, kr, kt1, n); // P11, symmetric: the lower triangle, mirrored below
+        gemm::<FMA>(kr, -1.0, k1, (r, n), n); // W1 (Rᵀ = R)
+        gemm_lower::<FMA>(x11, -1.0, (kr, n), k1, n); // P11, symmetric: the lower triangle, mirrored below
         kr.copy_from_slice(x21);
-        gemm_nn::<FMA>(kr, -1.0, k2, r, n); // W2
-        gemm_nn::<FMA>(x21, -1.0, kr, kt1, n); // P21
-        gemm_nn_lower::<FMA>(x22, -1.0, kr, kt2, n); // P22
-        let _ = (p11, p21, p22);
+        gemm::<FMA>(kr, -1.0, k2, (r, n), n); // W2
+        gemm::<FMA>(x21, -1.0, (kr, n), k1, n); // P21
+        gemm_lower::<FMA>(x22, -1.0, (kr, n), k2, n); // P22
         std::mem::swap(&mut self.p11, &mut self.x11);
         std::mem::swap(&mut self.p21, &mut self.x21);
         std::mem::swap(&mut self.p22, &mut self.x22);
@@ -340,33 +328,20 @@ impl Mbko {
         mirror_lower(self.p22.as_mut_slice(), n);
     }
 
-    /// The N x 2N row-major matrix in `kc` (Kᵀ for the Joseph form, Z for the downdate) as
-    /// column-major storage in `kt` and as its two N x N row-major halves in `k1`, `k2`.
-    #[inline(always)]
-    fn unpack_rows(&mut self) {
-        let n = self.n;
-        let (kc, kt) = (self.kc.as_slice(), self.kt.as_mut_slice());
-        let (k1, k2) = (self.k1.as_mut_slice(), self.k2.as_mut_slice());
-        for i in 0..n {
-            let row = &kc[2 * n * i..2 * n * (i + 1)];
-            for (c, x) in row.iter().enumerate() {
-                kt[c * n + i] = *x;
-            }
-            k1[i * n..(i + 1) * n].copy_from_slice(&row[..n]);
-            k2[i * n..(i + 1) * n].copy_from_slice(&row[n..]);
-        }
-    }
-
-    /// `x += ktᵀ innov` ([`Mbko::unpack_rows`]'s `kt`): `K e` for the Joseph form, `Zᵀ (U⁻ᵀ e)`
-    /// for the downdate (Eq. (B-27)).
+    /// `x += Mᵀ innov` for the N x 2N row-major `M` in `kc`: `K e` for the Joseph form
+    /// (`M = Kᵀ`), `Zᵀ (U⁻ᵀ e)` for the downdate (Eq. (B-27)); a sum of `kc`'s rows.
     #[inline(always)]
     fn correct_state(&mut self) {
         let n = self.n;
-        let (kt1, kt2) = self.kt.as_slice().split_at(n * n);
-        let v = self.innov.as_slice();
-        for i in 0..n {
-            self.xp[i] += dot(&kt1[i * n..(i + 1) * n], v);
-            self.xt[i] += dot(&kt2[i * n..(i + 1) * n], v);
+        let (xp, xt) = (self.xp.as_mut_slice(), self.xt.as_mut_slice());
+        for (row, &e) in self.kc.as_slice().chunks_exact(2 * n).zip(self.innov.iter()) {
+            let (m1, m2) = row.split_at(n);
+            for (x, m) in xp.iter_mut().zip(m1) {
+                *x += m * e;
+            }
+            for (x, m) in xt.iter_mut().zip(m2) {
+                *x += m * e;
+            }
         }
     }
 
@@ -467,11 +442,17 @@ impl Kernel for Correction<'_> {
     }
 }
 
-/// `c += alpha a b` on the lower triangle (rows >= column) only, for products known to be
-/// symmetric; entries above the diagonal may be overwritten with their own values of the product
-/// (within an 8-row block) — callers mirror the lower triangle afterwards.
+/// An operand of the product kernel: `(data, ld)`, the n x n matrix whose column k is
+/// `data[k * ld..k * ld + n]` (column-major with leading dimension `ld`: a matrix of its own
+/// with `ld = n`, or N of the 2N columns of a row-major N x 2N buffer read as its transpose).
+type Operand<'a> = (&'a [f64], usize);
+
+/// `c += alpha A Bᵀ` on the lower triangle (rows >= column) of the column-major n x n `c`,
+/// for results known to be symmetric; entries above the diagonal that share a tile with it
+/// are updated too (with their own values of the product) and the others left alone —
+/// callers mirror the lower triangle afterwards.
 #[inline(always)]
-fn gemm_nn_lower<const FMA: bool>(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64], n: usize) {
+fn gemm_lower<const FMA: bool>(c: &mut [f64], alpha: f64, a: Operand, b: Operand, n: usize) {
     gemm_kernel::<true, FMA>(c, alpha, a, b, n);
 }
 
@@ -484,97 +465,143 @@ fn mirror_lower(c: &mut [f64], n: usize) {
     }
 }
 
-/// `c += alpha a b` for n x n column-major matrices (allocation-free; nalgebra's gemm packs
-/// through a heap buffer at these sizes).
+/// `c += alpha A Bᵀ` for the column-major n x n `c` (allocation-free; nalgebra's gemm packs
+/// through a heap buffer at these sizes): a sum of outer products of the columns of A and B,
+/// both read contiguously. `A Bᵀ` is `A B` for a symmetric B.
 #[inline(always)]
-fn gemm_nn<const FMA: bool>(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64], n: usize) {
+fn gemm<const FMA: bool>(c: &mut [f64], alpha: f64, a: Operand, b: Operand, n: usize) {
     gemm_kernel::<false, FMA>(c, alpha, a, b, n);
 }
 
-/// The product kernel: tiles of 12 rows x 4 columns of `c` held in registers over the whole
-/// inner dimension (four entries of `b` broadcast, 12 contiguous entries of a column of `a` per
-/// step: twelve independent 4-wide accumulators with AVX2, three loads and four broadcasts per 12
-/// multiply-adds), then blocks of 8 and 4 rows, then single rows; the last columns one by one.
-/// With `LOWER`, only the tiles that meet the lower triangle are computed.
+/// The product kernel: tiles of `c` held in registers over the whole inner dimension — with
+/// AVX2, 8 rows x 6 columns (two 4-wide loads of a column of A and six broadcast entries of a
+/// column of B per twelve multiply-adds: twelve accumulators, fifteen of the sixteen vector
+/// registers, so nothing is spilled to the stack); on the baseline (2-wide) 4 rows x 6
+/// columns, the same twelve registers — then blocks of 4 rows and single rows; columns left
+/// over one by one. With `LOWER`, only the tiles that meet the lower triangle are computed (a
+/// tile may reach above the diagonal).
 #[inline(always)]
-fn gemm_kernel<const LOWER: bool, const FMA: bool>(c: &mut [f64], alpha: f64, a: &[f64], b: &[f64], n: usize) {
+fn gemm_kernel<const LOWER: bool, const FMA: bool>(c: &mut [f64], alpha: f64, a: Operand, b: Operand, n: usize) {
     let mut r0 = 0;
-    while r0 + 12 <= n {
-        gemm_rows::<12, LOWER, FMA>(c, alpha, a, b, n, r0);
-        r0 += 12;
+    if FMA {
+        while r0 + 8 <= n {
+            gemm_rows::<8, LOWER, FMA>(c, alpha, a, b, n, r0);
+            r0 += 8;
+        }
     }
-    if r0 + 8 <= n {
-        gemm_rows::<8, LOWER, FMA>(c, alpha, a, b, n, r0);
-        r0 += 8;
-    }
-    if r0 + 4 <= n {
+    while r0 + 4 <= n {
         gemm_rows::<4, LOWER, FMA>(c, alpha, a, b, n, r0);
         r0 += 4;
     }
-    for r in r0..n {
-        let jmax = if LOWER { r + 1 } else { n };
-        for j in 0..jmax {
-            let bj = &b[j * n..(j + 1) * n];
-            let mut s = 0.0;
-            for (k, bk) in bj.iter().enumerate() {
-                s = madd::<FMA>(a[k * n + r], *bk, s);
-            }
-            c[j * n + r] = madd::<FMA>(alpha, s, c[j * n + r]);
-        }
+    while r0 < n {
+        gemm_rows::<1, LOWER, FMA>(c, alpha, a, b, n, r0);
+        r0 += 1;
     }
 }
 
-/// Rows `r0..r0 + R` of the product of [`gemm_kernel`], in tiles of R rows x 4 columns.
+/// Rows `r0..r0 + R` of the product of [`gemm_kernel`]: tiles of 6 columns, then the columns
+/// left over one by one.
 #[inline(always)]
 fn gemm_rows<const R: usize, const LOWER: bool, const FMA: bool>(
     c: &mut [f64],
     alpha: f64,
-    a: &[f64],
-    b: &[f64],
+    a: Operand,
+    b: Operand,
     n: usize,
     r0: usize,
 ) {
-    const C: usize = 4;
     let jmax = if LOWER { (r0 + R).min(n) } else { n };
     let mut j = 0;
-    while j + C <= jmax {
-        let mut acc = [[0.0f64; R]; C];
-        for k in 0..n {
-            let ak: &[f64; R] = match a[k * n + r0..k * n + r0 + R].try_into() {
-                Ok(x) => x,
-                Err(_) => continue,
-            };
-            for (q, accq) in acc.iter_mut().enumerate() {
-                let s = b[(j + q) * n + k];
-                for t in 0..R {
-                    accq[t] = madd::<FMA>(s, ak[t], accq[t]);
-                }
+    while j < jmax && j + 6 <= n {
+        gemm_tile::<R, 6, FMA>(c, alpha, a, b, n, r0, j);
+        j += 6;
+    }
+    while j < jmax {
+        gemm_tile::<R, 1, FMA>(c, alpha, a, b, n, r0, j);
+        j += 1;
+    }
+}
+
+/// Rows `r0..r0 + R`, columns `j0..j0 + C` of the product of [`gemm_kernel`].
+#[inline(always)]
+fn gemm_tile<const R: usize, const C: usize, const FMA: bool>(
+    c: &mut [f64],
+    alpha: f64,
+    (a, lda): Operand,
+    (b, ldb): Operand,
+    n: usize,
+    r0: usize,
+    j0: usize,
+) {
+    let mut acc = [[0.0f64; R]; C];
+    for k in 0..n {
+        let ak = a.get(k * lda + r0..k * lda + r0 + R).and_then(|x| <&[f64; R]>::try_from(x).ok());
+        let bk = b.get(k * ldb + j0..k * ldb + j0 + C).and_then(|x| <&[f64; C]>::try_from(x).ok());
+        let (Some(ak), Some(bk)) = (ak, bk) else { continue };
+        for (accq, &s) in acc.iter_mut().zip(bk) {
+            for t in 0..R {
+                accq[t] = madd::<FMA>(s, ak[t], accq[t]);
             }
         }
-        for (q, accq) in acc.iter().enumerate() {
-            let cq = &mut c[(j + q) * n + r0..(j + q) * n + r0 + R];
+    }
+    for (q, accq) in acc.iter().enumerate() {
+        if let Some(cq) = c.get_mut((j0 + q) * n + r0..(j0 + q) * n + r0 + R) {
             for t in 0..R {
                 cq[t] = madd::<FMA>(alpha, accq[t], cq[t]);
             }
         }
-        j += C;
     }
-    while j < jmax {
-        let bj = &b[j * n..(j + 1) * n];
-        let mut acc = [0.0f64; R];
-        for (k, s) in bj.iter().enumerate() {
-            let ak: &[f64; R] = match a[k * n + r0..k * n + r0 + R].try_into() {
-                Ok(x) => x,
-                Err(_) => continue,
-            };
-            for t in 0..R {
-                acc[t] = madd::<FMA>(*s, ak[t], acc[t]);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn products_equal_the_triple_loop_for_every_size_and_stride() {
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut r = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        };
+        for n in 1..=27 {
+            for ld in [n, 2 * n + 1] {
+                let (a, b): (Vec<f64>, Vec<f64>) =
+                    ((0..n * ld).map(|_| r()).collect(), (0..n * ld).map(|_| r()).collect());
+                let c0: Vec<f64> = (0..n * n).map(|_| r()).collect();
+                // c + alpha A Bᵀ, A(i, k) = a[k ld + i], B(j, k) = b[k ld + j].
+                let want = |i: usize, j: usize| {
+                    c0[j * n + i] - 0.5 * (0..n).map(|k| a[k * ld + i] * b[k * ld + j]).sum::<f64>()
+                };
+                for fma in [false, true] {
+                    let (mut full, mut lower) = (c0.clone(), c0.clone());
+                    if fma {
+                        gemm::<true>(&mut full, -0.5, (&a, ld), (&b, ld), n);
+                        gemm_lower::<true>(&mut lower, -0.5, (&a, ld), (&b, ld), n);
+                    } else {
+                        gemm::<false>(&mut full, -0.5, (&a, ld), (&b, ld), n);
+                        gemm_lower::<false>(&mut lower, -0.5, (&a, ld), (&b, ld), n);
+                    }
+                    for j in 0..n {
+                        for i in 0..n {
+                            let (w, at) = (want(i, j), j * n + i);
+                            assert!((full[at] - w).abs() <= 1e-12, "n = {n}, ld = {ld}, fma = {fma}: ({i}, {j})");
+                            if i >= j {
+                                assert!(
+                                    (lower[at] - w).abs() <= 1e-12,
+                                    "n = {n}, ld = {ld}, fma = {fma}: lower ({i}, {j})"
+                                );
+                            } else {
+                                // Above the diagonal: left alone or updated, nothing else.
+                                let ok = lower[at] == c0[at] || (lower[at] - w).abs() <= 1e-12;
+                                assert!(ok, "n = {n}, ld = {ld}, fma = {fma}: upper ({i}, {j})");
+                            }
+                        }
+                    }
+                }
             }
         }
-        let cj = &mut c[j * n + r0..j * n + r0 + R];
-        for t in 0..R {
-            cj[t] = madd::<FMA>(alpha, acc[t], cj[t]);
-        }
-        j += 1;
     }
 }
