@@ -23,14 +23,13 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// In-place Cholesky factorisation `A = Uᵀ U` of the symmetric positive definite row-major
-/// m x m `a` (only its upper triangle is read); false if it is not positive definite.
+/// m x m `a` (the result depends on its upper triangle only); false if it is not positive
+/// definite.
 ///
 /// The factor is stored as `U = Lᵀ` in the upper triangle with its *reciprocal* diagonal
-/// (`1 / U[i][i]`), so that divisions (serial, ~15 cycles each) become multiplications. The
-/// order is right-looking: after each pivot the trailing rows are updated by contiguous,
-/// independent axpys, so the only serial chain is one square root per pivot (an up-looking
-/// order chains every entry of a row through the one before). The strict lower triangle is
-/// left as it was. Only [`chol_solve`] and [`chol_solve_rows`] read the factor.
+/// (`1 / U[i][i]`), so that divisions (serial, ~15 cycles each) become multiplications. Each
+/// row is formed whole in registers from the rows above it ([`cholesky_k`]); the strict lower
+/// triangle is left as it was. Only [`chol_solve`] and [`chol_solve_rows`] read the factor.
 pub(crate) fn cholesky(a: &mut [f64], m: usize) -> bool {
     // The wrench estimate's sizes (feet blocks of 1..4 feet, the 6 x 6 Schur complement) with
     // the size a compile-time constant: the loops unrolled.
@@ -51,25 +50,26 @@ fn cholesky_n<const N: usize>(a: &mut [f64]) -> bool {
 }
 
 /// [`cholesky`], fused multiply-adds when `FMA` (for [`crate::simd::dispatch`]).
+///
+/// Row by row (left-looking, [`combine_rows`]): row i's entries i..m are `a_i - Σ_{k<i} U_ki U_k`
+/// (k ascending), then scaled by the reciprocal of the square root of the pivot — the same
+/// operations in the same order as the right-looking form, which adds each finished row to all
+/// later rows, but with each row held in registers and stored once.
 #[inline(always)]
 pub(crate) fn cholesky_k<const FMA: bool>(a: &mut [f64], m: usize) -> bool {
-    for k in 0..m {
-        let (head, tail) = a.split_at_mut((k + 1) * m);
-        let rk = &mut head[k * m..];
-        let d = rk[k];
+    if a.len() < m * m {
+        return false;
+    }
+    for i in 0..m {
+        combine_rows::<FMA>(a, m, i, i, 0..i, |a, k| -a.get(k * m + i).copied().unwrap_or(0.0), 1.0);
+        let d = a[i * m + i];
         if !(d > 0.0 && d.is_finite()) {
             return false;
         }
         let inv = 1.0 / d.sqrt();
-        rk[k] = inv;
-        for x in rk[k + 1..].iter_mut() {
+        a[i * m + i] = inv;
+        for x in a[i * m + i + 1..(i + 1) * m].iter_mut() {
             *x *= inv;
-        }
-        for (i, ri) in (k + 1..m).zip(tail.chunks_exact_mut(m)) {
-            let uki = -rk[i];
-            for (x, y) in ri[i..].iter_mut().zip(&rk[i..]) {
-                *x = crate::simd::madd::<FMA>(uki, *y, *x);
-            }
         }
     }
     true
