@@ -175,7 +175,7 @@ pub(crate) fn chol_forward_rows_k<const FMA: bool>(u: &[f64], n: usize, x: &mut 
 /// for the rows k of `ks`, in their order, with `c_k = coef(x, k)` (terms with `c_k = 0`
 /// skipped), every row `k` read as it is now.
 ///
-/// Left-looking: the row is held in registers, up to 32 columns at a time, while the other rows
+/// Left-looking: the row is held in registers, up to 48 columns at a time, while the other rows
 /// are added to it, and stored once; a right-looking order (each finished row added to all later
 /// rows) loads and stores every later row once per term instead, which the store port limits.
 /// The additions happen in the same order either way, so the result is the same to the bit.
@@ -192,10 +192,15 @@ fn combine_rows<const FMA: bool>(
     scale: f64,
 ) {
     let mut c0 = lo & !3;
-    // Eight independent 4-wide accumulators with AVX2 hide the latency of the multiply-adds
-    // (four would wait on it); the baseline's sixteen 2-wide registers hold 16 columns.
+    // Twelve (or eight) independent 4-wide accumulators with AVX2 hide the latency of the
+    // multiply-adds (four would wait on it; with AVX-512, six 8-wide); the baseline's sixteen
+    // 2-wide registers hold 16 columns.
     if FMA {
-        while c0 + 32 <= w {
+        while c0 + 48 <= w {
+            combine_columns::<48, FMA>(x, w, i, c0, lo, ks.clone(), coef, scale);
+            c0 += 48;
+        }
+        if c0 + 32 <= w {
             combine_columns::<32, FMA>(x, w, i, c0, lo, ks.clone(), coef, scale);
             c0 += 32;
         }

@@ -7,6 +7,7 @@ use bumper_pipeline::estimate::{
     ContinuousMbo, CovarianceUpdate, DirectConfig, DirectEstimator, DiscreteMbo, Estimator, HigherOrderMbo,
     HigherOrderMboConfig, Mbko, MbkoConfig, MboConfig,
 };
+use bumper_pipeline::simd::{self, SimdLevel};
 use bumper_pipeline::{ConfigError, EstimatorInput, Terms, TorqueEstimator};
 use common::{Sim, anymal, anymal_stand, panda};
 use nalgebra::{DMatrix, DVector};
@@ -481,23 +482,63 @@ fn bad_configurations_are_refused_at_construction() {
 /// Kalman filter: P = A P Aᵀ + Q_d, K = P Cᵀ (C P Cᵀ + R_d)⁻¹, P = (I - K C) P (I - K C)ᵀ + K R_d Kᵀ.
 #[test]
 fn mbko_covariance_equals_the_dense_textbook_kalman_filter() {
-    // Every block size of the product kernel: Panda (N = 9: 8 rows + 1), the fixed-base
-    // anymal-kinova (N = 18: 12 + 4 + 2) and the floating one (N = 24: 12 + 12), each with the
-    // kernels the CPU selects (AVX2 + FMA where present) and with the baseline kernels forced.
+    let _level = LEVEL.lock().unwrap_or_else(|e| e.into_inner());
+    // Every block size of the product kernel: Panda (N = 9), the fixed-base anymal-kinova
+    // (N = 18) and the floating one (N = 24) — AVX-512 tiles 16 + 8 rows x 12 columns, AVX2
+    // 8 x 6, baseline 4 x 6, with rows and columns left over — at each level the CPU offers.
     let fixed = bumper_dynamics::Model::from_urdf_file(
         common::root().join("robots/anymal_kinova/anymal-kinova.urdf"),
         bumper_dynamics::RootJoint::Fixed,
     )
     .expect("fixed anymal");
-    for baseline in [false, true] {
-        bumper_pipeline::simd::force_baseline(baseline);
+    for level in [SimdLevel::Avx512, SimdLevel::Avx2, SimdLevel::Baseline] {
+        simd::limit_level(level);
         for update in [CovarianceUpdate::Joseph, CovarianceUpdate::Downdate] {
             mbko_against_dense(&panda(), update);
             mbko_against_dense(&fixed, update);
             mbko_against_dense(&common::anymal(), update);
         }
     }
-    bumper_pipeline::simd::force_baseline(false);
+    simd::force_baseline(false);
+}
+
+/// Held by the tests that set the (process-wide) kernel level.
+static LEVEL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// The AVX-512 and AVX2 kernels add the same products in the same order (tiles of different
+/// sizes, each entry summed over the same index in the same order, fused alike), so the
+/// estimates and covariances agree to the bit. On a CPU without AVX-512 both runs use AVX2.
+#[test]
+fn mbko_is_bit_identical_with_avx2_and_avx512() {
+    let _level = LEVEL.lock().unwrap_or_else(|e| e.into_inner());
+    let model = common::anymal();
+    let n = model.nv;
+    let roles = bumper_pipeline::defaults::anymal_roles(&model).expect("roles");
+    for update in [CovarianceUpdate::Joseph, CovarianceUpdate::Downdate] {
+        let cfg = MbkoConfig { covariance_update: update, ..bumper_pipeline::defaults::mbko(&roles, 0.0025) };
+        let mut runs = Vec::new();
+        for level in [SimdLevel::Avx512, SimdLevel::Avx2] {
+            simd::limit_level(level);
+            let mut k = Mbko::new(&cfg, n).expect("mbko");
+            let mut terms = Terms::new(&model);
+            let mut q = model.neutral();
+            let v: Vec<f64> = (0..n).map(|i| 0.1 * (i as f64).sin()).collect();
+            let mut out = Vec::new();
+            for step in 0..200 {
+                q[7 + step % (n - 6)] += 0.002;
+                let tau: Vec<f64> = (0..n).map(|i| ((i * 7 + step) as f64 * 0.1).cos()).collect();
+                terms.update(&model, &q, &v).expect("terms");
+                out.extend(
+                    k.step(&EstimatorInput { terms: &terms, tau: &tau, gap: false }).iter().map(|x| x.to_bits()),
+                );
+            }
+            let (p11, p12, p22) = k.covariance();
+            out.extend(p11.iter().chain(p12.iter()).chain(p22.iter()).map(|x| x.to_bits()));
+            runs.push(out);
+        }
+        simd::force_baseline(false);
+        assert!(runs[0] == runs[1], "{update:?}: AVX-512 and AVX2 differ");
+    }
 }
 
 fn mbko_against_dense(model: &bumper_dynamics::Model, update: CovarianceUpdate) {

@@ -221,7 +221,7 @@ impl Mbko {
     /// (column-major n x n) and momentum `p`; false (state untouched) when `P11 + R_d` is not
     /// positive definite.
     #[inline(always)]
-    fn correct<const FMA: bool>(&mut self, m: &[f64], p: &[f64]) -> bool {
+    fn correct<const FMA: bool, const WIDE: bool>(&mut self, m: &[f64], p: &[f64]) -> bool {
         let n = self.n;
         // R_d = M Q_q̇ Mᵀ / T_s (Eq. (D-5), (B-22)); M is symmetric.
         for ((mqc, mc), q) in self.mq.as_mut_slice().chunks_exact_mut(n).zip(m.chunks_exact(n)).zip(self.q_qdot.iter())
@@ -232,7 +232,7 @@ impl Mbko {
             }
         }
         self.r.as_mut_slice().fill(0.0);
-        gemm_lower::<FMA>(self.r.as_mut_slice(), 1.0, (self.mq.as_slice(), n), (m, n), n);
+        gemm_lower::<FMA, WIDE>(self.r.as_mut_slice(), 1.0, (self.mq.as_slice(), n), (m, n), n);
         mirror_lower(self.r.as_mut_slice(), n);
         // S = P11 + R_d = Uᵀ U (Eq. (B-26)).
         self.chol.copy_from(&self.p11);
@@ -255,8 +255,8 @@ impl Mbko {
             *e = pi - xi;
         }
         match self.update {
-            CovarianceUpdate::Joseph => self.joseph::<FMA>(),
-            CovarianceUpdate::Downdate => self.downdate::<FMA>(),
+            CovarianceUpdate::Joseph => self.joseph::<FMA, WIDE>(),
+            CovarianceUpdate::Downdate => self.downdate::<FMA, WIDE>(),
         }
         true
     }
@@ -265,7 +265,7 @@ impl Mbko {
     /// `P⁺ = P - Zᵀ Z` (Eq. (B-28) with the gain of Eq. (B-26)), by N x N blocks
     /// `P11 -= Z1ᵀ Z1`, `P21 -= Z2ᵀ Z1`, `P22 -= Z2ᵀ Z2` for `Z = [Z1 Z2]`.
     #[inline(always)]
-    fn downdate<const FMA: bool>(&mut self) {
+    fn downdate<const FMA: bool, const WIDE: bool>(&mut self) {
         let n = self.n;
         let u = self.chol.as_slice();
         chol_forward_rows_k::<FMA>(u, n, self.kc.as_mut_slice(), 2 * n);
@@ -274,9 +274,9 @@ impl Mbko {
         // k of the row-major Z is column k of Z1ᵀ (entries 0..N) and of Z2ᵀ (N..2N).
         self.correct_state();
         let (z1, z2) = ((self.kc.as_slice(), 2 * n), (&self.kc.as_slice()[n..], 2 * n));
-        gemm_lower::<FMA>(self.p11.as_mut_slice(), -1.0, z1, z1, n);
-        gemm::<FMA>(self.p21.as_mut_slice(), -1.0, z2, z1, n);
-        gemm_lower::<FMA>(self.p22.as_mut_slice(), -1.0, z2, z2, n);
+        gemm_lower::<FMA, WIDE>(self.p11.as_mut_slice(), -1.0, z1, z1, n);
+        gemm::<FMA, WIDE>(self.p21.as_mut_slice(), -1.0, z2, z1, n);
+        gemm_lower::<FMA, WIDE>(self.p22.as_mut_slice(), -1.0, z2, z2, n);
         self.p12.tr_copy_from(&self.p21);
         mirror_lower(self.p11.as_mut_slice(), n);
         mirror_lower(self.p22.as_mut_slice(), n);
@@ -285,7 +285,7 @@ impl Mbko {
     /// [`CovarianceUpdate::Joseph`]: `Kᵀ = S⁻¹ B` (Eq. (B-26)), `x += K e` (Eq. (B-27)), and
     /// the Joseph form of Eq. (B-28) written out in N x N blocks.
     #[inline(always)]
-    fn joseph<const FMA: bool>(&mut self) {
+    fn joseph<const FMA: bool, const WIDE: bool>(&mut self) {
         let n = self.n;
         // Kᵀ = S⁻¹ B is solved for all 2N right-hand sides at once, row by row; row i of Kᵀ
         // is column i of K.
@@ -302,11 +302,11 @@ impl Mbko {
             (self.x11.as_mut_slice(), self.x21.as_mut_slice(), self.x22.as_mut_slice(), self.kr.as_mut_slice());
         let r = self.r.as_slice();
         x11.copy_from_slice(p11);
-        gemm::<FMA>(x11, -1.0, k1, (p11, n), n); // X11 = P11 - K1 P11 (P11ᵀ = P11)
+        gemm::<FMA, WIDE>(x11, -1.0, k1, (p11, n), n); // X11 = P11 - K1 P11 (P11ᵀ = P11)
         x21.copy_from_slice(p21);
-        gemm::<FMA>(x21, -1.0, k2, (p11, n), n); // X21 = P21 - K2 P11
+        gemm::<FMA, WIDE>(x21, -1.0, k2, (p11, n), n); // X21 = P21 - K2 P11
         x22.copy_from_slice(p22);
-        gemm_lower::<FMA>(x22, -1.0, k2, (p21, n), n); // X22 = P22 - K2 P12 (P12ᵀ = P21), lower triangle
+        gemm_lower::<FMA, WIDE>(x22, -1.0, k2, (p21, n), n); // X22 = P22 - K2 P12 (P12ᵀ = P21), lower triangle
         // With W1 = X11 - K1 R and W2 = X21 - K2 R (the same algebra, grouped: 6 products
         // instead of 9 for the second half of the Joseph form):
         // P11 = X11 (I - K1)ᵀ + K1 R K1ᵀ = X11 - W1 K1ᵀ
@@ -314,12 +314,12 @@ impl Mbko {
         // P22 = X22 - X21 K2ᵀ + K2 R K2ᵀ = X22 - W2 K2ᵀ
         // The new blocks are formed in the X buffers, which then swap places with P.
         kr.copy_from_slice(x11);
-        gemm::<FMA>(kr, -1.0, k1, (r, n), n); // W1 (Rᵀ = R)
-        gemm_lower::<FMA>(x11, -1.0, (kr, n), k1, n); // P11, symmetric: the lower triangle, mirrored below
+        gemm::<FMA, WIDE>(kr, -1.0, k1, (r, n), n); // W1 (Rᵀ = R)
+        gemm_lower::<FMA, WIDE>(x11, -1.0, (kr, n), k1, n); // P11, symmetric: the lower triangle, mirrored below
         kr.copy_from_slice(x21);
-        gemm::<FMA>(kr, -1.0, k2, (r, n), n); // W2
-        gemm::<FMA>(x21, -1.0, (kr, n), k1, n); // P21
-        gemm_lower::<FMA>(x22, -1.0, (kr, n), k2, n); // P22
+        gemm::<FMA, WIDE>(kr, -1.0, k2, (r, n), n); // W2
+        gemm::<FMA, WIDE>(x21, -1.0, (kr, n), k1, n); // P21
+        gemm_lower::<FMA, WIDE>(x22, -1.0, (kr, n), k2, n); // P22
         std::mem::swap(&mut self.p11, &mut self.x11);
         std::mem::swap(&mut self.p21, &mut self.x21);
         std::mem::swap(&mut self.p22, &mut self.x22);
@@ -437,8 +437,8 @@ struct Correction<'a> {
 impl Kernel for Correction<'_> {
     type Out = bool;
     #[inline(always)]
-    fn run<const FMA: bool>(self) -> bool {
-        self.k.correct::<FMA>(self.m, self.p)
+    fn run<const FMA: bool, const WIDE: bool>(self) -> bool {
+        self.k.correct::<FMA, WIDE>(self.m, self.p)
     }
 }
 
@@ -452,8 +452,8 @@ type Operand<'a> = (&'a [f64], usize);
 /// are updated too (with their own values of the product) and the others left alone —
 /// callers mirror the lower triangle afterwards.
 #[inline(always)]
-fn gemm_lower<const FMA: bool>(c: &mut [f64], alpha: f64, a: Operand, b: Operand, n: usize) {
-    gemm_kernel::<true, FMA>(c, alpha, a, b, n);
+fn gemm_lower<const FMA: bool, const WIDE: bool>(c: &mut [f64], alpha: f64, a: Operand, b: Operand, n: usize) {
+    gemm_kernel::<true, FMA, WIDE>(c, alpha, a, b, n);
 }
 
 /// Copies the lower triangle of the column-major n x n `c` onto its upper triangle.
@@ -469,8 +469,8 @@ fn mirror_lower(c: &mut [f64], n: usize) {
 /// through a heap buffer at these sizes): a sum of outer products of the columns of A and B,
 /// both read contiguously. `A Bᵀ` is `A B` for a symmetric B.
 #[inline(always)]
-fn gemm<const FMA: bool>(c: &mut [f64], alpha: f64, a: Operand, b: Operand, n: usize) {
-    gemm_kernel::<false, FMA>(c, alpha, a, b, n);
+fn gemm<const FMA: bool, const WIDE: bool>(c: &mut [f64], alpha: f64, a: Operand, b: Operand, n: usize) {
+    gemm_kernel::<false, FMA, WIDE>(c, alpha, a, b, n);
 }
 
 /// The product kernel: tiles of `c` held in registers over the whole inner dimension — with
@@ -481,28 +481,44 @@ fn gemm<const FMA: bool>(c: &mut [f64], alpha: f64, a: Operand, b: Operand, n: u
 /// over one by one. With `LOWER`, only the tiles that meet the lower triangle are computed (a
 /// tile may reach above the diagonal).
 #[inline(always)]
-fn gemm_kernel<const LOWER: bool, const FMA: bool>(c: &mut [f64], alpha: f64, a: Operand, b: Operand, n: usize) {
+fn gemm_kernel<const LOWER: bool, const FMA: bool, const WIDE: bool>(
+    c: &mut [f64],
+    alpha: f64,
+    a: Operand,
+    b: Operand,
+    n: usize,
+) {
     let mut r0 = 0;
+    if WIDE {
+        while r0 + 16 <= n {
+            gemm_rows::<16, 12, LOWER, FMA>(c, alpha, a, b, n, r0);
+            r0 += 16;
+        }
+        while r0 + 8 <= n {
+            gemm_rows::<8, 12, LOWER, FMA>(c, alpha, a, b, n, r0);
+            r0 += 8;
+        }
+    }
     if FMA {
         while r0 + 8 <= n {
-            gemm_rows::<8, LOWER, FMA>(c, alpha, a, b, n, r0);
+            gemm_rows::<8, 6, LOWER, FMA>(c, alpha, a, b, n, r0);
             r0 += 8;
         }
     }
     while r0 + 4 <= n {
-        gemm_rows::<4, LOWER, FMA>(c, alpha, a, b, n, r0);
+        gemm_rows::<4, 6, LOWER, FMA>(c, alpha, a, b, n, r0);
         r0 += 4;
     }
     while r0 < n {
-        gemm_rows::<1, LOWER, FMA>(c, alpha, a, b, n, r0);
+        gemm_rows::<1, 6, LOWER, FMA>(c, alpha, a, b, n, r0);
         r0 += 1;
     }
 }
 
-/// Rows `r0..r0 + R` of the product of [`gemm_kernel`]: tiles of 6 columns, then the columns
+/// Rows `r0..r0 + R` of the product of [`gemm_kernel`]: tiles of C columns, then the columns
 /// left over one by one.
 #[inline(always)]
-fn gemm_rows<const R: usize, const LOWER: bool, const FMA: bool>(
+fn gemm_rows<const R: usize, const C: usize, const LOWER: bool, const FMA: bool>(
     c: &mut [f64],
     alpha: f64,
     a: Operand,
@@ -512,9 +528,9 @@ fn gemm_rows<const R: usize, const LOWER: bool, const FMA: bool>(
 ) {
     let jmax = if LOWER { (r0 + R).min(n) } else { n };
     let mut j = 0;
-    while j < jmax && j + 6 <= n {
-        gemm_tile::<R, 6, FMA>(c, alpha, a, b, n, r0, j);
-        j += 6;
+    while j < jmax && j + C <= n {
+        gemm_tile::<R, C, FMA>(c, alpha, a, b, n, r0, j);
+        j += C;
     }
     while j < jmax {
         gemm_tile::<R, 1, FMA>(c, alpha, a, b, n, r0, j);
@@ -566,7 +582,7 @@ mod tests {
             s ^= s << 17;
             (s >> 11) as f64 / (1u64 << 52) as f64 - 1.0
         };
-        for n in 1..=27 {
+        for n in 1..=35 {
             for ld in [n, 2 * n + 1] {
                 let (a, b): (Vec<f64>, Vec<f64>) =
                     ((0..n * ld).map(|_| r()).collect(), (0..n * ld).map(|_| r()).collect());
@@ -575,28 +591,36 @@ mod tests {
                 let want = |i: usize, j: usize| {
                     c0[j * n + i] - 0.5 * (0..n).map(|k| a[k * ld + i] * b[k * ld + j]).sum::<f64>()
                 };
-                for fma in [false, true] {
+                for fma in [0, 1, 2] {
                     let (mut full, mut lower) = (c0.clone(), c0.clone());
-                    if fma {
-                        gemm::<true>(&mut full, -0.5, (&a, ld), (&b, ld), n);
-                        gemm_lower::<true>(&mut lower, -0.5, (&a, ld), (&b, ld), n);
-                    } else {
-                        gemm::<false>(&mut full, -0.5, (&a, ld), (&b, ld), n);
-                        gemm_lower::<false>(&mut lower, -0.5, (&a, ld), (&b, ld), n);
+                    let (a, b) = ((a.as_slice(), ld), (b.as_slice(), ld));
+                    match fma {
+                        0 => {
+                            gemm::<false, false>(&mut full, -0.5, a, b, n);
+                            gemm_lower::<false, false>(&mut lower, -0.5, a, b, n);
+                        }
+                        1 => {
+                            gemm::<true, false>(&mut full, -0.5, a, b, n);
+                            gemm_lower::<true, false>(&mut lower, -0.5, a, b, n);
+                        }
+                        _ => {
+                            gemm::<true, true>(&mut full, -0.5, a, b, n);
+                            gemm_lower::<true, true>(&mut lower, -0.5, a, b, n);
+                        }
                     }
                     for j in 0..n {
                         for i in 0..n {
                             let (w, at) = (want(i, j), j * n + i);
-                            assert!((full[at] - w).abs() <= 1e-12, "n = {n}, ld = {ld}, fma = {fma}: ({i}, {j})");
+                            assert!((full[at] - w).abs() <= 1e-12, "n = {n}, ld = {ld}, level {fma}: ({i}, {j})");
                             if i >= j {
                                 assert!(
                                     (lower[at] - w).abs() <= 1e-12,
-                                    "n = {n}, ld = {ld}, fma = {fma}: lower ({i}, {j})"
+                                    "n = {n}, ld = {ld}, level {fma}: lower ({i}, {j})"
                                 );
                             } else {
                                 // Above the diagonal: left alone or updated, nothing else.
                                 let ok = lower[at] == c0[at] || (lower[at] - w).abs() <= 1e-12;
-                                assert!(ok, "n = {n}, ld = {ld}, fma = {fma}: upper ({i}, {j})");
+                                assert!(ok, "n = {n}, ld = {ld}, level {fma}: upper ({i}, {j})");
                             }
                         }
                     }
