@@ -231,12 +231,22 @@ impl Mbko {
                 *x = m * s;
             }
         }
-        self.r.as_mut_slice().fill(0.0);
-        gemm_lower::<FMA, WIDE>(self.r.as_mut_slice(), 1.0, (self.mq.as_slice(), n), (m, n), n);
-        mirror_lower(self.r.as_mut_slice(), n);
-        // S = P11 + R_d = Uᵀ U (Eq. (B-26)).
-        self.chol.copy_from(&self.p11);
-        self.chol += &self.r;
+        // S = P11 + R_d = Uᵀ U (Eq. (B-26)); its factorisation reads the lower triangle only.
+        // The Joseph form needs R_d whole; the downdate adds the product to P11 directly (the
+        // same rounding: the product is summed, then added once).
+        let (mq, chol) = ((self.mq.as_slice(), n), self.chol.as_mut_slice());
+        chol.copy_from_slice(self.p11.as_slice());
+        if self.update == CovarianceUpdate::Joseph {
+            let r = self.r.as_mut_slice();
+            r.fill(0.0);
+            gemm_lower::<FMA, WIDE>(r, 1.0, mq, (m, n), n);
+            mirror_lower(r, n);
+            for (c, r) in chol.iter_mut().zip(r.iter()) {
+                *c += r;
+            }
+        } else {
+            gemm_lower::<FMA, WIDE>(chol, 1.0, mq, (m, n), n);
+        }
         // S is symmetric, so its column-major buffer reads as row-major for the factorisation.
         // B = C P = [P11 P12] (N x 2N) in `kc`, row by row (contiguous rows of length 2N, for
         // the vectorised axpys of the triangular solves): row i of B is [P11[:, i]; P21[:, i]]
