@@ -191,6 +191,18 @@ fn combine_rows<const FMA: bool>(
     coef: impl Fn(&[f64], usize) -> f64 + Copy,
     scale: f64,
 ) {
+    // Narrow rows (the wrench's six coupling rows as right-hand sides) in one pass, all of the
+    // row's accumulators side by side (with the width a compile-time constant there, the match
+    // folds away).
+    if lo == 0 {
+        match w {
+            6 => return combine_columns::<6, FMA>(x, w, i, 0, 0, ks, coef, scale),
+            5 => return combine_columns::<5, FMA>(x, w, i, 0, 0, ks, coef, scale),
+            3 => return combine_columns::<3, FMA>(x, w, i, 0, 0, ks, coef, scale),
+            2 => return combine_columns::<2, FMA>(x, w, i, 0, 0, ks, coef, scale),
+            _ => {}
+        }
+    }
     let mut c0 = lo & !3;
     // Twelve (or eight) independent 4-wide accumulators with AVX2 hide the latency of the
     // multiply-adds (four would wait on it; with AVX-512, six 8-wide); the baseline's sixteen
