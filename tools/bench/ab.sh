@@ -19,14 +19,17 @@ build() { # dir target-dir
     CARGO_TARGET_DIR="$2" cargo bench -p bumper-pipeline --bench estimators --no-run 2>&1 |
       sed -n 's/.*(\(.*estimators-[0-9a-f]*\)).*/\1/p' | tail -1)
 }
-old_bench="$(build "$wt" "$root/target/ab-target")"
+# A target directory per revision: one shared by several worktrees can be taken as fresh by
+# cargo (the fingerprints do not tell the worktrees apart) and time a stale build.
+old_target="$root/target/ab-target-$rev"
+old_bench="$(build "$wt" "$old_target")"
 new_bench="$(build "$root" "$root/target")"
 ticks=0
 if [ $# -gt 0 ]; then
   ticks=$("$root/target/release/bumper" log info "$@" 2>/dev/null | sed -n 's/.* \([0-9]*\) ticks, .*/\1/p' | paste -sd+ | bc)
 fi
 for r in $(seq "$rounds"); do
-  for side in "$rev:$old_bench:$root/target/ab-target/release/bumper" "HEAD:$new_bench:$root/target/release/bumper"; do
+  for side in "$rev:$old_bench:$old_target/release/bumper" "HEAD:$new_bench:$root/target/release/bumper"; do
     IFS=: read -r name bench bin <<<"$side"
     line=$("$bench" --bench 'mbko|wrench|pipeline_tick' --warm-up-time 1 --measurement-time 3 2>/dev/null |
       awk '/^step1/ {n=$1} /time:/ {sub("step1_anymal_kinova/","",n); printf "%s %s%s  ", n, $4, $5}')
