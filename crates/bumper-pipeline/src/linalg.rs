@@ -191,15 +191,19 @@ fn combine_rows<const FMA: bool>(
     coef: impl Fn(&[f64], usize) -> f64 + Copy,
     scale: f64,
 ) {
-    // Narrow rows (the wrench's six coupling rows as right-hand sides) in one pass, all of the
-    // row's accumulators side by side (with the width a compile-time constant there, the match
-    // folds away).
+    // Rows of at most 8 columns (the wrench's six coupling rows as right-hand sides) in one
+    // pass, all of the row's accumulators side by side (with the width a compile-time constant
+    // there, the match folds away).
     if lo == 0 {
         match w {
-            6 => return combine_columns::<6, FMA>(x, w, i, 0, 0, ks, coef, scale),
-            5 => return combine_columns::<5, FMA>(x, w, i, 0, 0, ks, coef, scale),
-            3 => return combine_columns::<3, FMA>(x, w, i, 0, 0, ks, coef, scale),
+            1 => return combine_columns::<1, FMA>(x, w, i, 0, 0, ks, coef, scale),
             2 => return combine_columns::<2, FMA>(x, w, i, 0, 0, ks, coef, scale),
+            3 => return combine_columns::<3, FMA>(x, w, i, 0, 0, ks, coef, scale),
+            4 => return combine_columns::<4, FMA>(x, w, i, 0, 0, ks, coef, scale),
+            5 => return combine_columns::<5, FMA>(x, w, i, 0, 0, ks, coef, scale),
+            6 => return combine_columns::<6, FMA>(x, w, i, 0, 0, ks, coef, scale),
+            7 => return combine_columns::<7, FMA>(x, w, i, 0, 0, ks, coef, scale),
+            8 => return combine_columns::<8, FMA>(x, w, i, 0, 0, ks, coef, scale),
             _ => {}
         }
     }
@@ -229,9 +233,12 @@ fn combine_rows<const FMA: bool>(
         combine_columns::<4, FMA>(x, w, i, c0, lo, ks.clone(), coef, scale);
         c0 += 4;
     }
-    while c0 < w {
-        combine_columns::<1, FMA>(x, w, i, c0, lo, ks.clone(), coef, scale);
-        c0 += 1;
+    // The last 1–3 columns in one pass.
+    match w - c0 {
+        0 => {}
+        1 => combine_columns::<1, FMA>(x, w, i, c0, lo, ks, coef, scale),
+        2 => combine_columns::<2, FMA>(x, w, i, c0, lo, ks, coef, scale),
+        _ => combine_columns::<3, FMA>(x, w, i, c0, lo, ks, coef, scale),
     }
 }
 
@@ -282,11 +289,11 @@ fn combine_columns<const V: usize, const FMA: bool>(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    /// Uniform numbers in [-1, 1) from a fixed seed.
-    fn numbers(seed: u64) -> impl FnMut() -> f64 {
+    /// Uniform numbers in [-1, 1) from a fixed seed (xorshift64).
+    pub(crate) fn numbers(seed: u64) -> impl FnMut() -> f64 {
         let mut s = seed;
         move || {
             s ^= s << 13;

@@ -283,7 +283,7 @@ impl Mbko {
         // Correction (Eq. (B-27)): x += Zᵀ w with w = U⁻ᵀ e. The products read Z in place: row
         // k of the row-major Z is column k of Z1ᵀ (entries 0..N) and of Z2ᵀ (N..2N).
         self.correct_state();
-        let (z1, z2) = ((self.kc.as_slice(), 2 * n), (&self.kc.as_slice()[n..], 2 * n));
+        let (z1, z2) = halves(self.kc.as_slice(), n);
         gemm_lower::<FMA, WIDE>(self.p11.as_mut_slice(), -1.0, z1, z1, n);
         gemm::<FMA, WIDE>(self.p21.as_mut_slice(), -1.0, z2, z1, n);
         gemm_lower::<FMA, WIDE>(self.p22.as_mut_slice(), -1.0, z2, z2, n);
@@ -305,7 +305,7 @@ impl Mbko {
         // and of K2 — the operands `(K1, 2N)`, `(K2, 2N)` below, as left factors (column k of
         // K_i) or as the right factors' transposes.
         self.correct_state();
-        let (k1, k2) = ((self.kc.as_slice(), 2 * n), (&self.kc.as_slice()[n..], 2 * n));
+        let (k1, k2) = halves(self.kc.as_slice(), n);
         // Joseph form (Eq. (B-28)) with I - K C = [[I - K1, 0], [-K2, I]].
         let (p11, p21, p22) = (self.p11.as_slice(), self.p21.as_slice(), self.p22.as_slice());
         let (x11, x21, x22, kr) =
@@ -457,6 +457,14 @@ impl Kernel for Correction<'_> {
 /// with `ld = n`, or N of the 2N columns of a row-major N x 2N buffer read as its transpose).
 type Operand<'a> = (&'a [f64], usize);
 
+/// The two N x N operands of the row-major N x 2N `kc` (Kᵀ or Z): columns 0..N and N..2N of its
+/// rows, i.e. the matrices whose column k is the first or the second half of row k. (`kc` holds
+/// 2N² >= N entries; a fallible `get` here made the MBKO twice as slow, measured.)
+#[inline(always)]
+fn halves(kc: &[f64], n: usize) -> (Operand<'_>, Operand<'_>) {
+    ((kc, 2 * n), (&kc[n..], 2 * n))
+}
+
 /// `c += alpha A Bᵀ` on the lower triangle (rows >= column) of the column-major n x n `c`,
 /// for results known to be symmetric; entries above the diagonal that share a tile with it
 /// are updated too (with their own values of the product) and the others left alone —
@@ -585,13 +593,7 @@ mod tests {
 
     #[test]
     fn products_equal_the_triple_loop_for_every_size_and_stride() {
-        let mut s = 0x2545_f491_4f6c_dd1du64;
-        let mut r = move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-        };
+        let mut r = crate::linalg::tests::numbers(0x2545_f491_4f6c_dd1d);
         for n in 1..=35 {
             for ld in [n, 2 * n + 1] {
                 let (a, b): (Vec<f64>, Vec<f64>) =
