@@ -261,10 +261,12 @@ fn combine_columns<const V: usize, const FMA: bool>(
         return;
     };
     let mut acc = row;
-    for k in ks {
+    // Row k's columns from exact chunks of w: the same bounds at every k, checked before the loop.
+    let cols = c0..c0 + V;
+    for (k, xk) in ks.clone().zip(x.chunks_exact(w).skip(ks.start)) {
         let c = coef(x, k);
         if c != 0.0 {
-            let Some(Ok(xk)) = x.get(at(k)).map(<&[f64; V]>::try_from) else {
+            let Some(Ok(xk)) = xk.get(cols.clone()).map(<&[f64; V]>::try_from) else {
                 continue;
             };
             for t in 0..V {

@@ -234,18 +234,17 @@ impl Mbko {
         // S = P11 + R_d = Uᵀ U (Eq. (B-26)); its factorisation reads the lower triangle only.
         // The Joseph form needs R_d whole; the downdate adds the product to P11 directly (the
         // same rounding: the product is summed, then added once).
-        let (mq, chol) = ((self.mq.as_slice(), n), self.chol.as_mut_slice());
+        let (mq, chol) = ((self.mq.as_slice(), n, 0), self.chol.as_mut_slice());
         chol.copy_from_slice(self.p11.as_slice());
         if self.update == CovarianceUpdate::Joseph {
             let r = self.r.as_mut_slice();
-            r.fill(0.0);
-            gemm_lower::<FMA, WIDE>(r, 1.0, mq, (m, n), n);
+            gemm_lower::<FMA, WIDE>(r, Addend::Zero, 1.0, mq, (m, n, 0), n);
             mirror_lower(r, n);
             for (c, r) in chol.iter_mut().zip(r.iter()) {
                 *c += r;
             }
         } else {
-            gemm_lower::<FMA, WIDE>(chol, 1.0, mq, (m, n), n);
+            gemm_lower::<FMA, WIDE>(chol, Addend::Itself, 1.0, mq, (m, n, 0), n);
         }
         // S is symmetric, so its column-major buffer reads as row-major for the factorisation.
         // B = C P = [P11 P12] (N x 2N) in `kc`, row by row (contiguous rows of length 2N, for
@@ -284,9 +283,9 @@ impl Mbko {
         // k of the row-major Z is column k of Z1ᵀ (entries 0..N) and of Z2ᵀ (N..2N).
         self.correct_state();
         let (z1, z2) = halves(self.kc.as_slice(), n);
-        gemm_lower::<FMA, WIDE>(self.p11.as_mut_slice(), -1.0, z1, z1, n);
-        gemm::<FMA, WIDE>(self.p21.as_mut_slice(), -1.0, z2, z1, n);
-        gemm_lower::<FMA, WIDE>(self.p22.as_mut_slice(), -1.0, z2, z2, n);
+        gemm_lower::<FMA, WIDE>(self.p11.as_mut_slice(), Addend::Itself, -1.0, z1, z1, n);
+        gemm::<FMA, WIDE>(self.p21.as_mut_slice(), Addend::Itself, -1.0, z2, z1, n);
+        gemm_lower::<FMA, WIDE>(self.p22.as_mut_slice(), Addend::Itself, -1.0, z2, z2, n);
         self.p12.tr_copy_from(&self.p21);
         mirror_lower(self.p11.as_mut_slice(), n);
         mirror_lower(self.p22.as_mut_slice(), n);
@@ -311,25 +310,22 @@ impl Mbko {
         let (x11, x21, x22, kr) =
             (self.x11.as_mut_slice(), self.x21.as_mut_slice(), self.x22.as_mut_slice(), self.kr.as_mut_slice());
         let r = self.r.as_slice();
-        x11.copy_from_slice(p11);
-        gemm::<FMA, WIDE>(x11, -1.0, k1, (p11, n), n); // X11 = P11 - K1 P11 (P11ᵀ = P11)
-        x21.copy_from_slice(p21);
-        gemm::<FMA, WIDE>(x21, -1.0, k2, (p11, n), n); // X21 = P21 - K2 P11
-        x22.copy_from_slice(p22);
-        gemm_lower::<FMA, WIDE>(x22, -1.0, k2, (p21, n), n); // X22 = P22 - K2 P12 (P12ᵀ = P21), lower triangle
+        gemm::<FMA, WIDE>(x11, Addend::Of(p11), -1.0, k1, (p11, n, 0), n); // X11 = P11 - K1 P11 (P11ᵀ = P11)
+        gemm::<FMA, WIDE>(x21, Addend::Of(p21), -1.0, k2, (p11, n, 0), n); // X21 = P21 - K2 P11
+        // X22 = P22 - K2 P12 (P12ᵀ = P21), lower triangle
+        gemm_lower::<FMA, WIDE>(x22, Addend::Of(p22), -1.0, k2, (p21, n, 0), n);
         // With W1 = X11 - K1 R and W2 = X21 - K2 R (the same algebra, grouped: 6 products
         // instead of 9 for the second half of the Joseph form):
         // P11 = X11 (I - K1)ᵀ + K1 R K1ᵀ = X11 - W1 K1ᵀ
         // P21 = X21 (I - K1)ᵀ + K2 R K1ᵀ = X21 - W2 K1ᵀ
         // P22 = X22 - X21 K2ᵀ + K2 R K2ᵀ = X22 - W2 K2ᵀ
         // The new blocks are formed in the X buffers, which then swap places with P.
-        kr.copy_from_slice(x11);
-        gemm::<FMA, WIDE>(kr, -1.0, k1, (r, n), n); // W1 (Rᵀ = R)
-        gemm_lower::<FMA, WIDE>(x11, -1.0, (kr, n), k1, n); // P11, symmetric: the lower triangle, mirrored below
-        kr.copy_from_slice(x21);
-        gemm::<FMA, WIDE>(kr, -1.0, k2, (r, n), n); // W2
-        gemm::<FMA, WIDE>(x21, -1.0, (kr, n), k1, n); // P21
-        gemm_lower::<FMA, WIDE>(x22, -1.0, (kr, n), k2, n); // P22
+        gemm::<FMA, WIDE>(kr, Addend::Of(x11), -1.0, k1, (r, n, 0), n); // W1 (Rᵀ = R)
+        // P11, symmetric: the lower triangle, mirrored below
+        gemm_lower::<FMA, WIDE>(x11, Addend::Itself, -1.0, (kr, n, 0), k1, n);
+        gemm::<FMA, WIDE>(kr, Addend::Of(x21), -1.0, k2, (r, n, 0), n); // W2
+        gemm::<FMA, WIDE>(x21, Addend::Itself, -1.0, (kr, n, 0), k1, n); // P21
+        gemm_lower::<FMA, WIDE>(x22, Addend::Itself, -1.0, (kr, n, 0), k2, n); // P22
         std::mem::swap(&mut self.p11, &mut self.x11);
         std::mem::swap(&mut self.p21, &mut self.x21);
         std::mem::swap(&mut self.p22, &mut self.x22);
@@ -355,35 +351,44 @@ impl Mbko {
         }
     }
 
-    fn predict(&mut self, tau: &[f64], nn: &DVector<f64>) {
+    /// The time update (Eq. (B-24), (B-25)): `x = A_d x + B_d u`, `P = A_d P A_dᵀ + Q_d` with
+    /// `A_d = [[I, D12], [0, D22]]`, D diagonal — by N x N blocks, P21 formed as P12ᵀ entry by
+    /// entry (the same operations on the same values: P21 = P12ᵀ and P22 = P22ᵀ exactly).
+    #[inline(always)]
+    fn predict(&mut self, tau: &[f64], nn: &[f64]) {
         let n = self.n;
         for i in 0..n {
             let u = if self.trapezoidal { 0.5 * (self.u_prev[i] + tau[i] - nn[i]) } else { self.u_prev[i] };
             self.xp[i] += self.d12[i] * self.xt[i] + self.bd[i] * u;
             self.xt[i] *= self.d22[i];
         }
-        // P = A_d P A_dᵀ + Q_d with A_d = [[I, D12], [0, D22]], D diagonal.
         let (d12, d22) = (self.d12.as_slice(), self.d22.as_slice());
         let (p11, p12, p21, p22) =
-            (self.p11.as_mut_slice(), self.p12.as_mut_slice(), self.p21.as_slice(), self.p22.as_mut_slice());
+            (self.p11.as_mut_slice(), self.p12.as_mut_slice(), self.p21.as_mut_slice(), self.p22.as_mut_slice());
         for b in 0..n {
             let (d12b, d22b) = (d12[b], d22[b]);
             let col = b * n..(b + 1) * n;
-            let (c11, c12, c21, c22) = (&mut p11[col.clone()], &mut p12[col.clone()], &p21[col.clone()], &mut p22[col]);
-            for a in 0..n {
-                let (d12a, d22a) = (d12[a], d22[a]);
-                let (x11, x12, x21, x22) = (c11[a], c12[a], c21[a], c22[a]);
-                c11[a] = x11 + d12a * x21 + x12 * d12b + d12a * x22 * d12b;
-                c12[a] = (x12 + d12a * x22) * d22b;
-                c22[a] = d22a * x22 * d22b;
+            let (Some(c11), Some(c12), Some(c21), Some(c22)) =
+                (p11.get_mut(col.clone()), p12.get_mut(col.clone()), p21.get_mut(col.clone()), p22.get_mut(col))
+            else {
+                return;
+            };
+            let cols = c11.iter_mut().zip(c12).zip(c21).zip(c22);
+            for ((((c11, c12), c21), c22), (&d12a, &d22a)) in cols.zip(d12.iter().zip(d22)) {
+                let (x11, x12, x21, x22) = (*c11, *c12, *c21, *c22);
+                *c11 = x11 + d12a * x21 + x12 * d12b + d12a * x22 * d12b;
+                *c12 = (x12 + d12a * x22) * d22b;
+                // Entry (b, a) of the new P12: x12(b, a) = x21 and x22(b, a) = x22.
+                *c21 = (x21 + d12b * x22) * d22a;
+                *c22 = d22a * x22 * d22b;
             }
         }
         for i in 0..n {
             self.p11[(i, i)] += self.q_pp[i];
             self.p12[(i, i)] += self.q_pt[i];
+            self.p21[(i, i)] += self.q_pt[i];
             self.p22[(i, i)] += self.q_tt[i];
         }
-        self.p21.tr_copy_from(&self.p12);
     }
 }
 
@@ -407,8 +412,8 @@ impl TorqueEstimator for Mbko {
             self.started = true;
             return &self.xt;
         }
-        self.predict(input.tau, &t.n);
-        if !crate::simd::dispatch(Correction { k: self, m: t.m.as_slice(), p: t.p.as_slice() }) {
+        let tick = Correction { k: self, tau: input.tau, nn: t.n.as_slice(), m: t.m.as_slice(), p: t.p.as_slice() };
+        if !crate::simd::dispatch(tick) {
             // Not positive definite (cannot happen with exact arithmetic): skip the correction.
             self.stats.regularised += 1;
         }
@@ -437,9 +442,12 @@ impl TorqueEstimator for Mbko {
     }
 }
 
-/// One MBKO correction as a [`Kernel`] (compiled for AVX2 + FMA when the CPU has them).
+/// One MBKO tick after the first, prediction and correction, as a [`Kernel`] (compiled for
+/// AVX-512 or AVX2 + FMA when the CPU has them).
 struct Correction<'a> {
     k: &'a mut Mbko,
+    tau: &'a [f64],
+    nn: &'a [f64],
     m: &'a [f64],
     p: &'a [f64],
 }
@@ -448,6 +456,7 @@ impl Kernel for Correction<'_> {
     type Out = bool;
     #[inline(always)]
     fn run<const FMA: bool, const WIDE: bool>(self) -> bool {
+        self.k.predict(self.tau, self.nn);
         self.k.correct::<FMA, WIDE>(self.m, self.p)
     }
 }
@@ -455,23 +464,30 @@ impl Kernel for Correction<'_> {
 /// An operand of the product kernel: `(data, ld)`, the n x n matrix whose column k is
 /// `data[k * ld..k * ld + n]` (column-major with leading dimension `ld`: a matrix of its own
 /// with `ld = n`, or N of the 2N columns of a row-major N x 2N buffer read as its transpose).
-type Operand<'a> = (&'a [f64], usize);
+type Operand<'a> = (&'a [f64], usize, usize);
 
 /// The two N x N operands of the row-major N x 2N `kc` (Kᵀ or Z): columns 0..N and N..2N of its
 /// rows, i.e. the matrices whose column k is the first or the second half of row k. (`kc` holds
 /// 2N² >= N entries; a fallible `get` here made the MBKO twice as slow, measured.)
 #[inline(always)]
 fn halves(kc: &[f64], n: usize) -> (Operand<'_>, Operand<'_>) {
-    ((kc, 2 * n), (&kc[n..], 2 * n))
+    ((kc, 2 * n, 0), (kc, 2 * n, n))
 }
 
-/// `c += alpha A Bᵀ` on the lower triangle (rows >= column) of the column-major n x n `c`,
-/// for results known to be symmetric; entries above the diagonal that share a tile with it
-/// are updated too (with their own values of the product) and the others left alone —
-/// callers mirror the lower triangle afterwards.
+/// `c = d + alpha A Bᵀ` ([`Addend`]) on the lower triangle (rows >= column) of the
+/// column-major n x n `c`, for results known to be symmetric; entries above the diagonal that
+/// share a tile with it are formed too (with their own values of the product) and the others
+/// left as they were — callers mirror the lower triangle afterwards.
 #[inline(always)]
-fn gemm_lower<const FMA: bool, const WIDE: bool>(c: &mut [f64], alpha: f64, a: Operand, b: Operand, n: usize) {
-    gemm_kernel::<true, FMA, WIDE>(c, alpha, a, b, n);
+fn gemm_lower<const FMA: bool, const WIDE: bool>(
+    c: &mut [f64],
+    d: Addend,
+    alpha: f64,
+    a: Operand,
+    b: Operand,
+    n: usize,
+) {
+    gemm_kernel::<true, FMA, WIDE>(c, d, alpha, a, b, n);
 }
 
 /// Copies the lower triangle of the column-major n x n `c` onto its upper triangle.
@@ -483,12 +499,21 @@ fn mirror_lower(c: &mut [f64], n: usize) {
     }
 }
 
-/// `c += alpha A Bᵀ` for the column-major n x n `c` (allocation-free; nalgebra's gemm packs
+/// `c = d + alpha A Bᵀ` ([`Addend`]) for the column-major n x n `c` (allocation-free; nalgebra's gemm packs
 /// through a heap buffer at these sizes): a sum of outer products of the columns of A and B,
 /// both read contiguously. `A Bᵀ` is `A B` for a symmetric B.
 #[inline(always)]
-fn gemm<const FMA: bool, const WIDE: bool>(c: &mut [f64], alpha: f64, a: Operand, b: Operand, n: usize) {
-    gemm_kernel::<false, FMA, WIDE>(c, alpha, a, b, n);
+fn gemm<const FMA: bool, const WIDE: bool>(c: &mut [f64], d: Addend, alpha: f64, a: Operand, b: Operand, n: usize) {
+    gemm_kernel::<false, FMA, WIDE>(c, d, alpha, a, b, n);
+}
+
+/// What [`gemm`] and [`gemm_lower`] add the product to: `c`'s own entries, the entries of
+/// another n x n column-major matrix (`c = D + alpha A Bᵀ`), or zero (`c = alpha A Bᵀ`).
+#[derive(Clone, Copy)]
+enum Addend<'a> {
+    Itself,
+    Of(&'a [f64]),
+    Zero,
 }
 
 /// The product kernel: tiles of `c` held in registers over the whole inner dimension — with
@@ -501,6 +526,7 @@ fn gemm<const FMA: bool, const WIDE: bool>(c: &mut [f64], alpha: f64, a: Operand
 #[inline(always)]
 fn gemm_kernel<const LOWER: bool, const FMA: bool, const WIDE: bool>(
     c: &mut [f64],
+    d: Addend,
     alpha: f64,
     a: Operand,
     b: Operand,
@@ -509,26 +535,26 @@ fn gemm_kernel<const LOWER: bool, const FMA: bool, const WIDE: bool>(
     let mut r0 = 0;
     if WIDE {
         while r0 + 16 <= n {
-            gemm_rows::<16, 12, LOWER, FMA>(c, alpha, a, b, n, r0);
+            gemm_rows::<16, 12, LOWER, FMA>(c, d, alpha, a, b, n, r0);
             r0 += 16;
         }
         while r0 + 8 <= n {
-            gemm_rows::<8, 12, LOWER, FMA>(c, alpha, a, b, n, r0);
+            gemm_rows::<8, 12, LOWER, FMA>(c, d, alpha, a, b, n, r0);
             r0 += 8;
         }
     }
     if FMA {
         while r0 + 8 <= n {
-            gemm_rows::<8, 6, LOWER, FMA>(c, alpha, a, b, n, r0);
+            gemm_rows::<8, 6, LOWER, FMA>(c, d, alpha, a, b, n, r0);
             r0 += 8;
         }
     }
     while r0 + 4 <= n {
-        gemm_rows::<4, 6, LOWER, FMA>(c, alpha, a, b, n, r0);
+        gemm_rows::<4, 6, LOWER, FMA>(c, d, alpha, a, b, n, r0);
         r0 += 4;
     }
     while r0 < n {
-        gemm_rows::<1, 6, LOWER, FMA>(c, alpha, a, b, n, r0);
+        gemm_rows::<1, 6, LOWER, FMA>(c, d, alpha, a, b, n, r0);
         r0 += 1;
     }
 }
@@ -538,6 +564,7 @@ fn gemm_kernel<const LOWER: bool, const FMA: bool, const WIDE: bool>(
 #[inline(always)]
 fn gemm_rows<const R: usize, const C: usize, const LOWER: bool, const FMA: bool>(
     c: &mut [f64],
+    d: Addend,
     alpha: f64,
     a: Operand,
     b: Operand,
@@ -547,31 +574,36 @@ fn gemm_rows<const R: usize, const C: usize, const LOWER: bool, const FMA: bool>
     let jmax = if LOWER { (r0 + R).min(n) } else { n };
     let mut j = 0;
     while j < jmax && j + C <= n {
-        gemm_tile::<R, C, FMA>(c, alpha, a, b, n, r0, j);
+        gemm_tile::<R, C, FMA>(c, d, alpha, a, b, n, r0, j);
         j += C;
     }
     while j < jmax {
-        gemm_tile::<R, 1, FMA>(c, alpha, a, b, n, r0, j);
+        gemm_tile::<R, 1, FMA>(c, d, alpha, a, b, n, r0, j);
         j += 1;
     }
 }
 
 /// Rows `r0..r0 + R`, columns `j0..j0 + C` of the product of [`gemm_kernel`].
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn gemm_tile<const R: usize, const C: usize, const FMA: bool>(
     c: &mut [f64],
+    d: Addend,
     alpha: f64,
-    (a, lda): Operand,
-    (b, ldb): Operand,
+    (a, lda, aoff): Operand,
+    (b, ldb, boff): Operand,
     n: usize,
     r0: usize,
     j0: usize,
 ) {
     let mut acc = [[0.0f64; R]; C];
-    for k in 0..n {
-        let ak = a.get(k * lda + r0..k * lda + r0 + R).and_then(|x| <&[f64; R]>::try_from(x).ok());
-        let bk = b.get(k * ldb + j0..k * ldb + j0 + C).and_then(|x| <&[f64; C]>::try_from(x).ok());
-        let (Some(ak), Some(bk)) = (ak, bk) else { continue };
+    // Column k of A is entries aoff..aoff + n of the k-th chunk of lda: with exact chunks the
+    // bounds of the tile's slice are the same at every k, checked before the loop.
+    let (ra, rb) = (aoff + r0..aoff + r0 + R, boff + j0..boff + j0 + C);
+    for (ac, bc) in a.chunks_exact(lda).zip(b.chunks_exact(ldb)).take(n) {
+        let ak = ac.get(ra.clone()).and_then(|x| <&[f64; R]>::try_from(x).ok());
+        let bk = bc.get(rb.clone()).and_then(|x| <&[f64; C]>::try_from(x).ok());
+        let (Some(ak), Some(bk)) = (ak, bk) else { return };
         for (accq, &s) in acc.iter_mut().zip(bk) {
             for t in 0..R {
                 accq[t] = madd::<FMA>(s, ak[t], accq[t]);
@@ -579,9 +611,24 @@ fn gemm_tile<const R: usize, const C: usize, const FMA: bool>(
         }
     }
     for (q, accq) in acc.iter().enumerate() {
-        if let Some(cq) = c.get_mut((j0 + q) * n + r0..(j0 + q) * n + r0 + R) {
-            for t in 0..R {
-                cq[t] = madd::<FMA>(alpha, accq[t], cq[t]);
+        let at = (j0 + q) * n + r0..(j0 + q) * n + r0 + R;
+        let Some(cq) = c.get_mut(at.clone()) else { return };
+        match d {
+            Addend::Itself => {
+                for t in 0..R {
+                    cq[t] = madd::<FMA>(alpha, accq[t], cq[t]);
+                }
+            }
+            Addend::Of(d) => {
+                let Some(dq) = d.get(at) else { return };
+                for t in 0..R {
+                    cq[t] = madd::<FMA>(alpha, accq[t], dq[t]);
+                }
+            }
+            Addend::Zero => {
+                for t in 0..R {
+                    cq[t] = madd::<FMA>(alpha, accq[t], 0.0);
+                }
             }
         }
     }
@@ -605,25 +652,48 @@ mod tests {
                 };
                 for fma in [0, 1, 2] {
                     let (mut full, mut lower) = (c0.clone(), c0.clone());
-                    let (a, b) = ((a.as_slice(), ld), (b.as_slice(), ld));
+                    let (a, b) = ((a.as_slice(), ld, 0), (b.as_slice(), ld, 0));
                     match fma {
                         0 => {
-                            gemm::<false, false>(&mut full, -0.5, a, b, n);
-                            gemm_lower::<false, false>(&mut lower, -0.5, a, b, n);
+                            gemm::<false, false>(&mut full, Addend::Itself, -0.5, a, b, n);
+                            gemm_lower::<false, false>(&mut lower, Addend::Itself, -0.5, a, b, n);
                         }
                         1 => {
-                            gemm::<true, false>(&mut full, -0.5, a, b, n);
-                            gemm_lower::<true, false>(&mut lower, -0.5, a, b, n);
+                            gemm::<true, false>(&mut full, Addend::Itself, -0.5, a, b, n);
+                            gemm_lower::<true, false>(&mut lower, Addend::Itself, -0.5, a, b, n);
                         }
                         _ => {
-                            gemm::<true, true>(&mut full, -0.5, a, b, n);
-                            gemm_lower::<true, true>(&mut lower, -0.5, a, b, n);
+                            gemm::<true, true>(&mut full, Addend::Itself, -0.5, a, b, n);
+                            gemm_lower::<true, true>(&mut lower, Addend::Itself, -0.5, a, b, n);
+                        }
+                    }
+                    // The other addends: D (here c0) given separately, and zero.
+                    let (mut of, mut zero) = (vec![7.0; n * n], vec![7.0; n * n]);
+                    let (d, z) = (Addend::Of(&c0), Addend::Zero);
+                    match fma {
+                        0 => {
+                            gemm::<false, false>(&mut of, d, -0.5, a, b, n);
+                            gemm::<false, false>(&mut zero, z, -0.5, a, b, n);
+                        }
+                        1 => {
+                            gemm::<true, false>(&mut of, d, -0.5, a, b, n);
+                            gemm::<true, false>(&mut zero, z, -0.5, a, b, n);
+                        }
+                        _ => {
+                            gemm::<true, true>(&mut of, d, -0.5, a, b, n);
+                            gemm::<true, true>(&mut zero, z, -0.5, a, b, n);
                         }
                     }
                     for j in 0..n {
                         for i in 0..n {
                             let (w, at) = (want(i, j), j * n + i);
                             assert!((full[at] - w).abs() <= 1e-12, "n = {n}, ld = {ld}, level {fma}: ({i}, {j})");
+                            assert_eq!(of[at], full[at], "n = {n}, ld = {ld}, level {fma}: D given, ({i}, {j})");
+                            let wz = w - c0[at];
+                            assert!(
+                                (zero[at] - wz).abs() <= 1e-12,
+                                "n = {n}, ld = {ld}, level {fma}: zero, ({i}, {j})"
+                            );
                             if i >= j {
                                 assert!(
                                     (lower[at] - w).abs() <= 1e-12,
