@@ -84,7 +84,8 @@ enum Command {
         Each variant's constant thresholds are tuned by the rule of `bumper tune` on the tuning logs; the metrics\n\
         are on the held-apart validation logs (every --validation-every-th log), so methods compete on equal terms.")]
     Compare(CompareArgs),
-    /// Per-stage median, p99 and p99.9 time per tick on this machine for a robot (size your control loop).
+    /// Per-stage median, p99 and p99.9 time per tick on this machine for a robot (size your control
+    /// loop), and how often the machine itself stalls a running thread (the floor under every tail).
     #[command(after_help = "Examples:\n  bumper bench\n  bumper bench --urdf builtin:panda --config panda.toml --json")]
     Bench(BenchArgs),
     /// The pipeline's TOML configuration.

@@ -361,6 +361,11 @@ fn bench_prints_every_stage_as_json() {
     for s in ["pipeline", "estimator.mbko", "dynamics.crba", "detector.time_span"] {
         assert!(stages[s]["median_ns"].as_f64().expect(s) > 0.0 && stages[s]["p99_ns"].is_f64(), "{s}");
     }
+    // The machine's stalls: a second of clock readings, the longer stalls a subset of the shorter.
+    let m = &v["machine"];
+    assert!(m["seconds"].as_f64().expect("seconds") >= 1.0, "{m}");
+    let (r5, r15) = (m["over_5us_per_s"].as_f64().expect("5 us"), m["over_15us_per_s"].as_f64().expect("15 us"));
+    assert!(r5 >= r15 && r15 >= 0.0 && m["max_us"].as_f64().expect("max") >= 0.0, "{m}");
     assert!(String::from_utf8_lossy(&bumper(&["bench", "--help"]).stdout).contains("Example"));
 }
 

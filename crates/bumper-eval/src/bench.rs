@@ -1,5 +1,6 @@
 //! `bumper bench`: per-stage median, p99 and p99.9 time per tick on this machine, for a robot and a
-//! configuration, so users can size their control loop.
+//! configuration, so users can size their control loop — and, measured first, how often the
+//! machine stalls a running thread ([`Stalls`]), which bounds every tail from below.
 //!
 //! The input is a synthetic stream for the robot (every joint moving sinusoidally about the
 //! neutral configuration, the base at rest, all feet in contact, a push on the force every 4 s).
@@ -41,6 +42,45 @@ pub struct Timing {
     pub p999_ns: f64,
 }
 
+/// How often the machine took the CPU away from a thread that does nothing but read the clock
+/// (interrupts, the hypervisor, other processes), measured before the stages are timed. A
+/// computation of duration `d` overlaps a stall longer than `s` with probability about
+/// `rate(s) · d`: when that is above 0.1 %, no code has a p99.9 below `s` on this machine.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Stalls {
+    /// Length of the measurement (s).
+    pub seconds: f64,
+    /// Stalls longer than 5 µs, per second.
+    pub over_5us_per_s: f64,
+    /// Stalls longer than 15 µs (issue 7's p99.9 budget for a tick), per second.
+    pub over_15us_per_s: f64,
+    /// The longest stall (µs).
+    pub max_us: f64,
+}
+
+/// Reads the clock in a loop for `seconds` and counts the gaps between consecutive readings
+/// (one reading takes ~20 ns, so a gap of microseconds is time the thread did not run).
+pub fn stalls(seconds: f64) -> Stalls {
+    let start = Instant::now();
+    let mut prev = start;
+    let (mut n5, mut n15, mut max_us) = (0u64, 0u64, 0.0f64);
+    loop {
+        let now = Instant::now();
+        let gap_us = now.duration_since(prev).as_secs_f64() * 1e6;
+        prev = now;
+        if gap_us > 5.0 {
+            n5 += 1;
+            n15 += u64::from(gap_us > 15.0);
+            max_us = max_us.max(gap_us);
+        }
+        if now.duration_since(start).as_secs_f64() >= seconds {
+            break;
+        }
+    }
+    let t = prev.duration_since(start).as_secs_f64().max(1e-9);
+    Stalls { seconds: t, over_5us_per_s: n5 as f64 / t, over_15us_per_s: n15 as f64 / t, max_us }
+}
+
 /// The result of `bumper bench`.
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchReport {
@@ -50,6 +90,8 @@ pub struct BenchReport {
     pub nv: usize,
     /// Per stage; `pipeline` is one whole tick with the given configuration.
     pub stages: BTreeMap<String, Timing>,
+    /// The machine's own interruptions of a running thread (the floor under every tail above).
+    pub machine: Stalls,
 }
 
 impl BenchReport {
@@ -69,6 +111,19 @@ impl BenchReport {
                 p.p99_ns / 1e3,
                 p.p999_ns / 1e3,
                 1e9 / p.p99_ns.max(1.0)
+            ));
+            let m = &self.machine;
+            let hit = m.over_15us_per_s * p.median_ns * 1e-9 * 100.0;
+            s.push_str(&format!(
+                "machine: a thread reading the clock lost the CPU for more than 15 us {:.0} times per second \
+                 (more than 5 us: {:.0}/s; longest {:.0} us, over {:.1} s): {:.2} % of median-length ticks overlap \
+                 such a stall{}\n",
+                m.over_15us_per_s,
+                m.over_5us_per_s,
+                m.max_us,
+                m.seconds,
+                hit,
+                if hit > 0.1 { ", so no p99.9 below 15 us is possible here" } else { "" }
             ));
         }
         s
@@ -131,6 +186,7 @@ fn stream(model: &Model, ts: f64, n: usize) -> Stream {
 
 /// Times every stage for `model` with `cfg` over `ticks` ticks.
 pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchReport, ConfigError> {
+    let machine = stalls(1.0);
     let ts = cfg.ts;
     let n = 4096;
     let st = stream(model, ts, n);
@@ -366,5 +422,5 @@ pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchR
             black_box(pipe.step(&input(k)).len());
         }),
     );
-    Ok(BenchReport { robot: model.name.clone(), nv: model.nv, stages })
+    Ok(BenchReport { robot: model.name.clone(), nv: model.nv, stages, machine })
 }
