@@ -461,14 +461,14 @@ impl Kernel for Correction<'_> {
     }
 }
 
-/// An operand of the product kernel: `(data, ld)`, the n x n matrix whose column k is
-/// `data[k * ld..k * ld + n]` (column-major with leading dimension `ld`: a matrix of its own
-/// with `ld = n`, or N of the 2N columns of a row-major N x 2N buffer read as its transpose).
+/// An operand of the product kernel: `(data, ld, off)`, the n x n matrix whose column k is
+/// `data[k * ld + off..k * ld + off + n]` (column-major with leading dimension `ld`: a matrix of
+/// its own with `ld = n, off = 0`, or N of the 2N columns of a row-major N x 2N buffer read as
+/// its transpose, `off` = 0 or N). `data` holds whole columns of `ld` (n * ld entries).
 type Operand<'a> = (&'a [f64], usize, usize);
 
 /// The two N x N operands of the row-major N x 2N `kc` (Kᵀ or Z): columns 0..N and N..2N of its
-/// rows, i.e. the matrices whose column k is the first or the second half of row k. (`kc` holds
-/// 2N² >= N entries; a fallible `get` here made the MBKO twice as slow, measured.)
+/// rows, i.e. the matrices whose column k is the first or the second half of row k.
 #[inline(always)]
 fn halves(kc: &[f64], n: usize) -> (Operand<'_>, Operand<'_>) {
     ((kc, 2 * n, 0), (kc, 2 * n, n))
@@ -499,9 +499,9 @@ fn mirror_lower(c: &mut [f64], n: usize) {
     }
 }
 
-/// `c = d + alpha A Bᵀ` ([`Addend`]) for the column-major n x n `c` (allocation-free; nalgebra's gemm packs
-/// through a heap buffer at these sizes): a sum of outer products of the columns of A and B,
-/// both read contiguously. `A Bᵀ` is `A B` for a symmetric B.
+/// `c = d + alpha A Bᵀ` ([`Addend`]) for the column-major n x n `c` (allocation-free;
+/// nalgebra's gemm packs through a heap buffer at these sizes): a sum of outer products of the
+/// columns of A and B, both read contiguously. `A Bᵀ` is `A B` for a symmetric B.
 #[inline(always)]
 fn gemm<const FMA: bool, const WIDE: bool>(c: &mut [f64], d: Addend, alpha: f64, a: Operand, b: Operand, n: usize) {
     gemm_kernel::<false, FMA, WIDE>(c, d, alpha, a, b, n);
