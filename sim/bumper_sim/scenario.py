@@ -63,6 +63,10 @@ class Scenario:
     payloads: tuple = ()
     gripper_load: float = 0.0
     mass_error: float = 0.05
+    # Std (N m) of a constant offset of each logged joint torque (a torque sensor's calibration
+    # offset: the static disturbance F_dis is meant to remove), drawn once per run from its own
+    # seeded stream, so 0 leaves every other draw of the run as it was.
+    tau_bias: float = 0.0
     noise: dict = dataclasses.field(default_factory=lambda: dict(DEFAULT_NOISE))
     timestep: float = 0.0005         # s, physics step
     control_dt: float = CONTROL_DT   # s, control and logging period (T_s of the estimators)
@@ -152,6 +156,8 @@ def run(sc: Scenario, out_path, seed: int, n_collisions: int, label: str, debug_
         t_end = min(t_end, max_time)
     effort = {j: m.actuator_forcerange[w.act[j], 1] for j in JOINTS}
     ft_bias = np.concatenate([rng.normal(0, 2.0, 3), rng.normal(0, 0.1, 3)]) if w.ft else None
+    bias_rng = np.random.default_rng([seed, 0xB1A5])
+    tau_bias = {j: (bias_rng.normal(0, sc.tau_bias) if sc.tau_bias else 0.0) for j in JOINTS}
     ft_ids = None
     if w.ft:
         ft_ids = (m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "ft_force")],
@@ -230,7 +236,7 @@ def run(sc: Scenario, out_path, seed: int, n_collisions: int, label: str, debug_
                         contact[foot_geom_to_name[gg]] = 1
             vals = [f"{t:.6f}"] + [fp % x for x in pos] + [fq % x for x in quat_xyzw] + [fv % x for x in (*v_base, *w_base)]
             for j in JOINTS:
-                tau_j = tau_cmd[j] + rng.normal(0, noise["tau"]) if noise["tau"] else tau_cmd[j]
+                tau_j = (tau_cmd[j] + rng.normal(0, noise["tau"]) if noise["tau"] else tau_cmd[j]) + tau_bias[j]
                 vals += [fq % qj[j], fv % vj[j], fv % tau_j, fv % ctl.v_des[j]]
             vals += [str(contact[f_]) for f_ in FEET]
             vals.append(sc.mode)

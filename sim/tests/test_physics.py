@@ -160,3 +160,32 @@ def test_horizontal_pushes_are_capped_where_the_robot_would_tip():
         c = col.make_collision(rng, "base", "base", 0.0, f"c{k}", (5.0, 165.0), (0.3, 6.0), 0.1, horizontal_max=60.0)
         peak = c.magnitude * (1.0 + c.ripple)
         assert peak * np.hypot(c.direction[0], c.direction[1]) <= 60.0 + 1e-9
+
+
+def test_torque_bias_shifts_each_logged_torque_by_a_constant_and_nothing_else(tmp_path):
+    import csv
+    import gzip
+
+    from bumper_sim.scenario import load_scenario, run
+
+    sc = load_scenario(__import__("pathlib").Path(__file__).parent.parent / "scenarios/stance_noload.toml")
+    a, b = tmp_path / "a.csv.gz", tmp_path / "b.csv.gz"
+    run(sc, a, 11, 1, "bias/a", max_time=0.5)
+    sc.tau_bias = 1.0
+    run(sc, b, 11, 1, "bias/a", max_time=0.5)
+    ra, rb = (list(csv.DictReader(gzip.open(p, "rt"))) for p in (a, b))
+    assert len(ra) == len(rb) > 100
+    shifts = []
+    for col_ in ra[0]:
+        da = np.array([float(r[col_]) for r in ra]) if col_ not in ("mode", "gt.link", "gt.label") else None
+        if col_.startswith("tau."):
+            d = np.array([float(r[col_]) for r in rb]) - da
+            # The same offset at every tick (up to the log's rounding to 6 significant digits).
+            assert np.ptp(d) <= 2e-5 * max(1.0, np.abs(da).max()), col_
+            shifts.append(d.mean())
+        else:
+            assert [r[col_] for r in ra] == [r[col_] for r in rb], col_
+    shifts = np.array(shifts)
+    # One draw per joint from N(0, 1 N m): 18 joints, all different, spread like the std.
+    assert len(shifts) == len(JOINTS) and len(set(np.round(shifts, 4))) == len(JOINTS)
+    assert 0.4 < shifts.std() < 1.8
