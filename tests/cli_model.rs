@@ -358,7 +358,14 @@ fn bench_prints_every_stage_as_json() {
     let v: Value = serde_json::from_slice(&out.stdout).expect("json");
     assert_eq!(v["nv"].as_u64(), Some(24));
     let stages = v["stages"].as_object().expect("stages");
-    for s in ["pipeline", "estimator.mbko", "dynamics.crba", "detector.time_span"] {
+    for s in [
+        "pipeline",
+        "pipeline (one tick per T_s = 2.5 ms, spinning between)",
+        "pipeline (one tick per T_s = 2.5 ms, sleeping between)",
+        "estimator.mbko",
+        "dynamics.crba",
+        "detector.time_span",
+    ] {
         assert!(stages[s]["median_ns"].as_f64().expect(s) > 0.0 && stages[s]["p99_ns"].is_f64(), "{s}");
     }
     // The machine's stalls: a second of clock readings, the longer stalls a subset of the shorter.

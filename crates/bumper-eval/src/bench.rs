@@ -112,6 +112,19 @@ impl BenchReport {
                 p.p999_ns / 1e3,
                 1e9 / p.p99_ns.max(1.0)
             ));
+            let at_rate = |how: &str| {
+                self.stages.iter().find(|(k, _)| k.starts_with("pipeline (one tick per T_s") && k.contains(how))
+            };
+            if let (Some((_, spin)), Some((_, sleep))) = (at_rate("spinning"), at_rate("sleeping")) {
+                s.push_str(&format!(
+                    "at the control rate (one tick per T_s): median {:.1} us with the thread spinning between ticks, \
+                     {:.1} us sleeping (p99 {:.1} / {:.1} us): a loop that sleeps lets the core go cold\n",
+                    spin.median_ns / 1e3,
+                    sleep.median_ns / 1e3,
+                    spin.p99_ns / 1e3,
+                    sleep.p99_ns / 1e3
+                ));
+            }
             let m = &self.machine;
             let hit = m.over_15us_per_s * p.median_ns * 1e-9 * 100.0;
             s.push_str(&format!(
@@ -422,5 +435,29 @@ pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchR
             black_box(pipe.step(&input(k)).len());
         }),
     );
+    // At the control rate: one tick every T_s, as a control loop calls it, with the thread
+    // spinning (a real-time loop polling its clock) or sleeping between ticks. The caches, the
+    // branch predictors and the vector units' power state then start each tick colder than in
+    // the back-to-back rows above. T_s of wall time per tick: at most 2,000 ticks (5 s at 400 Hz).
+    let period = std::time::Duration::from_secs_f64(ts);
+    let rate_ticks = ticks.min(2000);
+    for (name, sleep) in [("spinning", false), ("sleeping", true)] {
+        let mut v = Vec::with_capacity(rate_ticks);
+        let mut next = Instant::now();
+        for k in 0..rate_ticks {
+            next += period;
+            let t = Instant::now();
+            black_box(pipe.step(&input(ticks + k)).len());
+            v.push(t.elapsed().as_nanos() as f64);
+            if sleep {
+                std::thread::sleep(next.saturating_duration_since(Instant::now()));
+            } else {
+                while Instant::now() < next {
+                    std::hint::spin_loop();
+                }
+            }
+        }
+        stages.insert(format!("pipeline (one tick per T_s = {:.1} ms, {name} between)", ts * 1e3), quantiles(v));
+    }
     Ok(BenchReport { robot: model.name.clone(), nv: model.nv, stages, machine })
 }
