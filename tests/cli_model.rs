@@ -362,6 +362,7 @@ fn bench_prints_every_stage_as_json() {
         "pipeline",
         "pipeline (one tick per T_s = 2.5 ms, spinning between)",
         "pipeline (one tick per T_s = 2.5 ms, sleeping between)",
+        "pipeline (8 MiB written between ticks: caches cold)",
         "estimator.mbko",
         "dynamics.crba",
         "detector.time_span",

@@ -115,14 +115,17 @@ impl BenchReport {
             let at_rate = |how: &str| {
                 self.stages.iter().find(|(k, _)| k.starts_with("pipeline (one tick per T_s") && k.contains(how))
             };
-            if let (Some((_, spin)), Some((_, sleep))) = (at_rate("spinning"), at_rate("sleeping")) {
+            let cold = self.stages.iter().find(|(k, _)| k.contains("caches cold")).map(|(_, t)| t);
+            if let (Some((_, spin)), Some((_, sleep)), Some(cold)) = (at_rate("spinning"), at_rate("sleeping"), cold) {
                 s.push_str(&format!(
                     "at the control rate (one tick per T_s): median {:.1} us with the thread spinning between ticks, \
-                     {:.1} us sleeping (p99 {:.1} / {:.1} us): a loop that sleeps lets the core go cold\n",
+                     {:.1} us sleeping (p99 {:.1} / {:.1} us); with the caches cold {:.1} us: a loop that sleeps or \
+                     shares its core starts each tick cold\n",
                     spin.median_ns / 1e3,
                     sleep.median_ns / 1e3,
                     spin.p99_ns / 1e3,
-                    sleep.p99_ns / 1e3
+                    sleep.p99_ns / 1e3,
+                    cold.median_ns / 1e3
                 ));
             }
             let m = &self.machine;
@@ -435,6 +438,22 @@ pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchR
             black_box(pipe.step(&input(k)).len());
         }),
     );
+    // Cold caches: 8 MiB written between ticks (more than any core's L1 + L2) — the pipeline's
+    // data and code come from the last-level cache or memory, the worst a loop sharing its core
+    // with other work sees.
+    let mut junk = vec![0u8; 8 << 20];
+    let cold_ticks = ticks.min(2000);
+    let mut v = Vec::with_capacity(cold_ticks);
+    for k in 0..cold_ticks {
+        for x in junk.iter_mut().step_by(64) {
+            *x = x.wrapping_add(1);
+        }
+        black_box(&junk);
+        let t = Instant::now();
+        black_box(pipe.step(&input(ticks + k)).len());
+        v.push(t.elapsed().as_nanos() as f64);
+    }
+    stages.insert("pipeline (8 MiB written between ticks: caches cold)".into(), quantiles(v));
     // At the control rate: one tick every T_s, as a control loop calls it, with the thread
     // spinning (a real-time loop polling its clock) or sleeping between ticks. The caches, the
     // branch predictors and the vector units' power state then start each tick colder than in
@@ -447,7 +466,7 @@ pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchR
         for k in 0..rate_ticks {
             next += period;
             let t = Instant::now();
-            black_box(pipe.step(&input(ticks + k)).len());
+            black_box(pipe.step(&input(ticks + cold_ticks + k)).len());
             v.push(t.elapsed().as_nanos() as f64);
             if sleep {
                 std::thread::sleep(next.saturating_duration_since(Instant::now()));
