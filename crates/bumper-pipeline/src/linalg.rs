@@ -22,6 +22,24 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     s
 }
 
+/// Whether every entry of `xs` is finite, without an early exit, so the loop vectorises:
+/// `x · 0` is ±0 for a finite `x` and NaN for ±∞ or NaN, and a NaN anywhere makes the sum NaN.
+#[inline]
+pub(crate) fn all_finite(xs: &[f64]) -> bool {
+    let mut acc = [0.0f64; 4];
+    let mut chunks = xs.chunks_exact(4);
+    for c in &mut chunks {
+        for (a, x) in acc.iter_mut().zip(c) {
+            *a += x * 0.0;
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for x in chunks.remainder() {
+        s += x * 0.0;
+    }
+    !s.is_nan()
+}
+
 /// In-place Cholesky factorisation `A = Uᵀ U` of the symmetric positive definite row-major
 /// m x m `a` (the result depends on its upper triangle only); false if it is not positive
 /// definite.
@@ -329,6 +347,22 @@ pub(crate) mod tests {
             }
         }
         u
+    }
+
+    #[test]
+    fn all_finite_finds_any_non_finite_entry() {
+        for n in 0..=13 {
+            let xs: Vec<f64> = (0..n).map(|i| (i as f64 - 6.0) * 1e300).collect();
+            assert!(all_finite(&xs), "n = {n}");
+            for k in 0..n {
+                for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                    let mut ys = xs.clone();
+                    ys[k] = bad;
+                    assert!(!all_finite(&ys), "n = {n}, entry {k} = {bad}");
+                }
+            }
+        }
+        assert!(all_finite(&[f64::MAX, -f64::MAX, f64::MIN_POSITIVE, 5e-324, -0.0]));
     }
 
     #[test]

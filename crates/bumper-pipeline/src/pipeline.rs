@@ -19,6 +19,7 @@ use crate::estimate::{Estimator, EstimatorConfig, EstimatorInput, TorqueEstimato
 use crate::ft::{FtConfig, FtSensor};
 use crate::identify::{Identification, Identifier};
 use crate::isolate::{BodyGroup, IsolationConfig, IsolationMethod, Isolator};
+use crate::linalg::all_finite;
 use crate::terms::{Role, Terms};
 use crate::wrench::{WrenchConfig, WrenchEstimator};
 use crate::{defaults, terms::DofRoles};
@@ -775,7 +776,7 @@ impl Pipeline {
         // The mode rule sees every tick (its hold timers count ticks).
         let ruled = self.rule.step(input.contact, input.vdes);
         self.mode = input.mode.unwrap_or(ruled);
-        let finite = input.q.iter().chain(input.v).chain(input.tau).all(|x| x.is_finite());
+        let finite = all_finite(input.q) && all_finite(input.v) && all_finite(input.tau);
         if !finite
             || input.q.len() != self.model.nq
             || input.v.len() != self.model.nv

@@ -109,7 +109,8 @@ impl Terms {
 
     /// True when every entry is finite.
     pub fn is_finite(&self) -> bool {
-        self.p.iter().chain(self.n.iter()).chain(self.h.iter()).all(|x| x.is_finite())
+        use crate::linalg::all_finite;
+        all_finite(self.p.as_slice()) && all_finite(self.n.as_slice()) && all_finite(self.h.as_slice())
     }
 }
 

@@ -309,7 +309,7 @@ impl WrenchEstimator {
     /// ([`crate::Terms::data`]). Returns one estimate per hypothesis, in configuration order.
     pub fn step(&mut self, model: &Model, data: &Data, tau_hat: &[f64], contact: &[bool]) -> &[WrenchEstimate] {
         self.stats.ticks += 1;
-        if tau_hat.len() != self.nv || tau_hat.iter().any(|x| !x.is_finite()) {
+        if tau_hat.len() != self.nv || !crate::linalg::all_finite(tau_hat) {
             self.stats.skipped_nonfinite += 1;
             return &self.out;
         }

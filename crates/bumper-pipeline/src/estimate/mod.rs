@@ -42,7 +42,7 @@ pub struct EstimatorInput<'a> {
 
 impl EstimatorInput<'_> {
     pub(crate) fn is_finite(&self) -> bool {
-        self.terms.is_finite() && self.tau.iter().all(|x| x.is_finite())
+        self.terms.is_finite() && crate::linalg::all_finite(self.tau)
     }
 }
 
