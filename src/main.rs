@@ -209,7 +209,7 @@ struct CompareArgs {
 struct BenchArgs {
     #[command(flatten)]
     robot: RobotArgs,
-    /// Ticks timed per stage.
+    /// Ticks timed per stage (at most 2,000 of them at the control rate, T_s of wall time each).
     #[arg(long, default_value_t = 20000)]
     ticks: usize,
     /// Print JSON.
