@@ -178,6 +178,9 @@ pub fn push_fixed(buf: &mut Vec<u8>, x: f64, decimals: u32) {
     let Ok(out) = <&mut [u8; 32]>::try_from(&mut buf[at..at + 32]) else {
         return;
     };
+    // The sign first, always: the digits, written right to left, end at byte 1 for a negative
+    // number and overwrite it otherwise (no branch on the sign, a coin flip for a signal).
+    out[0] = b'-';
     let mut k = len;
     if d > 0 {
         let mut left = d;
@@ -206,9 +209,6 @@ pub fn push_fixed(buf: &mut Vec<u8>, x: f64, decimals: u32) {
         out[k - 2..k].copy_from_slice(&DIGIT_PAIRS[2 * r..2 * r + 2]);
     } else {
         out[k - 1] = b'0' + int as u8;
-    }
-    if neg {
-        out[0] = b'-';
     }
     buf.truncate(at + len);
 }
