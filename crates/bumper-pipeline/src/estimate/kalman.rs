@@ -301,8 +301,8 @@ impl Mbko {
         chol_solve_rows_k::<FMA>(self.chol.as_slice(), n, self.kc.as_mut_slice(), 2 * n);
         // Correction x += K e (Eq. (B-27)). The products read Kᵀ in place: row k of the
         // row-major Kᵀ is column k of K1ᵀ (entries 0..N) and of K2ᵀ (N..2N), that is row k of K1
-        // and of K2 — the operands `(K1, 2N)`, `(K2, 2N)` below, as left factors (column k of
-        // K_i) or as the right factors' transposes.
+        // and of K2 — the operands `k1 = (kc, 2N, 0)`, `k2 = (kc, 2N, N)` below ([`halves`]), as
+        // left factors (column k of K_i) or as the right factors' transposes.
         self.correct_state();
         let (k1, k2) = halves(self.kc.as_slice(), n);
         // Joseph form (Eq. (B-28)) with I - K C = [[I - K1, 0], [-K2, I]].
@@ -412,7 +412,7 @@ impl TorqueEstimator for Mbko {
             self.started = true;
             return &self.xt;
         }
-        let tick = Correction { k: self, tau: input.tau, nn: t.n.as_slice(), m: t.m.as_slice(), p: t.p.as_slice() };
+        let tick = MbkoTick { k: self, tau: input.tau, nn: t.n.as_slice(), m: t.m.as_slice(), p: t.p.as_slice() };
         if !crate::simd::dispatch(tick) {
             // Not positive definite (cannot happen with exact arithmetic): skip the correction.
             self.stats.regularised += 1;
@@ -444,7 +444,7 @@ impl TorqueEstimator for Mbko {
 
 /// One MBKO tick after the first, prediction and correction, as a [`Kernel`] (compiled for
 /// AVX-512 or AVX2 + FMA when the CPU has them).
-struct Correction<'a> {
+struct MbkoTick<'a> {
     k: &'a mut Mbko,
     tau: &'a [f64],
     nn: &'a [f64],
@@ -452,7 +452,7 @@ struct Correction<'a> {
     p: &'a [f64],
 }
 
-impl Kernel for Correction<'_> {
+impl Kernel for MbkoTick<'_> {
     type Out = bool;
     #[inline(always)]
     fn run<const FMA: bool, const WIDE: bool>(self) -> bool {
@@ -612,24 +612,17 @@ fn gemm_tile<const R: usize, const C: usize, const FMA: bool>(
     }
     for (q, accq) in acc.iter().enumerate() {
         let at = (j0 + q) * n + r0..(j0 + q) * n + r0 + R;
-        let Some(cq) = c.get_mut(at.clone()) else { return };
-        match d {
-            Addend::Itself => {
-                for t in 0..R {
-                    cq[t] = madd::<FMA>(alpha, accq[t], cq[t]);
-                }
-            }
-            Addend::Of(d) => {
-                let Some(dq) = d.get(at) else { return };
-                for t in 0..R {
-                    cq[t] = madd::<FMA>(alpha, accq[t], dq[t]);
-                }
-            }
-            Addend::Zero => {
-                for t in 0..R {
-                    cq[t] = madd::<FMA>(alpha, accq[t], 0.0);
-                }
-            }
+        let Some(Ok(cq)) = c.get_mut(at.clone()).map(<&mut [f64; R]>::try_from) else { return };
+        let base: [f64; R] = match d {
+            Addend::Itself => *cq,
+            Addend::Of(d) => match d.get(at).map(<[f64; R]>::try_from) {
+                Some(Ok(dq)) => dq,
+                _ => return,
+            },
+            Addend::Zero => [0.0; R],
+        };
+        for t in 0..R {
+            cq[t] = madd::<FMA>(alpha, accq[t], base[t]);
         }
     }
 }
