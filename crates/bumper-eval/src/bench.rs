@@ -170,6 +170,18 @@ fn time(ticks: usize, batch: usize, mut f: impl FnMut(usize)) -> Timing {
     quantiles(v)
 }
 
+/// Times `f(k)` call by call for `n` calls, running `before()` (not timed) ahead of each.
+fn time_each(n: usize, mut before: impl FnMut(), mut f: impl FnMut(usize)) -> Timing {
+    let mut v = Vec::with_capacity(n);
+    for k in 0..n {
+        before();
+        let t = Instant::now();
+        f(k);
+        v.push(t.elapsed().as_nanos() as f64);
+    }
+    quantiles(v)
+}
+
 struct Stream {
     q: Vec<Vec<f64>>,
     v: Vec<Vec<f64>>,
@@ -441,33 +453,32 @@ pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchR
     // Cold caches: 8 MiB written between ticks (more than any core's L1 + L2) — the pipeline's
     // data and code come from the last-level cache or memory, the worst a loop sharing its core
     // with other work sees.
+    // These rows take wall time (the rate rows T_s per tick): at most 2,000 ticks each.
+    let apart = ticks.min(2000);
     let mut junk = vec![0u8; 8 << 20];
-    let cold_ticks = ticks.min(2000);
-    let mut v = Vec::with_capacity(cold_ticks);
-    for k in 0..cold_ticks {
+    let mut k0 = ticks;
+    let sweep = || {
         for x in junk.iter_mut().step_by(64) {
             *x = x.wrapping_add(1);
         }
         black_box(&junk);
-        let t = Instant::now();
-        black_box(pipe.step(&input(ticks + k)).len());
-        v.push(t.elapsed().as_nanos() as f64);
-    }
-    stages.insert("pipeline (8 MiB written between ticks: caches cold)".into(), quantiles(v));
+    };
+    stages.insert(
+        "pipeline (8 MiB written between ticks: caches cold)".into(),
+        time_each(apart, sweep, |k| {
+            black_box(pipe.step(&input(k0 + k)).len());
+        }),
+    );
+    k0 += apart;
     // At the control rate: one tick every T_s, as a control loop calls it, with the thread
     // spinning (a real-time loop polling its clock) or sleeping between ticks. The caches, the
     // branch predictors and the vector units' power state then start each tick colder than in
-    // the back-to-back rows above. T_s of wall time per tick: at most 2,000 ticks (5 s at 400 Hz).
+    // the back-to-back rows above.
     let period = std::time::Duration::from_secs_f64(ts);
-    let rate_ticks = ticks.min(2000);
     for (name, sleep) in [("spinning", false), ("sleeping", true)] {
-        let mut v = Vec::with_capacity(rate_ticks);
         let mut next = Instant::now();
-        for k in 0..rate_ticks {
+        let wait = || {
             next += period;
-            let t = Instant::now();
-            black_box(pipe.step(&input(ticks + cold_ticks + k)).len());
-            v.push(t.elapsed().as_nanos() as f64);
             if sleep {
                 std::thread::sleep(next.saturating_duration_since(Instant::now()));
             } else {
@@ -475,8 +486,12 @@ pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchR
                     std::hint::spin_loop();
                 }
             }
-        }
-        stages.insert(format!("pipeline (one tick per T_s = {:.1} ms, {name} between)", ts * 1e3), quantiles(v));
+        };
+        let timing = time_each(apart, wait, |k| {
+            black_box(pipe.step(&input(k0 + k)).len());
+        });
+        stages.insert(format!("pipeline (one tick per T_s = {:.1} ms, {name} between)", ts * 1e3), timing);
+        k0 += apart;
     }
     Ok(BenchReport { robot: model.name.clone(), nv: model.nv, stages, machine })
 }

@@ -651,8 +651,9 @@ impl LogReader {
     }
 
     /// Reads only the optional column groups in `wanted` from now on (all of them until the
-    /// first call; a group dropped is not read again): the others count as absent ([`Sample::has_vdes`], [`Sample::ft`], [`GroundTruth::point`]
-    /// stays zero). Call before [`LogReader::new_sample`].
+    /// first call; a group dropped is not read again): the others count as absent
+    /// ([`Sample::has_vdes`], [`Sample::ft`], [`GroundTruth::point`] stays zero). Call before
+    /// [`LogReader::new_sample`].
     pub fn select(&mut self, wanted: Wanted) {
         if !wanted.vdes {
             for j in &mut self.cols.joints {
