@@ -9,12 +9,7 @@ cd "$(dirname "$0")/../.."
 LOGS=${1:-/tmp/bumper-offsets}
 OUT=docs/results/offsets
 mkdir -p "$LOGS" "$OUT"
-if [ "$(ls "$LOGS"/*.csv.gz 2>/dev/null | wc -l)" -lt 21 ]; then
-  PY=$(sim/setup.sh | tail -1)
-  (cd sim && "$PY" -m bumper_sim suite scenarios/offsets/suite.toml --out "$LOGS" --shard 1/2 > "$LOGS/shard1.log") &
-  (cd sim && "$PY" -m bumper_sim suite scenarios/offsets/suite.toml --out "$LOGS" --shard 2/2 > "$LOGS/shard2.log") &
-  wait
-fi
+tools/results/simulate.sh scenarios/offsets/suite.toml "$LOGS" 21
 cargo build --release -q
 B=target/release/bumper
 $B eval --quiet --no-timeseries --plots 0 --out "$OUT/thesis_defaults" "$LOGS"/*.csv.gz

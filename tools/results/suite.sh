@@ -8,12 +8,7 @@ cd "$(dirname "$0")/../.."
 LOGS=${1:-/tmp/bumper-suite}
 OUT=docs/results
 mkdir -p "$LOGS" "$OUT"
-if [ "$(ls "$LOGS"/*.csv.gz 2>/dev/null | wc -l)" -lt 55 ]; then
-  PY=$(sim/setup.sh | tail -1)
-  (cd sim && "$PY" -m bumper_sim suite scenarios/suite.toml --out "$LOGS" --shard 1/2 > "$LOGS/shard1.log") &
-  (cd sim && "$PY" -m bumper_sim suite scenarios/suite.toml --out "$LOGS" --shard 2/2 > "$LOGS/shard2.log") &
-  wait
-fi
+tools/results/simulate.sh scenarios/suite.toml "$LOGS" 55
 cargo build --release -q
 B=target/release/bumper
 # 1. The thesis's parameters as they are.
