@@ -177,8 +177,8 @@ def test_torque_bias_shifts_each_logged_torque_by_a_constant_and_nothing_else(tm
     assert len(ra) == len(rb) > 100
     shifts = []
     for col_ in ra[0]:
-        da = np.array([float(r[col_]) for r in ra]) if col_ not in ("mode", "gt.link", "gt.label") else None
         if col_.startswith("tau."):
+            da = np.array([float(r[col_]) for r in ra])
             d = np.array([float(r[col_]) for r in rb]) - da
             # The same offset at every tick (up to the log's rounding to 6 significant digits).
             assert np.ptp(d) <= 2e-5 * max(1.0, np.abs(da).max()), col_
