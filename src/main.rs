@@ -754,15 +754,22 @@ fn apply_tuning(
                     k += 1;
                 }
             }
-            notes.push(format!(
-                "isolation: {:?} N m (balanced accuracy on {} tuning collisions, {} on '{}': {:.1} % -> {:.1} %)",
-                file.isolation.group.iter().flat_map(|g| g.thresholds.clone()).collect::<Vec<_>>(),
-                tuned.stats.iso_peaks.len(),
-                tuned.stats.default_collisions,
-                default,
-                100.0 * tuned.isolation_accuracy.0,
-                100.0 * tuned.isolation_accuracy.1
-            ));
+            let thr = file.isolation.group.iter().flat_map(|g| g.thresholds.clone()).collect::<Vec<_>>();
+            notes.push(match tuned.wrongly_ruled_out {
+                Some((before, after)) => format!(
+                    "isolation (chain rule): {thr:?} N m (each joint above the largest peak of the tuning collisions \
+                     on the groups it rules out; of {} tuning collisions wrongly ruled out: {before} -> {after})",
+                    tuned.stats.iso_peaks.len(),
+                ),
+                None => format!(
+                    "isolation: {thr:?} N m (balanced accuracy on {} tuning collisions, {} on '{}': {:.1} % -> {:.1} %)",
+                    tuned.stats.iso_peaks.len(),
+                    tuned.stats.default_collisions,
+                    default,
+                    100.0 * tuned.isolation_accuracy.0,
+                    100.0 * tuned.isolation_accuracy.1
+                ),
+            });
         }
         None => notes.push(format!("isolation: no collision on '{default}' in the tuning logs, thresholds kept")),
     }
@@ -829,7 +836,13 @@ fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
         let mut lines = Vec::new();
         for m in candidates {
             let o = bumper_eval::tune::TuneOptions { margin: m, ..opts.clone() };
-            let t = bumper_eval::tune::choose(std::slice::from_ref(&tuned.stats), &o, &cfg.isolation.thresholds);
+            let chain = bumper_eval::tune::chain_rules(&cfg, &model);
+            let t = bumper_eval::tune::choose(
+                std::slice::from_ref(&tuned.stats),
+                &o,
+                &cfg.isolation.thresholds,
+                chain.as_deref(),
+            );
             let mut f = base.clone();
             apply_tuning(&mut f, &t, &default);
             let e = eval_on(&tuning, &f.to_pipeline(&model, &args.out)?)?;

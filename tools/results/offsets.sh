@@ -1,17 +1,21 @@
 #!/usr/bin/env bash
-# Regenerates docs/results/offsets/: identification vs the raw observer when the logged joint
-# torques carry constant offsets (sim/scenarios/offsets: the stance, arm-motion and trot families
-# of the suite, same seeds, plus a 1 N m std offset per joint), evaluated with the thesis's
-# parameters and with docs/results/world.toml. About 2 minutes of simulation on 2 cores.
+# Regenerates docs/results/offsets/ and docs/results/offsets_thesis/: identification vs the raw
+# observer when the logged joint torques carry constant offsets. Two worlds, each the stance,
+# arm-motion and trot families of the suite (same seeds) plus an offset per joint: std 1 N m
+# (sim/scenarios/offsets) and 1.75 N m (sim/scenarios/offsets_thesis: a static offset of ~7 N on
+# the arm hypothesis in stance, the size the thesis reports for its robot). Each evaluated with
+# the thesis's parameters and with docs/results/world.toml. About 4 minutes of simulation on 2 cores.
 #   tools/results/offsets.sh [LOGDIR]     (LOGDIR default /tmp/bumper-offsets; reused when it holds the logs)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 LOGS=${1:-/tmp/bumper-offsets}
-OUT=docs/results/offsets
-mkdir -p "$LOGS" "$OUT"
-tools/results/simulate.sh scenarios/offsets/suite.toml "$LOGS" 21
 cargo build --release -q
 B=target/release/bumper
-$B eval --quiet --no-timeseries --plots 0 --out "$OUT/thesis_defaults" "$LOGS"/*.csv.gz
-$B eval --quiet --no-timeseries --plots 0 --config docs/results/world.toml --out "$OUT/world" "$LOGS"/*.csv.gz
-echo "wrote $OUT"
+for world in offsets offsets_thesis; do
+  L="$LOGS/$world" OUT="docs/results/$world"
+  mkdir -p "$L" "$OUT"
+  tools/results/simulate.sh "scenarios/$world/suite.toml" "$L" 21
+  $B eval --quiet --no-timeseries --plots 0 --out "$OUT/thesis_defaults" "$L"/*.csv.gz
+  $B eval --quiet --no-timeseries --plots 0 --config docs/results/world.toml --out "$OUT/world" "$L"/*.csv.gz
+done
+echo "wrote docs/results/offsets docs/results/offsets_thesis"

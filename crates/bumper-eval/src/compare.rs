@@ -62,7 +62,9 @@ pub fn variants(base: &ConfigFile) -> Vec<Variant> {
     // Bumper's addition beside the thesis's rule (the base configuration's isolation).
     let other = match base.isolation.method {
         IsolationMethodKind::JointTorques => ("isolation by residual", IsolationMethodKind::Residual),
-        IsolationMethodKind::Residual => ("isolation by joint torques", IsolationMethodKind::JointTorques),
+        IsolationMethodKind::Residual | IsolationMethodKind::ResidualChain => {
+            ("isolation by joint torques", IsolationMethodKind::JointTorques)
+        }
     };
     out.push(mk("isolation", other.0, &|f| f.isolation.method = other.1));
     out

@@ -148,6 +148,11 @@ pub struct Metrics {
     pub force_rise_pct: Summary,
     /// Std of each force component between collisions (N).
     pub noise_n: [Option<f64>; 3],
+    /// Static offset (N): per log, the magnitude of the mean force between collisions (the same
+    /// ticks and hypothesis as `noise_n`), the median over the logs — the quasi-static
+    /// disturbance `F_dis` that identification removes (Paper 1 Sec. VI: ~7 N on the thesis's
+    /// robot standing).
+    pub offset_n: Option<f64>,
     /// Share of the collision-free time (after the warm-up, more than 2.5 s = T_no2peaks after
     /// any ground-truth force) flagged as in collision:
     /// detections that overlap no collision and the parts of long detections that outlast one.
@@ -156,6 +161,9 @@ pub struct Metrics {
     pub false_alarm_time: Option<f64>,
     /// Isolated body = true body group (fraction of detected collisions with a known link).
     pub isolation_accuracy: Option<f64>,
+    /// The same, with only the default group (the base) told from the others (the arm), as in
+    /// Paper 2, however finely the configuration splits the arm.
+    pub isolation_accuracy_default: Option<f64>,
     /// Raw observer peak error (%), for comparison with identification.
     pub raw_force_error_pct: Summary,
     /// Ticks processed.
@@ -185,6 +193,8 @@ struct Acc {
     fp: usize,
     tp_events: usize,
     noise: [Welford; 3],
+    /// Per log with collision-free ticks: |mean force| between collisions (N).
+    offsets: Vec<f64>,
     quiet_ticks: u64,
     quiet_alarm_ticks: u64,
     ticks: u64,
@@ -196,13 +206,17 @@ fn ratio(a: usize, b: usize) -> Option<f64> {
 }
 
 impl Acc {
-    fn metrics(&self) -> Metrics {
+    fn metrics(&self, default_group: &str) -> Metrics {
         let n = self.records.len();
         let det: Vec<&CollisionRecord> = self.records.iter().filter(|r| r.detected).collect();
         let nd = det.len();
         let col =
             |f: fn(&CollisionRecord) -> Option<f64>| Summary::of(&det.iter().filter_map(|r| f(r)).collect::<Vec<_>>());
         let iso: Vec<bool> = det.iter().filter_map(|r| Some(r.body_true.as_ref()? == r.body.as_ref()?)).collect();
+        let iso_default: Vec<bool> = det
+            .iter()
+            .filter_map(|r| Some((r.body_true.as_ref()? == default_group) == (r.body.as_ref()? == default_group)))
+            .collect();
         Metrics {
             collisions: n,
             detected: nd,
@@ -216,8 +230,14 @@ impl Acc {
             time_span_error_pct: col(|r| r.time_span_error_pct),
             force_rise_pct: col(|r| r.force_rise_pct),
             noise_n: [0, 1, 2].map(|j| Some(self.noise[j].std()).filter(|x| x.is_finite())),
+            offset_n: {
+                let mut o = self.offsets.clone();
+                o.sort_by(f64::total_cmp);
+                crate::stats::quantile(&o, 0.5)
+            },
             false_alarm_time: (self.quiet_ticks > 0).then(|| self.quiet_alarm_ticks as f64 / self.quiet_ticks as f64),
             isolation_accuracy: ratio(iso.iter().filter(|x| **x).count(), iso.len()),
+            isolation_accuracy_default: ratio(iso_default.iter().filter(|x| **x).count(), iso_default.len()),
             raw_force_error_pct: col(|r| r.raw_force_error_pct),
             ticks: self.ticks,
             cpu_us_per_tick: (self.ticks > 0).then(|| self.step_ns as f64 / self.ticks as f64 / 1e3),
@@ -300,6 +320,10 @@ pub fn evaluate(results: &[LogResult], bodies: &BodyMap) -> Evaluation {
             for j in 0..3 {
                 acc.noise[j].merge(&r.noise[j]);
             }
+            let mean = r.noise.each_ref().map(|w| w.mean());
+            if mean.iter().all(|m| m.is_finite()) {
+                acc.offsets.push(mean.iter().map(|m| m * m).sum::<f64>().sqrt());
+            }
             acc.ticks += r.ticks;
             acc.step_ns += r.step_ns;
             acc.quiet_ticks += r.quiet_ticks;
@@ -308,8 +332,8 @@ pub fn evaluate(results: &[LogResult], bodies: &BodyMap) -> Evaluation {
         fps.extend(fp);
     }
     Evaluation {
-        overall: overall.metrics(),
-        scenarios: per.iter().map(|(k, a)| (k.clone(), a.metrics())).collect(),
+        overall: overall.metrics(bodies.default_group()),
+        scenarios: per.iter().map(|(k, a)| (k.clone(), a.metrics(bodies.default_group()))).collect(),
         collisions: overall.records,
         false_positives: fps,
     }

@@ -34,17 +34,18 @@ fn cells(m: &Metrics) -> [String; 8] {
 /// One row of the per-scenario table.
 fn row(name: &str, m: &Metrics) -> String {
     format!(
-        "| {name} | {} | {} | {} | {} | {} |",
+        "| {name} | {} | {} | {} | {} | {} | {} |",
         cells(m).join(" | "),
         med(&m.force_rise_pct, " %"),
         pct(m.isolation_accuracy),
         pct(m.false_alarm_time),
         m.noise_n.iter().map(|x| num(*x, "")).collect::<Vec<_>>().join(" / "),
+        num(m.offset_n, ""),
     )
 }
 
-const HEADER: &str = "| scenario | N | FP | success | precision | delay (median) | time-span error | identification error | raw observer error | force rise at detection | isolation | false-alarm time | noise x/y/z (N) |\n\
-|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|";
+const HEADER: &str = "| scenario | N | FP | success | precision | delay (median) | time-span error | identification error | raw observer error | force rise at detection | isolation | false-alarm time | noise x/y/z (N) | static offset (N) |\n\
+|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|";
 
 /// `report.md` of an evaluation: what was run, the metrics per scenario, every missed collision
 /// and every false positive.
@@ -64,7 +65,7 @@ pub fn eval_report(ev: &Evaluation, title: &str, context: &[String]) -> String {
     let _ = writeln!(
         s,
         "\nOverall: delay median {} / mean {} / p90 {}; identification error median {} / mean {} / p90 {}; \
-         precision TP/(TP+FP) {}; {} ticks, {} per pipeline tick.\n",
+         precision TP/(TP+FP) {}; isolation accuracy default group vs the others {}; {} ticks, {} per pipeline tick.\n",
         med(&o.delay_ms, " ms"),
         num(o.delay_ms.mean, " ms"),
         num(o.delay_ms.p90, " ms"),
@@ -72,6 +73,7 @@ pub fn eval_report(ev: &Evaluation, title: &str, context: &[String]) -> String {
         num(o.force_error_pct.mean, " %"),
         num(o.force_error_pct.p90, " %"),
         pct(o.precision_tp),
+        pct(o.isolation_accuracy_default),
         o.ticks,
         num(o.cpu_us_per_tick, " µs"),
     );
@@ -80,7 +82,8 @@ pub fn eval_report(ev: &Evaluation, title: &str, context: &[String]) -> String {
         "Definitions: success = (N − N_FN)/N; precision = N/(N + N_FP); delay = detected − true start; \
          identification error = |peak |F_c| − true peak| / true peak; raw observer error: the same with the \
          wrench estimate's |F_ext|; time-span error = |span/true span − 1|; force rise = |F_gt| at detection / \
-         true peak; noise = std of the arm hypothesis's force between collisions.\n"
+         true peak; noise = std of the arm hypothesis's force between collisions; static offset = per log the magnitude \
+         of its mean there, median over the logs.\n"
     );
     let missed: Vec<_> = ev.collisions.iter().filter(|c| !c.detected).collect();
     let _ = writeln!(s, "## Missed collisions ({})\n", missed.len());

@@ -374,6 +374,8 @@ pub fn run_log(
         }
         let t_start = *t0.get_or_insert(s.t);
         let out = pipe.outputs();
+        // The pipeline's collision flag (the OR over the hypotheses that detect).
+        let collision = pipe.ongoing().is_some();
         if s.t - t_start >= opts.noise_skip && s.t - last_gt_active > opts.noise_quiet && !s.flags.nonfinite {
             if let Some(o) = out.first() {
                 for (w, x) in noise.iter_mut().zip(o.force) {
@@ -383,16 +385,16 @@ pub fn run_log(
         }
         if s.t - t_start >= opts.noise_skip && s.t - last_gt_active > opts.alarm_quiet && !s.flags.nonfinite {
             quiet_ticks += 1;
-            quiet_alarm_ticks += u64::from(out.iter().any(|o| o.detection.collision));
+            quiet_alarm_ticks += u64::from(collision);
         }
         if let Some(tr) = trace.as_mut().filter(|tr| tr.t.len() < opts.trace_ticks) {
             tr.t.push(s.t);
             tr.gt.push(gt_mag as f32);
-            tr.collision.push(out.iter().any(|o| o.detection.collision));
+            tr.collision.push(collision);
             tr.isolated.push(pipe.isolated_body().map_or(-1, |b| pipe.group_hypothesis(b) as i8));
             for (h, o) in out.iter().enumerate() {
                 tr.force[h].push(norm(&o.force) as f32);
-                tr.fc[h].push(if pipe.ongoing().is_some() { o.identification.magnitude as f32 } else { f32::NAN });
+                tr.fc[h].push(if collision { o.identification.magnitude as f32 } else { f32::NAN });
                 for j in 0..3 {
                     tr.filtered[h][j].push(o.filtered[j] as f32);
                     tr.threshold[h][j].push(o.threshold[j] as f32);
@@ -408,7 +410,7 @@ pub fn run_log(
             push_fixed(&mut row, s.t, 4);
             row.push(b',');
             row.extend_from_slice(pipe.mode().name().as_bytes());
-            row.extend_from_slice(if out.iter().any(|o| o.detection.collision) { b",1," } else { b",0," });
+            row.extend_from_slice(if collision { b",1," } else { b",0," });
             row.extend_from_slice(pipe.isolated_body().map_or("", |b| pipe.body_names()[b].as_str()).as_bytes());
             for x in pipe.tau_ext().iter() {
                 row.push(b',');

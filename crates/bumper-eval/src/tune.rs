@@ -12,6 +12,12 @@
 //! world) that leaves no arm collision isolated, so instead the thresholds maximise the balanced
 //! isolation accuracy (mean of base and arm accuracy) over the tuning collisions' peak
 //! band-passed |τ̂'_j|, by coordinate search over the observed peaks (times the margin).
+//! With `isolation.method = "residual_chain"` a joint's threshold only has to say whether the
+//! joint responded, ruling out the groups proximal to it
+//! ([`bumper_pipeline::isolate::IsolationMethod::ResidualChain`]): the same rule as for the
+//! forces, the lowest threshold no tuning collision on a group it rules out reaches — the
+//! largest peak |τ̂'_j| of those collisions — times the margin (a joint that rules out no group
+//! with a tuning collision keeps its threshold).
 
 use crate::batch::LogSource;
 use crate::runner::RunError;
@@ -60,6 +66,9 @@ pub struct TuneStats {
     /// per isolation joint from its start to 0.5 s after its end).
     #[serde(skip)]
     pub iso_peaks: Vec<(bool, Vec<f64>)>,
+    /// The body group of each of `iso_peaks` (index into the isolation stage's group names).
+    #[serde(skip)]
+    pub iso_groups: Vec<usize>,
 }
 
 impl TuneStats {
@@ -79,6 +88,7 @@ impl TuneStats {
         }
         self.default_collisions += o.default_collisions;
         self.iso_peaks.extend(o.iso_peaks.iter().cloned());
+        self.iso_groups.extend(&o.iso_groups);
     }
 }
 
@@ -98,7 +108,8 @@ pub fn collect(
     cfg: &PipelineConfig,
     read: ReadOptions,
     opts: &TuneOptions,
-    default_group_links: &dyn Fn(&str) -> bool,
+    group_of: &dyn Fn(&str) -> Option<usize>,
+    default_group: usize,
 ) -> Result<TuneStats, RunError> {
     // Pass 1: the true collisions.
     let mut r = src.open(model, read)?;
@@ -119,7 +130,8 @@ pub fn collect(
     let n_iso = cfg.isolation.thresholds.len();
     let mut st = TuneStats { iso_default_max: vec![0.0; n_iso], ..Default::default() };
     let mut t0 = None;
-    let default_gts: Vec<bool> = gts.iter().map(|g| default_group_links(&g.link)).collect();
+    let groups: Vec<Option<usize>> = gts.iter().map(|g| group_of(&g.link)).collect();
+    let default_gts: Vec<bool> = groups.iter().map(|g| *g == Some(default_group)).collect();
     let mut peaks: Vec<Vec<f64>> = gts.iter().map(|_| vec![0.0; n_iso]).collect();
     st.default_collisions = default_gts.iter().filter(|d| **d).count();
     let mut gi = 0;
@@ -153,7 +165,8 @@ pub fn collect(
         }
         let m = mode_index(pipe.mode());
         st.quiet_ticks[m] += 1;
-        for o in pipe.outputs() {
+        // The hypotheses whose detection counts (PipelineConfig::detect).
+        for (_, o) in pipe.outputs().iter().enumerate().filter(|(h, _)| cfg.detect.get(*h).copied().unwrap_or(true)) {
             for j in 0..3 {
                 let x = o.filtered[j];
                 if x.is_finite() {
@@ -163,13 +176,12 @@ pub fn collect(
             }
         }
     }
-    st.iso_peaks = gts
-        .iter()
-        .zip(default_gts)
-        .zip(peaks)
-        .filter(|((g, _), _)| !g.link.is_empty())
-        .map(|((_, d), p)| (d, p))
-        .collect();
+    for ((d, p), g) in default_gts.into_iter().zip(peaks).zip(groups) {
+        if let Some(g) = g {
+            st.iso_peaks.push((d, p));
+            st.iso_groups.push(g);
+        }
+    }
     Ok(st)
 }
 
@@ -228,13 +240,44 @@ pub struct Tuned {
     pub isolation: Option<Vec<f64>>,
     /// Isolation accuracy on the tuning collisions before and after (balanced).
     pub isolation_accuracy: (f64, f64),
+    /// With the chain rule: the tuning collisions it wrongly rules out (their own group ruled out
+    /// by a joint), with the configured and with the tuned thresholds.
+    pub wrongly_ruled_out: Option<(usize, usize)>,
     /// The statistics they come from.
     pub stats: TuneStats,
 }
 
+/// Collisions whose own group a joint crossing its threshold `thr` rules out (`rules_out[j]`:
+/// bit g set when joint j's response rules out group g).
+fn wrongly_ruled_out(st: &TuneStats, rules_out: &[u64], thr: &[f64]) -> usize {
+    st.iso_peaks
+        .iter()
+        .zip(&st.iso_groups)
+        .filter(|((_, p), g)| p.iter().zip(thr).zip(rules_out).any(|((x, t), m)| x > t && m & (1 << **g) != 0))
+        .count()
+}
+
+/// The chain rule's thresholds: per joint, the margin times the largest peak of the collisions
+/// on a group it rules out; joints that rule out no such collision keep `start`.
+fn tune_chain(st: &TuneStats, rules_out: &[u64], start: &[f64], margin: f64) -> Vec<f64> {
+    (0..start.len())
+        .map(|j| {
+            let m = rules_out.get(j).copied().unwrap_or(0);
+            st.iso_peaks
+                .iter()
+                .zip(&st.iso_groups)
+                .filter(|(_, g)| m & (1 << **g) != 0)
+                .map(|((_, p), _)| p[j] * margin)
+                .fold(None, |a: Option<f64>, x| Some(a.map_or(x, |a| a.max(x))))
+                .unwrap_or(start[j])
+        })
+        .collect()
+}
+
 /// Merges per-log statistics and applies the rule; `iso_start` are the configured isolation
-/// thresholds.
-pub fn choose(stats: &[TuneStats], opts: &TuneOptions, iso_start: &[f64]) -> Tuned {
+/// thresholds; `chain`: the isolation stage's [`bumper_pipeline::isolate::Isolator::rules_out`]
+/// when its method is the chain rule (its thresholds are then tuned by [`tune_chain`]).
+pub fn choose(stats: &[TuneStats], opts: &TuneOptions, iso_start: &[f64], chain: Option<&[u64]>) -> Tuned {
     let mut all = TuneStats::default();
     for s in stats {
         all.merge(s);
@@ -242,10 +285,20 @@ pub fn choose(stats: &[TuneStats], opts: &TuneOptions, iso_start: &[f64]) -> Tun
     let thresholds = [0, 1, 2]
         .map(|m| (all.quiet_ticks[m] > 400).then(|| all.quiet_max[m].map(|x| (x * opts.margin).max(opts.floor))));
     let before = iso_accuracy(&all.iso_peaks, iso_start);
-    let isolation = (all.default_collisions > 0 && all.iso_peaks.len() > all.default_collisions)
-        .then(|| tune_isolation(&all.iso_peaks, iso_start, opts.margin));
+    let (isolation, wrongly) = match chain {
+        Some(rules_out) => {
+            let t = tune_chain(&all, rules_out, iso_start, opts.margin);
+            let w = (wrongly_ruled_out(&all, rules_out, iso_start), wrongly_ruled_out(&all, rules_out, &t));
+            ((!all.iso_peaks.is_empty()).then_some(t), Some(w))
+        }
+        None => (
+            (all.default_collisions > 0 && all.iso_peaks.len() > all.default_collisions)
+                .then(|| tune_isolation(&all.iso_peaks, iso_start, opts.margin)),
+            None,
+        ),
+    };
     let after = isolation.as_ref().map_or(before, |t| iso_accuracy(&all.iso_peaks, t));
-    Tuned { thresholds, isolation, isolation_accuracy: (before, after), stats: all }
+    Tuned { thresholds, isolation, isolation_accuracy: (before, after), wrongly_ruled_out: wrongly, stats: all }
 }
 
 /// What [`tune_logs`] gives.
@@ -272,8 +325,14 @@ pub fn tune_logs(
 ) -> TuneRun {
     let bodies = crate::metrics::BodyMap::new(model, &cfg.isolation);
     let default_group = bodies.default_group().to_string();
-    let is_default = |link: &str| bodies.group_of(link) == Some(default_group.as_str());
-    let results = crate::batch::par_map(sources, 0, |s| collect(s, model, cfg, read, opts, &is_default));
+    // The isolation stage's group indices (the configuration was validated by the caller; an
+    // invalid one fails in `collect` with the pipeline's own error).
+    let isolator = bumper_pipeline::isolate::Isolator::new(&cfg.isolation, model).ok();
+    let names: Vec<String> = isolator.as_ref().map_or_else(Vec::new, |i| i.group_names().to_vec());
+    let index = |name: &str| names.iter().position(|n| n == name);
+    let group_of = |link: &str| bodies.group_of(link).and_then(index);
+    let default_index = index(&default_group).unwrap_or(usize::MAX);
+    let results = crate::batch::par_map(sources, 0, |s| collect(s, model, cfg, read, opts, &group_of, default_index));
     let mut stats = Vec::new();
     let mut failures = Vec::new();
     for (s, r) in sources.iter().zip(results) {
@@ -285,6 +344,15 @@ pub fn tune_logs(
             Err(e) => failures.push((s.name().to_string(), e)),
         }
     }
-    let tuned = (!stats.is_empty()).then(|| choose(&stats, opts, &cfg.isolation.thresholds));
+    let chain = chain_rules(cfg, model);
+    let tuned = (!stats.is_empty()).then(|| choose(&stats, opts, &cfg.isolation.thresholds, chain.as_deref()));
     TuneRun { tuned, default_group, logs: stats.len(), failures }
+}
+
+/// [`bumper_pipeline::isolate::Isolator::rules_out`] when `cfg`'s isolation is the chain rule.
+pub fn chain_rules(cfg: &PipelineConfig, model: &Model) -> Option<Vec<u64>> {
+    (cfg.isolation.method == bumper_pipeline::isolate::IsolationMethod::ResidualChain)
+        .then(|| bumper_pipeline::isolate::Isolator::new(&cfg.isolation, model).ok())
+        .flatten()
+        .map(|i| i.rules_out().to_vec())
 }

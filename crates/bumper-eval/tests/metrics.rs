@@ -93,6 +93,7 @@ fn matching_and_metrics_by_hand() {
     close(s.time_span_error_pct.mean, (30.0 + 15.0) / 2.0);
     close(s.force_rise_pct.mean, (25.0 + 40.0) / 2.0);
     close(s.isolation_accuracy, 0.5);
+    close(s.isolation_accuracy_default, 0.5);
     close(s.cpu_us_per_tick, 5.0);
     let t = &e.scenarios["trot"];
     assert_eq!((t.collisions, t.detected, t.false_negatives), (1, 0, 1));
@@ -147,7 +148,7 @@ fn tuning_picks_the_largest_quiet_force_times_the_margin_and_separates_arm_from_
     b.quiet_max[0] = [1.5, 1.0, 2.0];
     b.quiet_ticks[0] = 500;
     let opts = TuneOptions { margin: 1.25, ..Default::default() };
-    let t = choose(&[a, b], &opts, &[0.2, 0.2]);
+    let t = choose(&[a, b], &opts, &[0.2, 0.2], None);
     assert_eq!(t.thresholds[0], Some([1.5 * 1.25, 2.0 * 1.25, 3.0 * 1.25]));
     assert_eq!(t.thresholds[1], None);
     assert_eq!(t.thresholds[2], None);
@@ -157,6 +158,84 @@ fn tuning_picks_the_largest_quiet_force_times_the_margin_and_separates_arm_from_
     assert!(iso[1] > 0.1 && iso[1] < 0.8, "{iso:?}");
     assert!(iso[0] >= 2.0, "{iso:?}");
     assert_eq!(t.isolation_accuracy, (0.5, 1.0));
+}
+
+/// With the arm split into groups, isolation accuracy counts the group; the default-group
+/// accuracy only base vs the rest (an upper-arm push put on the forearm is right there).
+#[test]
+fn default_group_accuracy_ignores_the_split_of_the_arm() {
+    use bumper_pipeline::isolate::BodyGroup;
+    let model = anymal();
+    let mut cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
+    let arm = bumper_pipeline::defaults::anymal_arm_joints();
+    cfg.isolation.groups = vec![
+        BodyGroup { name: "upperarm".into(), joints: arm[..2].to_vec() },
+        BodyGroup { name: "forearm".into(), joints: arm[2..].to_vec() },
+    ];
+    let bodies = BodyMap::new(&model, &cfg.isolation);
+    assert_eq!(bodies.group_of("j2s6s200_link_2"), Some("upperarm"));
+    let a = log(
+        "stance__r00.csv.gz",
+        vec![ev(2.1, 2.8, 36.0, 30.0, "forearm", 10.0), ev(5.1, 5.8, 36.0, 30.0, "base", 10.0)],
+        vec![gt(2.0, 3.0, 40.0, "j2s6s200_link_2", "stance/r00-c0"), gt(5.0, 6.0, 40.0, "base", "stance/r00-c1")],
+    );
+    let e = evaluate(&[a], &bodies);
+    assert_eq!(e.overall.isolation_accuracy, Some(0.5));
+    assert_eq!(e.overall.isolation_accuracy_default, Some(1.0));
+}
+
+/// The static offset: per log |mean force between collisions|, the median over logs.
+#[test]
+fn static_offset_is_the_median_over_logs_of_the_mean_force() {
+    let model = anymal();
+    let cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
+    let bodies = BodyMap::new(&model, &cfg.isolation);
+    let mut logs = Vec::new();
+    for (i, mean) in [[3.0, 4.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -2.0]].iter().enumerate() {
+        let mut l = log(&format!("s__r0{i}.csv.gz"), vec![], vec![gt(1.0, 2.0, 10.0, "base", "s/c0")]);
+        for k in 0..100 {
+            let wobble = if k % 2 == 0 { 0.5 } else { -0.5 };
+            for (w, m) in l.noise.iter_mut().zip(mean) {
+                w.push(m + wobble);
+            }
+        }
+        logs.push(l);
+    }
+    // Offsets 5, 1 and 2 N: median 2 N.
+    let e = evaluate(&logs, &bodies);
+    assert!((e.overall.offset_n.expect("offset") - 2.0).abs() < 1e-12, "{:?}", e.overall.offset_n);
+    // A log without collision-free ticks has no offset.
+    let e = evaluate(&[log("s__r09.csv.gz", vec![], vec![gt(1.0, 2.0, 10.0, "base", "s/c0")])], &bodies);
+    assert_eq!(e.overall.offset_n, None);
+}
+
+/// The chain rule's thresholds (`isolation.method = "residual_chain"`): each joint just above the
+/// largest peak of the tuning collisions on the groups it rules out, so that none of them is
+/// ruled out; joints that rule out no group with a collision keep theirs.
+#[test]
+fn chain_rule_tuning_rules_out_no_tuning_collision() {
+    use bumper_eval::tune::{TuneOptions, TuneStats, choose};
+    // Groups: 0 upper arm (joint 0), 1 rest of the arm (joints 1, 2), 2 base. Joints 1 and 2
+    // rule out the upper arm.
+    let rules_out = [0u64, 0b001, 0b001];
+    let a = TuneStats {
+        iso_peaks: vec![
+            (false, vec![3.0, 0.20, 0.05]), // upper arm
+            (false, vec![2.0, 0.30, 0.02]), // upper arm
+            (false, vec![4.0, 1.50, 0.40]), // rest of the arm
+            (true, vec![0.5, 0.60, 0.10]),  // base
+        ],
+        iso_groups: vec![0, 0, 1, 2],
+        default_collisions: 1,
+        ..Default::default()
+    };
+    let opts = TuneOptions { margin: 1.25, ..Default::default() };
+    let t = choose(&[a], &opts, &[1.0, 0.1, 0.01], Some(&rules_out));
+    let iso = t.isolation.expect("tuned");
+    assert_eq!(iso[0], 1.0, "joint 0 rules nothing out: kept");
+    assert!((iso[1] - 0.30 * 1.25).abs() < 1e-12 && (iso[2] - 0.05 * 1.25).abs() < 1e-12, "{iso:?}");
+    // Before: both upper-arm pushes crossed joint 1's 0.1 (and joint 2's 0.01); after: none.
+    assert_eq!(t.wrongly_ruled_out, Some((2, 0)));
 }
 
 #[test]

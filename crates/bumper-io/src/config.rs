@@ -211,6 +211,18 @@ pub struct HypothesisSection {
     pub name: String,
     /// Frame whose Jacobian is used.
     pub frame: String,
+    /// Whether its detection counts in the collision flag (default true); false: it only
+    /// takes part in isolation and identification.
+    #[serde(default = "yes", skip_serializing_if = "is_true")]
+    pub detect: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 /// Which filter (Paper 1 Sec. IV-A).
@@ -478,6 +490,9 @@ pub enum IsolationMethodKind {
     JointTorques,
     /// The smallest residual of the wrench estimate over the collision.
     Residual,
+    /// The smallest residual among the groups the chain rule allows (groups proximal to a
+    /// joint that crossed its threshold are ruled out).
+    ResidualChain,
 }
 
 /// `[identification]`.
@@ -538,8 +553,8 @@ impl ConfigFile {
                 mbko: MbkoSection::default(),
             },
             hypothesis: vec![
-                HypothesisSection { name: "arm".into(), frame: d::ANYMAL_ARM_TIP.into() },
-                HypothesisSection { name: "base".into(), frame: "base".into() },
+                HypothesisSection { name: "arm".into(), frame: d::ANYMAL_ARM_TIP.into(), detect: true },
+                HypothesisSection { name: "base".into(), frame: "base".into(), detect: true },
             ],
             filter: FilterSection {
                 kind: FilterKind::BandPass,
@@ -650,7 +665,10 @@ impl ConfigFile {
                 "[estimator.mbko.q_qdot]",
                 "# Q_qdot: velocity noise variances per role ((rad/s)^2), R = M Q_qdot M^T (Eq. (D-5)).",
             ),
-            ("[[hypothesis]]", "# Collision hypotheses of the wrench estimate (Paper 2 Eq. (3)): name and frame."),
+            (
+                "[[hypothesis]]",
+                "# Collision hypotheses of the wrench estimate (Paper 2 Eq. (3)): name, frame;\n# detect = false: the hypothesis takes part in isolation and identification only, not in detection.",
+            ),
             (
                 "[filter]",
                 "# Step 2, filter: kind = band_pass (Eq. (9)) | spectral (Eq. (11)-(13), needs detector kind = conventional).\n\
@@ -681,7 +699,8 @@ impl ConfigFile {
             (
                 "[isolation]",
                 "# Step 3, isolation (Paper 2 Sec. III-B): body groups of joints with thresholds (N m); default group;\n\
-                 # method = joint_torques (the thesis's rule) | residual (the group whose wrench hypothesis explains tau_ext best).",
+                 # method = joint_torques (the thesis's rule) | residual (the group whose wrench hypothesis explains tau_ext best)\n\
+                 # | residual_chain (residual among the groups not proximal to a joint that crossed its threshold).",
             ),
             ("[[isolation.group]]", "# A body group: a hypothesis name, its joints and their thresholds (N m)."),
             (
@@ -892,6 +911,11 @@ impl ConfigFile {
                 rank_tolerance: 1e-4,
                 damping: 0.0,
             },
+            detect: if self.hypothesis.iter().all(|h| h.detect) {
+                Vec::new()
+            } else {
+                self.hypothesis.iter().map(|h| h.detect).collect()
+            },
             contact_hold: self.robot.contact_hold,
             filter,
             band,
@@ -922,6 +946,7 @@ impl ConfigFile {
                 method: match self.isolation.method {
                     IsolationMethodKind::JointTorques => bumper_pipeline::isolate::IsolationMethod::JointTorques,
                     IsolationMethodKind::Residual => bumper_pipeline::isolate::IsolationMethod::Residual,
+                    IsolationMethodKind::ResidualChain => bumper_pipeline::isolate::IsolationMethod::ResidualChain,
                 },
             },
             identification_hz: self.identification.cutoff_hz,

@@ -145,10 +145,10 @@ pub fn propose(model: &Model, ts: f64) -> Proposal {
     file.robot.arm_tip = arm_tip.clone();
     file.hypothesis.clear();
     if tip.is_some() {
-        file.hypothesis.push(HypothesisSection { name: "arm".into(), frame: arm_tip });
+        file.hypothesis.push(HypothesisSection { name: "arm".into(), frame: arm_tip, detect: true });
     }
     if floating || tip.is_none() {
-        file.hypothesis.push(HypothesisSection { name: "base".into(), frame: model.root_link.clone() });
+        file.hypothesis.push(HypothesisSection { name: "base".into(), frame: model.root_link.clone(), detect: true });
         notes.push(format!("base: the root link '{}'", model.root_link));
     }
     file.isolation.group.clear();

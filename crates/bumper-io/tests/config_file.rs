@@ -137,6 +137,22 @@ fn isolation_groups_by_links_or_joints() {
     let g = &cfg.isolation.groups[1];
     assert_eq!(g.name, "forearm");
     assert_eq!(g.joints, ["j2s6s200_joint_3", "j2s6s200_joint_4", "j2s6s200_joint_5", "j2s6s200_joint_6"]);
+    assert!(cfg.detect.is_empty(), "every hypothesis detects by default");
+    // The chain rule, and a hypothesis that only isolates and identifies; both round-trip.
+    let text = text.replace("method = \"joint_torques\"", "method = \"residual_chain\"").replace(
+        "name = \"forearm\"\nframe = \"j2s6s200_link_4\"",
+        "name = \"forearm\"\nframe = \"j2s6s200_link_4\"\ndetect = false",
+    );
+    let file = ConfigFile::from_toml(&text, "f.toml").expect("parses");
+    assert_eq!(ConfigFile::from_toml(&file.to_commented_toml(), "g.toml").expect("round trip"), file);
+    let cfg = file.to_pipeline(&model, "f.toml").expect("valid");
+    assert_eq!(cfg.isolation.method, bumper_pipeline::isolate::IsolationMethod::ResidualChain);
+    assert_eq!(cfg.detect, [true, false, true]);
+    let none = text
+        .replace("name = \"arm\"\nframe", "name = \"arm\"\ndetect = false\nframe")
+        .replace("name = \"base\"\nframe = \"base\"", "name = \"base\"\nframe = \"base\"\ndetect = false");
+    let e = ConfigFile::from_toml(&none, "n.toml").expect("parses").to_pipeline(&model, "n.toml");
+    assert!(e.expect_err("no hypothesis detects").to_string().contains("detect"));
 }
 
 #[test]

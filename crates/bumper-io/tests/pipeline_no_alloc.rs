@@ -48,6 +48,14 @@ fn every_configuration_steps_without_allocating() {
     residual.isolation.method = bumper_io::config::IsolationMethodKind::Residual;
     residual.detector.release_fraction = 0.3;
     configs.push(("residual isolation + release guard".into(), residual));
+    let mut chain = base.clone();
+    chain.isolation.method = bumper_io::config::IsolationMethodKind::ResidualChain;
+    chain.hypothesis.push(bumper_io::config::HypothesisSection {
+        name: "upperarm".into(),
+        frame: "j2s6s200_link_2".into(),
+        detect: false,
+    });
+    configs.push(("chain-rule isolation + a hypothesis that does not detect".into(), chain));
     let mut downdate = base.clone();
     downdate.estimator.kind = bumper_io::config::EstimatorKind::Mbko;
     downdate.estimator.mbko.covariance_update = bumper_io::config::CovarianceUpdateKind::Downdate;
@@ -86,5 +94,5 @@ fn every_configuration_steps_without_allocating() {
         assert_eq!(allocs, 0, "{label}: {allocs} allocations");
         checked += 1;
     }
-    assert_eq!(checked, 56);
+    assert_eq!(checked, 57);
 }

@@ -51,6 +51,15 @@ pub enum IsolationMethod {
     /// errors then present are common to the collision's ticks). No thresholds. While trotting
     /// the joint-torque rule decides (the feet's impacts dominate the residuals there).
     Residual,
+    /// [`IsolationMethod::Residual`] among the groups the chain rule still allows: a contact
+    /// produces no torque on the joints distal to the contact link, so once a joint crosses its
+    /// threshold during the collision, every group all of whose joints are proximal to it (on
+    /// its chain to the root) is ruled out ([`Isolator::excluded`]). The thresholds only need to
+    /// sit above what pushes on proximal links and the robot's own motion put on each joint; the
+    /// residual decides among what is left (with per-link hypotheses: an upper-arm push that
+    /// the end-effector hypothesis would explain with a force 25–30 % too low is kept on the
+    /// upper arm, and a forearm push is kept off it).
+    ResidualChain,
 }
 
 /// The isolation stage.
@@ -63,6 +72,11 @@ pub struct Isolator {
     filters: Vec<BandPass<1>>,
     /// Band-passed τ̂'_j of the last tick, per configured joint.
     filtered: Vec<f64>,
+    /// Per configured joint: the groups (bit g) its response rules out (all of their joints are
+    /// on its chain to the root), see [`IsolationMethod::ResidualChain`].
+    rules_out: Vec<u64>,
+    /// The groups ruled out so far in this collision.
+    excluded: u64,
     in_collision: bool,
     best: Option<(usize, usize)>, // (depth, group)
 }
@@ -117,9 +131,49 @@ impl Isolator {
                 k += 1;
             }
         }
+        if names.len() > 64 {
+            return Err(ConfigError::Length {
+                what: "isolation groups (at most 64)".into(),
+                expected: 64,
+                found: names.len(),
+            });
+        }
+        // Group g is ruled out by joint j when each of g's joints is a strict ancestor of j.
+        let ancestor = |a: usize, mut b: usize| {
+            while let Some(p) = model.dof_parent[b] {
+                if p == a {
+                    return true;
+                }
+                b = p;
+            }
+            false
+        };
+        let rules_out = joints
+            .iter()
+            .map(|&(iv, _, gj, _)| {
+                let mut mask = 0u64;
+                for gi in 0..cfg.groups.len() {
+                    let own: Vec<usize> = joints.iter().filter(|j| j.2 == gi).map(|j| j.0).collect();
+                    if gi != gj && !own.is_empty() && own.iter().all(|&a| ancestor(a, iv)) {
+                        mask |= 1 << gi;
+                    }
+                }
+                mask
+            })
+            .collect();
         let filters = (0..joints.len()).map(|_| BandPass::<1>::new(&cfg.band)).collect::<Result<Vec<_>, _>>()?;
         let filtered = vec![0.0; joints.len()];
-        Ok(Isolator { names, default_group, joints, filters, filtered, in_collision: false, best: None })
+        Ok(Isolator {
+            names,
+            default_group,
+            joints,
+            filters,
+            filtered,
+            rules_out,
+            excluded: 0,
+            in_collision: false,
+            best: None,
+        })
     }
 
     /// Group names (configured groups, then the default group if it was not one of them).
@@ -133,21 +187,39 @@ impl Isolator {
         &self.filtered
     }
 
+    /// Per configured joint (in the order of [`IsolationConfig::thresholds`]): the groups (bit g
+    /// of [`Isolator::group_names`]) its response rules out.
+    pub fn rules_out(&self) -> &[u64] {
+        &self.rules_out
+    }
+
+    /// The groups (bit g of [`Isolator::group_names`]) the chain rule has ruled out since the
+    /// current collision began ([`IsolationMethod::ResidualChain`]); 0 outside collisions.
+    pub fn excluded(&self) -> u64 {
+        self.excluded
+    }
+
     /// One tick with `τ̂_ext` (nv) and the detector's collision flag. Returns the isolated group
     /// index (into [`Isolator::group_names`]) while in collision, `None` otherwise.
     pub fn step(&mut self, tau_hat: &[f64], in_collision: bool) -> Option<usize> {
         if in_collision && !self.in_collision {
             self.best = None;
         }
+        if !in_collision {
+            self.excluded = 0;
+        }
         self.in_collision = in_collision;
-        for (((iv, thr, group, depth), f), out) in
-            self.joints.iter().zip(self.filters.iter_mut()).zip(self.filtered.iter_mut())
+        for ((((iv, thr, group, depth), f), out), rules_out) in
+            self.joints.iter().zip(self.filters.iter_mut()).zip(self.filtered.iter_mut()).zip(&self.rules_out)
         {
             let x = tau_hat.get(*iv).copied().unwrap_or(f64::NAN);
             let y = f.step(&[x])[0];
             *out = y;
-            if in_collision && y.abs() > *thr && self.best.is_none_or(|(d, _)| *depth > d) {
-                self.best = Some((*depth, *group));
+            if in_collision && y.abs() > *thr {
+                self.excluded |= rules_out;
+                if self.best.is_none_or(|(d, _)| *depth > d) {
+                    self.best = Some((*depth, *group));
+                }
             }
         }
         if in_collision { Some(self.best.map_or(self.default_group, |(_, g)| g)) } else { None }

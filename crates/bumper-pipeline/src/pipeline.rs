@@ -135,6 +135,11 @@ pub struct PipelineConfig {
     pub ft: Option<FtConfig>,
     /// Feet and hypotheses; the detector runs on every hypothesis.
     pub wrench: WrenchConfig,
+    /// Per hypothesis (in `wrench.hypotheses` order), whether its detection counts in the
+    /// collision flag (the OR over hypotheses); empty = all do. A hypothesis left out still runs
+    /// every stage and can be isolated and identified (per-link hypotheses that should refine
+    /// isolation without changing what is detected). Bumper's addition.
+    pub detect: Vec<bool>,
     /// A foot stays in the wrench estimate's contact set this long after its contact flag
     /// clears (s; 0 = the flags as given, the thesis). The observer's τ̂ holds a lifted foot's
     /// force for a while after lift-off (it decays as `exp(-K_O t)` for the momentum observer);
@@ -184,6 +189,7 @@ impl PipelineConfig {
             estimator: EstimatorConfig::ContinuousMbo(defaults::mbo(&roles, ts)),
             ft: None,
             wrench: defaults::anymal_wrench(),
+            detect: Vec::new(),
             contact_hold: defaults::CONTACT_HOLD_S,
             filter: FilterChoice::BandPass,
             band: BandPassConfig::stance(ts),
@@ -328,6 +334,8 @@ enum HypDetector {
 }
 
 struct Hyp {
+    /// Whether this hypothesis's detection counts in the collision flag.
+    detect: bool,
     /// Release fraction of the time-span detector, and the peak |F_c| of the current collision.
     release: f64,
     peak_fc: f64,
@@ -370,6 +378,7 @@ impl Hyp {
             _ => None,
         };
         Ok(Hyp {
+            detect: true,
             release: cfg.detector.release_fraction,
             peak_fc: 0.0,
             filter,
@@ -414,7 +423,18 @@ pub struct EventStage {
 impl EventStage {
     /// Validates steps 2–4 of `cfg` for `model`.
     pub fn new(cfg: &PipelineConfig, model: &Model) -> Result<EventStage, ConfigError> {
-        let hyps = cfg.wrench.hypotheses.iter().map(|_| Hyp::new(cfg)).collect::<Result<Vec<_>, _>>()?;
+        let nh = cfg.wrench.hypotheses.len();
+        if !cfg.detect.is_empty() && (cfg.detect.len() != nh || !cfg.detect.contains(&true)) {
+            return Err(ConfigError::OutOfRange {
+                what: "hypotheses that detect".into(),
+                value: cfg.detect.iter().filter(|&&d| d).count() as f64,
+                requirement: format!("one flag per hypothesis ({nh}), at least one of them true"),
+            });
+        }
+        let mut hyps = cfg.wrench.hypotheses.iter().map(|_| Hyp::new(cfg)).collect::<Result<Vec<_>, _>>()?;
+        for (h, &d) in hyps.iter_mut().zip(&cfg.detect) {
+            h.detect = d;
+        }
         for (what, b) in [
             ("stance", cfg.thresholds.stance),
             ("arm motion", cfg.thresholds.arm_motion),
@@ -543,7 +563,7 @@ impl EventStage {
                 }
                 HypDetector::Conventional(d) => d.step(&filtered, &b),
             };
-            collision |= det.collision;
+            collision |= det.collision && h.detect;
             o.force = f;
             o.filtered = filtered;
             o.threshold = b;
@@ -554,7 +574,8 @@ impl EventStage {
             h.peak_fc = if collision { h.peak_fc.max(o.identification.magnitude) } else { 0.0 };
         }
         self.body = self.isolator.step(tau_hat, collision);
-        if self.method == IsolationMethod::Residual && self.residuals_set {
+        let by_residual = matches!(self.method, IsolationMethod::Residual | IsolationMethod::ResidualChain);
+        if by_residual && self.residuals_set {
             // Outside collisions the residuals' low-pass (their model-error level); during one,
             // the sum of each hypothesis's residual above that level; the body is the group of
             // the hypothesis with the smallest sum.
@@ -572,7 +593,14 @@ impl EventStage {
             // level to compare against): the joint-torque rule decides there.
             if collision && mode != Mode::Trot {
                 let sums = &self.residual_sum;
+                let all = (1u64 << self.group_hyp.len()).wrapping_sub(1);
+                let mut allowed =
+                    if self.method == IsolationMethod::ResidualChain { all & !self.isolator.excluded() } else { all };
+                if allowed == 0 {
+                    allowed = all;
+                }
                 self.body = (0..self.group_hyp.len())
+                    .filter(|&g| allowed & (1 << g) != 0)
                     .min_by(|&a, &b| sums[self.group_hyp[a]].total_cmp(&sums[self.group_hyp[b]]));
             }
         }

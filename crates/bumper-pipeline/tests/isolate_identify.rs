@@ -96,6 +96,24 @@ fn isolation_bounds_the_hit_body_by_the_most_distal_responding_joint() {
         }
         assert_eq!(got.as_deref(), Some(want), "torques {torques:?}");
     }
+    // The chain rule's exclusions: joints 3 and 4 (distal to the upper arm's joints 1 and 2)
+    // rule the upper arm out; joints 1 and 2 rule nothing out. During the forearm case the
+    // upper arm is ruled out, outside collisions nothing is.
+    let mut iso = Isolator::new(&cfg, &model).expect("iso");
+    assert_eq!(iso.rules_out(), [0, 0, 0b01, 0b01]);
+    let mut tau = vec![0.0; model.nv];
+    for k in 0..400 {
+        tau[idx("j2s6s200_joint_3")] = if k < 200 { 0.0 } else { 5.0 };
+        iso.step(&tau, k >= 200);
+    }
+    assert_eq!(iso.excluded(), 0b01);
+    iso.step(&tau, false);
+    assert_eq!(iso.excluded(), 0);
+    // A leg joint is on another chain: a group of it is never ruled out by the arm's joints.
+    let mut legs = cfg.clone();
+    legs.groups.push(BodyGroup { name: "leg".into(), joints: vec!["LF_HAA".into()] });
+    legs.thresholds.push(1.0);
+    assert_eq!(Isolator::new(&legs, &model).expect("iso").rules_out(), [0, 0, 0b001, 0b001, 0]);
     let mut bad = cfg.clone();
     bad.groups[0].joints[0] = "no_joint".into();
     assert!(Isolator::new(&bad, &model).expect_err("unknown").to_string().contains("no_joint"));

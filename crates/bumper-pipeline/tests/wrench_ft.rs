@@ -487,6 +487,120 @@ fn residual_isolation_names_the_pushed_body() {
     assert!((4.0..4.5).contains(&bodies[0].0) && (10.0..10.5).contains(&bodies[1].0), "{bodies:?}");
 }
 
+/// Isolation by residual under the chain rule (`IsolationMethod::ResidualChain`) with a
+/// hypothesis for the upper arm: a standing robot (v = 0) pushed on the base, the upper arm
+/// (`j2s6s200_link_2`), the end effector and the forearm. The end-effector hypothesis cannot
+/// represent the upper-arm push (joints 3–6 carry none of it); the upper-arm hypothesis can. A
+/// push distal to joint 3 loads joint 3, which rules the upper arm out: the forearm push, which
+/// no hypothesis represents exactly, must not be put on the upper arm. Identification reads the
+/// isolated hypothesis, so the exactly represented pushes come out at their force. The upper-arm
+/// hypothesis does not detect (`PipelineConfig::detect`): the collision flag comes from the arm
+/// and base hypotheses alone, and so do the events' start times.
+#[test]
+fn chain_rule_keeps_an_upper_arm_push_on_the_upper_arm() {
+    use bumper_pipeline::isolate::{BodyGroup, IsolationMethod};
+    use bumper_pipeline::pipeline::{Mode, Pipeline, PipelineConfig, TickInput};
+    let model = anymal();
+    let (q, terms) = standing(&model);
+    let v = vec![0.0; model.nv];
+    let link = |n: &str| model.frame_id(n).expect("link");
+    let all = [true; 4];
+    let still = holding_torques(&model, &terms, &all, None);
+    let pushes = [
+        (link("base"), [0.2, 0.1, 0.1], [0.0, 40.0, -10.0]),
+        (link("j2s6s200_link_2"), [0.0, 0.0, 0.2], [25.0, 0.0, -20.0]),
+        (link(defaults::ANYMAL_ARM_TIP), [0.0; 3], [20.0, 10.0, -15.0]),
+        (link("j2s6s200_link_3"), [0.05, -0.15, -0.05], [0.0, -30.0, 5.0]),
+    ];
+    let torques: Vec<Vec<f64>> =
+        pushes.iter().map(|&(l, p, f)| holding_torques(&model, &terms, &all, Some((l, p, f)))).collect();
+    let run = |method: IsolationMethod, upperarm_detects: bool| {
+        let mut cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
+        cfg.wrench.hypotheses.push(HypothesisConfig {
+            name: "upperarm".into(),
+            frame: "j2s6s200_link_2".into(),
+            offset: [0.0; 3],
+        });
+        cfg.detect = vec![true, true, upperarm_detects];
+        let arm = defaults::anymal_arm_joints();
+        cfg.isolation.groups = vec![
+            BodyGroup { name: "upperarm".into(), joints: arm[..2].to_vec() },
+            BodyGroup { name: "arm".into(), joints: arm[2..].to_vec() },
+        ];
+        cfg.isolation.thresholds = vec![1.0, 1.0, 0.05, 0.05, 0.05, 0.05];
+        cfg.isolation.method = method;
+        let mut pipe = Pipeline::new(&cfg, &model).expect("pipeline");
+        let mut events = Vec::new();
+        for k in 0..(22.0 / 0.0025) as usize {
+            let t = k as f64 * 0.0025;
+            let push = (0..pushes.len()).find(|&i| (4.0 + 4.5 * i as f64..5.5 + 4.5 * i as f64).contains(&t));
+            let tau = push.map_or(&still, |i| &torques[i]);
+            pipe.step(&TickInput {
+                t,
+                q: &q,
+                v: &v,
+                tau,
+                vdes: &[],
+                contact: &[true; 4],
+                mode: Some(Mode::Stance),
+                ft: None,
+                gap: false,
+            });
+            if let Some(e) = pipe.take_event() {
+                events.push((e.start, pipe.body_names()[e.body].clone(), e.peak_force));
+            }
+        }
+        events
+    };
+    let chain = run(IsolationMethod::ResidualChain, false);
+    let plain = run(IsolationMethod::Residual, false);
+    println!("chain rule {chain:?}\nresidual alone {plain:?}");
+    let names: Vec<&str> = chain.iter().map(|(_, b, _)| b.as_str()).collect();
+    assert_eq!(names.len(), 4, "{chain:?}");
+    assert_eq!(names[..3], ["base", "upperarm", "arm"], "{chain:?}");
+    assert_ne!(names[3], "upperarm", "the forearm push loads joint 3: {chain:?}");
+    for (i, (start, body, peak)) in chain.iter().enumerate().take(3) {
+        let f = pushes[i].2;
+        let truth = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
+        assert!((4.0 + 4.5 * i as f64..4.5 + 4.5 * i as f64).contains(start), "{chain:?}");
+        assert!((peak / truth - 1.0).abs() < 0.03, "{body}: peak {peak:.2} N vs {truth:.2} N");
+    }
+    // Without the chain rule the residual puts the forearm push on the upper arm.
+    assert_eq!(plain[3].1, "upperarm", "{plain:?}");
+}
+
+/// `PipelineConfig::detect`: a hypothesis left out of detection raises no collision however
+/// large its force, and still reports its filtered force; with it in, the same force is a
+/// collision. Invalid flags (wrong count, none true) are configuration errors.
+#[test]
+fn a_hypothesis_that_does_not_detect_raises_no_collision() {
+    use bumper_pipeline::pipeline::{EventStage, Mode, PipelineConfig};
+    let model = anymal();
+    let mut cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
+    let run = |detect: Vec<bool>| {
+        let mut cfg = cfg.clone();
+        cfg.detect = detect;
+        let mut ev = EventStage::new(&cfg, &model).expect("stage");
+        let tau = vec![0.0; model.nv];
+        let (mut collided, mut peak) = (false, 0.0f64);
+        for k in 0..4000 {
+            let t = k as f64 * 0.0025;
+            let f = if (4.0..5.0).contains(&t) { [0.0, 30.0, 0.0] } else { [0.0; 3] };
+            collided |= ev.step(t, Mode::Stance, &[f, [0.0; 3]], &tau, &[]);
+            peak = peak.max(ev.outputs()[0].filtered[1].abs());
+        }
+        (collided, peak)
+    };
+    let (with, p1) = run(vec![true, true]);
+    let (without, p2) = run(vec![false, true]);
+    assert!(with && !without, "{with} {without}");
+    assert!(p1 > 5.0 && p1 == p2, "the filter runs either way: {p1} {p2}");
+    for bad in [vec![true], vec![false, false], vec![true, true, true]] {
+        cfg.detect = bad.clone();
+        assert!(EventStage::new(&cfg, &model).is_err(), "{bad:?}");
+    }
+}
+
 /// `Sᵀτ_m` that holds a standing robot still (v = 0) with the feet `on` (of the four) carrying it
 /// and a push (link, point in the link frame, world force) if any: the feet forces are the
 /// minimum-norm solution of the base rows (unactuated: `Sᵀτ_m` has zero base rows).
