@@ -390,7 +390,7 @@ fn wrench_is_the_svd_pseudo_inverse_solution_for_inconsistent_torques() {
 /// holding the foot in the contact set for `contact_hold` absorbs it.
 #[test]
 fn contact_hold_absorbs_the_observer_lag_at_lift_off() {
-    use bumper_pipeline::pipeline::{Mode, Pipeline, PipelineConfig, TickInput};
+    use bumper_pipeline::pipeline::{Pipeline, PipelineConfig};
     let model = anymal();
     let (q, terms) = standing(&model);
     let v = vec![0.0; model.nv];
@@ -444,7 +444,7 @@ fn contact_hold_absorbs_the_observer_lag_at_lift_off() {
 #[test]
 fn residual_isolation_names_the_pushed_body() {
     use bumper_pipeline::isolate::IsolationMethod;
-    use bumper_pipeline::pipeline::{Mode, Pipeline, PipelineConfig, TickInput};
+    use bumper_pipeline::pipeline::{Pipeline, PipelineConfig};
     let model = anymal();
     let (q, terms) = standing(&model);
     let v = vec![0.0; model.nv];
@@ -467,17 +467,7 @@ fn residual_isolation_names_the_pushed_body() {
         } else {
             &still
         };
-        pipe.step(&TickInput {
-            t,
-            q: &q,
-            v: &v,
-            tau,
-            vdes: &[],
-            contact: &[true; 4],
-            mode: Some(Mode::Stance),
-            ft: None,
-            gap: false,
-        });
+        pipe.step(&standing_tick(t, &q, &v, tau));
         if let Some(e) = pipe.take_event() {
             bodies.push((e.start, pipe.body_names()[e.body].clone()));
         }
@@ -499,7 +489,7 @@ fn residual_isolation_names_the_pushed_body() {
 #[test]
 fn chain_rule_keeps_an_upper_arm_push_on_the_upper_arm() {
     use bumper_pipeline::isolate::{BodyGroup, IsolationMethod};
-    use bumper_pipeline::pipeline::{Mode, Pipeline, PipelineConfig, TickInput};
+    use bumper_pipeline::pipeline::{Pipeline, PipelineConfig};
     let model = anymal();
     let (q, terms) = standing(&model);
     let v = vec![0.0; model.nv];
@@ -535,17 +525,7 @@ fn chain_rule_keeps_an_upper_arm_push_on_the_upper_arm() {
             let t = k as f64 * 0.0025;
             let push = (0..pushes.len()).find(|&i| (4.0 + 4.5 * i as f64..5.5 + 4.5 * i as f64).contains(&t));
             let tau = push.map_or(&still, |i| &torques[i]);
-            pipe.step(&TickInput {
-                t,
-                q: &q,
-                v: &v,
-                tau,
-                vdes: &[],
-                contact: &[true; 4],
-                mode: Some(Mode::Stance),
-                ft: None,
-                gap: false,
-            });
+            pipe.step(&standing_tick(t, &q, &v, tau));
             if let Some(e) = pipe.take_event() {
                 events.push((e.start, pipe.body_names()[e.body].clone(), e.peak_force));
             }
@@ -598,6 +578,21 @@ fn a_hypothesis_that_does_not_detect_raises_no_collision() {
     for bad in [vec![true], vec![false, false], vec![true, true, true]] {
         cfg.detect = bad.clone();
         assert!(EventStage::new(&cfg, &model).is_err(), "{bad:?}");
+    }
+}
+
+/// One tick of a robot standing on its four feet (stance mode given).
+fn standing_tick<'a>(t: f64, q: &'a [f64], v: &'a [f64], tau: &'a [f64]) -> bumper_pipeline::pipeline::TickInput<'a> {
+    bumper_pipeline::pipeline::TickInput {
+        t,
+        q,
+        v,
+        tau,
+        vdes: &[],
+        contact: &[true; 4],
+        mode: Some(bumper_pipeline::pipeline::Mode::Stance),
+        ft: None,
+        gap: false,
     }
 }
 
