@@ -390,7 +390,7 @@ fn wrench_is_the_svd_pseudo_inverse_solution_for_inconsistent_torques() {
 /// holding the foot in the contact set for `contact_hold` absorbs it.
 #[test]
 fn contact_hold_absorbs_the_observer_lag_at_lift_off() {
-    use bumper_pipeline::pipeline::{Pipeline, PipelineConfig};
+    use bumper_pipeline::pipeline::{Mode, Pipeline, PipelineConfig, TickInput};
     let model = anymal();
     let (q, terms) = standing(&model);
     let v = vec![0.0; model.nv];
