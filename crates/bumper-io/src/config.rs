@@ -431,6 +431,10 @@ pub struct DetectorSection {
     /// collision only once |F_c| fell below this fraction of its peak.
     #[serde(default)]
     pub release_fraction: f64,
+    /// Bumper's option (false = the thesis's detector): without a second peak a collision ends
+    /// once its own axis has stayed inside its threshold for T_no2peaks.
+    #[serde(default)]
+    pub no2peaks_on_axis: bool,
 }
 
 /// `[mode]`: the rule for the mode when a log has no `mode` column.
@@ -577,6 +581,7 @@ impl ConfigFile {
                 t_rippling: 0.6,
                 warmup: 2.5,
                 release_fraction: 0.0,
+                no2peaks_on_axis: false,
             },
             isolation: IsolationSection {
                 default_group: "base".into(),
@@ -694,7 +699,8 @@ impl ConfigFile {
             (
                 "[detector]",
                 "# Detector: kind = time_span (Paper 2 Sec. III-A) | conventional; T_no2peaks, T_rippling, warm-up (s);\n\
-                 # release_fraction > 0: the second peak ends a collision only once |F_c| < fraction x its peak (0: thesis).",
+                 # release_fraction > 0: the second peak ends a collision only once |F_c| < fraction x its peak (0: thesis);\n\
+                 # no2peaks_on_axis: without a second peak, end once the collision's own axis stayed inside for T_no2peaks (false: thesis, all three axes).",
             ),
             (
                 "[isolation]",
@@ -937,6 +943,7 @@ impl ConfigFile {
                 t_rippling: self.detector.t_rippling,
                 warmup: self.detector.warmup,
                 release_fraction: self.detector.release_fraction,
+                no2peaks_on_axis: self.detector.no2peaks_on_axis,
             },
             isolation: IsolationConfig {
                 band,

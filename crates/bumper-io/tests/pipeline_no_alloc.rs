@@ -47,7 +47,8 @@ fn every_configuration_steps_without_allocating() {
     let mut residual = base.clone();
     residual.isolation.method = bumper_io::config::IsolationMethodKind::Residual;
     residual.detector.release_fraction = 0.3;
-    configs.push(("residual isolation + release guard".into(), residual));
+    residual.detector.no2peaks_on_axis = true;
+    configs.push(("residual isolation + release guard + T_no2peaks on the axis".into(), residual));
     let mut chain = base.clone();
     chain.isolation.method = bumper_io::config::IsolationMethodKind::ResidualChain;
     chain.hypothesis.push(bumper_io::config::HypothesisSection {

@@ -90,6 +90,65 @@ fn nothing_is_detected_during_the_warm_up_and_bad_configs_are_refused() {
     assert!(!r.collision && r.epsilon == 0.0);
 }
 
+/// `no2peaks_on_axis`: a collision started on x whose second peak never comes, while y grazes
+/// its threshold for 10 ms every second until 9 s. The thesis's rule (all three axes inside for
+/// T_no2peaks) keeps it open as long as y grazes; on its own axis it ends T_no2peaks after x
+/// fell back inside. Both end at a second peak alike.
+#[test]
+fn no2peaks_on_the_collisions_own_axis_ignores_the_other_axes() {
+    let n = (12.0 / TS) as usize;
+    // x: a step into the collision at 1 s, back inside from 1.5 s, never the opposite sign.
+    // y: 2.0 N (above 1.8) for 4 ticks at each whole second from 2 s to 9 s, else 0.
+    let fs: Vec<[f64; 3]> = (0..n)
+        .map(|k| {
+            let t = k as f64 * TS;
+            let x = if (1.0..1.5).contains(&t) { 5.0 } else { 0.0 };
+            let y = if (2.0..10.0).contains(&t) && k % 400 < 4 { 2.0 } else { 0.0 };
+            [x, y, 0.0]
+        })
+        .collect();
+    let run = |on_axis: bool| {
+        let cfg = TimeSpanConfig { warmup: 0.0, no2peaks_on_axis: on_axis, ..TimeSpanConfig::thesis(TS) };
+        let mut d = TimeSpanDetector::new(&cfg).expect("det");
+        edges(&fs, |f| d.step(f, &B).edge)
+    };
+    let tick = |t: f64| (t / TS).round() as usize;
+    // The detector starts in phase 2: the first start needs T_rippling inside first (it is).
+    let thesis = run(false);
+    let own = run(true);
+    assert_eq!(thesis[0], (tick(1.0), Edge::Start), "{thesis:?}");
+    assert_eq!(own[0], thesis[0]);
+    // Thesis: the last graze on y at 9.0 s, then 2.5 s with all three inside: 11.5 s.
+    assert_eq!(thesis.len(), 2, "{thesis:?}");
+    assert!(thesis[1].0.abs_diff(tick(11.5)) <= 6 && thesis[1].1 == Edge::End, "{thesis:?}");
+    // Own axis: x inside from 1.5 s, the end 2.5 s later (one tick past T_no2peaks). (The
+    // grazes on y then start collisions of their own, which is what a graze is from phase 0.)
+    assert_eq!(own[1].1, Edge::End, "{own:?}");
+    assert!(own[1].0.abs_diff(tick(4.0)) <= 2, "{own:?}");
+    // A second peak ends both at the same tick.
+    let fs2: Vec<[f64; 3]> = (0..n)
+        .map(|k| {
+            if (1.0..1.5).contains(&(k as f64 * TS)) {
+                [5.0, 0.0, 0.0]
+            } else if (1.5..1.6).contains(&(k as f64 * TS)) {
+                [-5.0, 0.0, 0.0]
+            } else {
+                [0.0; 3]
+            }
+        })
+        .collect();
+    let ends: Vec<Vec<(usize, Edge)>> = [false, true]
+        .iter()
+        .map(|&on_axis| {
+            let cfg = TimeSpanConfig { warmup: 0.0, no2peaks_on_axis: on_axis, ..TimeSpanConfig::thesis(TS) };
+            let mut d = TimeSpanDetector::new(&cfg).expect("det");
+            edges(&fs2, |f| d.step(f, &B).edge)
+        })
+        .collect();
+    assert_eq!(ends[0], ends[1]);
+    assert_eq!(ends[0][1], (tick(1.5), Edge::End), "{:?}", ends[0]);
+}
+
 mod event_stage {
     //! Steps 2–4 composed ([`EventStage`]): the threshold kinds settle to their analytic values
     //! (Eq. (15), Eq. (16)), the trotting set stays constant, events carry the push.

@@ -9,7 +9,8 @@
 //!   then x, y, z for `-b`, as the author's code); that axis and sign are remembered;
 //! - phase 1: in collision until the same axis crosses the *opposite* threshold (the second peak)
 //!   → phase 2; or, when all components have stayed inside their thresholds for longer than
-//!   `T_no2peaks` without a second peak, the collision ends → phase 0;
+//!   `T_no2peaks` without a second peak, the collision ends → phase 0 (with
+//!   [`TimeSpanConfig::no2peaks_on_axis`], bumper's option: when the collision's own axis has);
 //! - phase 2: not in collision, and no new collision may start until all components have stayed
 //!   inside for longer than `T_rippling` → phase 0.
 //!
@@ -36,12 +37,25 @@ pub struct TimeSpanConfig {
     /// collision only once the identified |F_c| has fallen below this fraction of its peak in the
     /// collision (see [`TimeSpanDetector::step_guarded`]). In [0, 1).
     pub release_fraction: f64,
+    /// Bumper's option (false = the thesis's detector): without a second peak, phase 1 ends once
+    /// the collision's own axis (the one whose crossing started it) has stayed inside its
+    /// threshold for `T_no2peaks`, whatever the other two do. With the author's rule — all three
+    /// inside — noise or ripple on another axis that grazes its threshold now and then keeps a
+    /// collision open indefinitely, until it merges with the next push.
+    pub no2peaks_on_axis: bool,
 }
 
 impl TimeSpanConfig {
     /// The thesis's values at sampling time `ts`.
     pub fn thesis(ts: f64) -> Self {
-        TimeSpanConfig { ts, t_no2peaks: 2.5, t_rippling: 0.6, warmup: 1000.0 * ts, release_fraction: 0.0 }
+        TimeSpanConfig {
+            ts,
+            t_no2peaks: 2.5,
+            t_rippling: 0.6,
+            warmup: 1000.0 * ts,
+            release_fraction: 0.0,
+            no2peaks_on_axis: false,
+        }
     }
 }
 
@@ -117,6 +131,9 @@ pub struct TimeSpanDetector {
     inside: u64,
     /// Phase 1: the opposite threshold was crossed, the end waits for the release.
     crossed: bool,
+    /// [`TimeSpanConfig::no2peaks_on_axis`], and the ticks the collision's axis has been inside.
+    on_axis: bool,
+    inside_axis: u64,
 }
 
 impl TimeSpanDetector {
@@ -142,6 +159,8 @@ impl TimeSpanDetector {
             sign: 1.0,
             inside: 0,
             crossed: false,
+            on_axis: cfg.no2peaks_on_axis,
+            inside_axis: 0,
         })
     }
 
@@ -169,6 +188,8 @@ impl TimeSpanDetector {
         }
         let all_inside = (0..3).all(|j| f[j].abs() <= b[j]);
         self.inside = if all_inside { self.inside + 1 } else { 0 };
+        let axis_inside = f[self.axis].abs() <= b[self.axis];
+        self.inside_axis = if axis_inside { self.inside_axis + 1 } else { 0 };
         let mut edge = None;
         match self.phase {
             0 => {
@@ -182,6 +203,7 @@ impl TimeSpanDetector {
                         self.axis = j;
                         self.sign = s;
                         self.inside = 0;
+                        self.inside_axis = 0;
                         self.crossed = false;
                         edge = Some(Edge::Start);
                     }
@@ -195,7 +217,7 @@ impl TimeSpanDetector {
                     self.phase = 2;
                     self.inside = 0;
                     edge = Some(Edge::End);
-                } else if self.inside > self.no2peaks_ticks {
+                } else if (if self.on_axis { self.inside_axis } else { self.inside }) > self.no2peaks_ticks {
                     self.phase = 0;
                     edge = Some(Edge::End);
                 }
