@@ -59,6 +59,14 @@ pub fn variants(base: &ConfigFile) -> Vec<Variant> {
     }
     out.push(mk("threshold", "dynamic on q̇_des (Eq. 15)", &|f| f.thresholds.kind = ThresholdKind::Velocity));
     out.push(mk("threshold", "dynamic on σ (Eq. 16)", &|f| f.thresholds.kind = ThresholdKind::Sigma));
+    // Bumper's additions beside the thesis's rules: the detector's T_no2peaks on the collision's
+    // own axis (the other setting than the base configuration's), the other isolation method.
+    let on_axis = !base.detector.no2peaks_on_axis;
+    out.push(mk(
+        "detector",
+        if on_axis { "T_no2peaks on the collision's axis" } else { "T_no2peaks on all three axes" },
+        &|f| f.detector.no2peaks_on_axis = on_axis,
+    ));
     // Bumper's addition beside the thesis's rule (the base configuration's isolation).
     let other = match base.isolation.method {
         IsolationMethodKind::JointTorques => ("isolation by residual", IsolationMethodKind::Residual),

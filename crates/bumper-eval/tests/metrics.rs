@@ -277,3 +277,29 @@ fn torque_detection_finds_the_arm_pushes_of_the_demo_log() {
         );
     }
 }
+
+/// `bumper compare`'s variants: every estimator, the filters, the dynamic thresholds, and
+/// bumper's detector and isolation options each set to the other value than the base's.
+#[test]
+fn compare_variants_cover_the_methods_and_flip_bumpers_options() {
+    use bumper_io::config::{ConfigFile, IsolationMethodKind};
+    let base = ConfigFile::anymal_kinova();
+    let v = bumper_eval::compare::variants(&base);
+    let count = |g: &str| v.iter().filter(|x| x.group == g).count();
+    assert_eq!((count("estimator"), count("filter"), count("threshold")), (6, 3, 2));
+    let det: Vec<_> = v.iter().filter(|x| x.group == "detector").collect();
+    assert_eq!(det.len(), 1);
+    assert!(det[0].file.detector.no2peaks_on_axis && !base.detector.no2peaks_on_axis);
+    let iso: Vec<_> = v.iter().filter(|x| x.group == "isolation").collect();
+    assert_eq!(iso.len(), 1);
+    assert_eq!(iso[0].file.isolation.method, IsolationMethodKind::Residual);
+    // From a base with the options on, the variants turn them off.
+    let mut on = base.clone();
+    on.detector.no2peaks_on_axis = true;
+    on.isolation.method = IsolationMethodKind::ResidualChain;
+    let v = bumper_eval::compare::variants(&on);
+    let det = v.iter().find(|x| x.group == "detector").expect("detector variant");
+    assert!(!det.file.detector.no2peaks_on_axis);
+    let iso = v.iter().find(|x| x.group == "isolation").expect("isolation variant");
+    assert_eq!(iso.file.isolation.method, IsolationMethodKind::JointTorques);
+}
