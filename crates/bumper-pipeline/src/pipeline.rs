@@ -593,7 +593,8 @@ impl EventStage {
             // level to compare against): the joint-torque rule decides there.
             if collision && mode != Mode::Trot {
                 let sums = &self.residual_sum;
-                let all = (1u64 << self.group_hyp.len()).wrapping_sub(1);
+                // Groups as bits (at most 64, validated by the isolator).
+                let all = u64::MAX >> (64 - self.group_hyp.len().clamp(1, 64));
                 let mut allowed =
                     if self.method == IsolationMethod::ResidualChain { all & !self.isolator.excluded() } else { all };
                 if allowed == 0 {
