@@ -69,7 +69,8 @@ enum Command {
         Every --validation-every-th log (in the order given) is held apart for validation; the others tune.\n\
         Per mode and force component: threshold = margin x the largest |F'| on collision-free ticks (outside\n\
         each true collision, 0.3 s before to 2.5 s after); isolation thresholds: those maximising the balanced\n\
-        arm/base isolation accuracy on the tuning collisions. The tuned file is the input configuration with these\n\
+        arm/base isolation accuracy on the tuning collisions (with isolation.method = \"residual_chain\": per joint,\n\
+        margin x the largest peak of the tuning collisions on the groups it rules out). The tuned file is the input configuration with these\n\
         values; its header records what was chosen and the validation metrics. --auto-margin evaluates each\n\
         candidate margin on the tuning logs (the thesis's rule: as low as possible with no false positives or\n\
         negatives) and keeps the one with the fewest false positives + misses.")]
