@@ -817,6 +817,7 @@ fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
     let Some(tuned) = run.tuned else { bail!("no tuning log could be read") };
     let default = run.default_group;
     let ok_logs = run.logs;
+    let chain = run.chain;
     let eval_on = |logs: &[&str], cfg: &bumper_pipeline::PipelineConfig| -> Result<bumper_eval::Evaluation> {
         let sources: Vec<LogSource> = logs.iter().map(|p| LogSource::File(p)).collect();
         let res: Vec<bumper_eval::LogResult> =
@@ -837,7 +838,6 @@ fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
         let mut lines = Vec::new();
         for m in candidates {
             let o = bumper_eval::tune::TuneOptions { margin: m, ..opts.clone() };
-            let chain = bumper_eval::tune::chain_rules(&cfg, &model);
             let t = bumper_eval::tune::choose(
                 std::slice::from_ref(&tuned.stats),
                 &o,

@@ -268,7 +268,7 @@ fn tune_chain(st: &TuneStats, rules_out: &[u64], start: &[f64], margin: f64) -> 
                 .zip(&st.iso_groups)
                 .filter(|(_, g)| m & (1 << **g) != 0)
                 .map(|((_, p), _)| p[j] * margin)
-                .fold(None, |a: Option<f64>, x| Some(a.map_or(x, |a| a.max(x))))
+                .reduce(f64::max)
                 .unwrap_or(start[j])
         })
         .collect()
@@ -312,6 +312,9 @@ pub struct TuneRun {
     pub logs: usize,
     /// Logs that failed, with why.
     pub failures: Vec<(String, RunError)>,
+    /// [`bumper_pipeline::isolate::Isolator::rules_out`] when the isolation method is the chain
+    /// rule (what [`choose`] takes to tune its thresholds), else `None`.
+    pub chain: Option<Vec<u64>>,
 }
 
 /// [`collect`] over `sources` on all cores, then [`choose`] from the configured isolation
@@ -329,6 +332,10 @@ pub fn tune_logs(
     // invalid one fails in `collect` with the pipeline's own error).
     let isolator = bumper_pipeline::isolate::Isolator::new(&cfg.isolation, model).ok();
     let names: Vec<String> = isolator.as_ref().map_or_else(Vec::new, |i| i.group_names().to_vec());
+    let chain = isolator
+        .as_ref()
+        .filter(|_| cfg.isolation.method == bumper_pipeline::isolate::IsolationMethod::ResidualChain)
+        .map(|i| i.rules_out().to_vec());
     let index = |name: &str| names.iter().position(|n| n == name);
     let group_of = |link: &str| bodies.group_of(link).and_then(index);
     let default_index = index(&default_group).unwrap_or(usize::MAX);
@@ -344,15 +351,6 @@ pub fn tune_logs(
             Err(e) => failures.push((s.name().to_string(), e)),
         }
     }
-    let chain = chain_rules(cfg, model);
     let tuned = (!stats.is_empty()).then(|| choose(&stats, opts, &cfg.isolation.thresholds, chain.as_deref()));
-    TuneRun { tuned, default_group, logs: stats.len(), failures }
-}
-
-/// [`bumper_pipeline::isolate::Isolator::rules_out`] when `cfg`'s isolation is the chain rule.
-pub fn chain_rules(cfg: &PipelineConfig, model: &Model) -> Option<Vec<u64>> {
-    (cfg.isolation.method == bumper_pipeline::isolate::IsolationMethod::ResidualChain)
-        .then(|| bumper_pipeline::isolate::Isolator::new(&cfg.isolation, model).ok())
-        .flatten()
-        .map(|i| i.rules_out().to_vec())
+    TuneRun { tuned, default_group, logs: stats.len(), failures, chain }
 }

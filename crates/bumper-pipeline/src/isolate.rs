@@ -148,12 +148,13 @@ impl Isolator {
             }
             false
         };
+        let group_joints: Vec<Vec<usize>> =
+            (0..cfg.groups.len()).map(|gi| joints.iter().filter(|j| j.2 == gi).map(|j| j.0).collect()).collect();
         let rules_out = joints
             .iter()
             .map(|&(iv, _, gj, _)| {
                 let mut mask = 0u64;
-                for gi in 0..cfg.groups.len() {
-                    let own: Vec<usize> = joints.iter().filter(|j| j.2 == gi).map(|j| j.0).collect();
+                for (gi, own) in group_joints.iter().enumerate() {
                     if gi != gj && !own.is_empty() && own.iter().all(|&a| ancestor(a, iv)) {
                         mask |= 1 << gi;
                     }
