@@ -13,7 +13,7 @@ cargo build --release -q
 B=target/release/bumper
 # 1. The thesis's parameters as they are.
 $B eval --quiet --no-timeseries --plots 2 --out "$OUT/thesis_defaults" "$LOGS"/*.csv.gz
-# 2. The two changes for the simulated robot (docs/results/world.toml: base gains 15 /s, isolation by residual).
+# 2. The changes for the simulated robot (docs/results/world.toml, its header lists them).
 $B eval --quiet --no-timeseries --plots 2 --config "$OUT/world.toml" --out "$OUT/world" "$LOGS"/*.csv.gz
 # 3. Thresholds tuned from it on two thirds of the logs, validated on the rest.
 $B tune --auto-margin --config "$OUT/world.toml" --out "$OUT/tuned.toml" "$LOGS"/*.csv.gz > "$OUT/tune.txt"

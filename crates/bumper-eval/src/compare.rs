@@ -17,7 +17,7 @@ use bumper_io::config::{
 /// A named configuration.
 #[derive(Clone, Debug)]
 pub struct Variant {
-    /// Group ("estimator", "filter", "threshold", "detector").
+    /// Group ("estimator", "filter", "threshold", "detector", "trot", "isolation").
     pub group: &'static str,
     /// Label.
     pub name: String,
@@ -44,7 +44,13 @@ pub fn variants(base: &ConfigFile) -> Vec<Variant> {
         ("direct", EstimatorKind::Direct),
         ("static direct", EstimatorKind::Static),
     ] {
-        out.push(mk("estimator", name, &|f| f.estimator.kind = k));
+        out.push(mk("estimator", name, &|f| {
+            f.estimator.kind = k;
+            // Mode-switched gains are the continuous MBO's option only.
+            if k != EstimatorKind::Mbo {
+                f.estimator.trot_gain = 0.0;
+            }
+        }));
     }
     out.push(mk("filter", "band-pass + conventional", &|f| f.detector.kind = DetectorKind::Conventional));
     for (name, w) in [
@@ -66,6 +72,21 @@ pub fn variants(base: &ConfigFile) -> Vec<Variant> {
         "detector",
         if on_axis { "T_no2peaks on the collision's axis" } else { "T_no2peaks on all three axes" },
         &|f| f.detector.no2peaks_on_axis = on_axis,
+    ));
+    // The trotting observer gain with the trotting look-back (the other setting than the base's:
+    // on at 25 /s and 0.5 s, or off).
+    let trot_on = base.estimator.trot_gain == 0.0;
+    out.push(mk(
+        "trot",
+        if trot_on {
+            "one gain 25 /s while trotting + 0.5 s look-back"
+        } else {
+            "thesis gains while trotting, no look-back"
+        },
+        &|f| {
+            f.estimator.trot_gain = if trot_on { 25.0 } else { 0.0 };
+            f.identification.lookback_trot_s = if trot_on { 0.5 } else { 0.0 };
+        },
     ));
     // Bumper's addition beside the thesis's rule (the base configuration's isolation).
     let other = match base.isolation.method {

@@ -293,11 +293,25 @@ fn compare_variants_cover_the_methods_and_flip_bumpers_options() {
     let iso: Vec<_> = v.iter().filter(|x| x.group == "isolation").collect();
     assert_eq!(iso.len(), 1);
     assert_eq!(iso[0].file.isolation.method, IsolationMethodKind::Residual);
+    let trot: Vec<_> = v.iter().filter(|x| x.group == "trot").collect();
+    assert_eq!(trot.len(), 1);
+    assert_eq!((trot[0].file.estimator.trot_gain, trot[0].file.identification.lookback_trot_s), (25.0, 0.5));
     // From a base with the options on, the variants turn them off.
     let mut on = base.clone();
     on.detector.no2peaks_on_axis = true;
     on.isolation.method = IsolationMethodKind::ResidualChain;
+    on.estimator.trot_gain = 25.0;
+    on.identification.lookback_trot_s = 0.5;
     let v = bumper_eval::compare::variants(&on);
+    let trot = v.iter().find(|x| x.group == "trot").expect("trot variant");
+    assert_eq!((trot.file.estimator.trot_gain, trot.file.identification.lookback_trot_s), (0.0, 0.0));
+    // The other estimators drop the continuous MBO's trotting gain (they have none).
+    assert!(
+        v.iter()
+            .filter(|x| x.group == "estimator")
+            .all(|x| (x.file.estimator.kind == bumper_io::config::EstimatorKind::Mbo)
+                == (x.file.estimator.trot_gain == 25.0))
+    );
     let det = v.iter().find(|x| x.group == "detector").expect("detector variant");
     assert!(!det.file.detector.no2peaks_on_axis);
     let iso = v.iter().find(|x| x.group == "isolation").expect("isolation variant");

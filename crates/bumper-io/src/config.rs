@@ -168,6 +168,10 @@ pub struct EstimatorSection {
     pub gains_arm: f64,
     /// MBO gain of any other joint, 1/s.
     pub gains_other: f64,
+    /// Continuous MBO (kind = mbo) while trotting: one gain K_O (1/s) for every DoF, switched
+    /// bumplessly with the mode (bumper's option; 0 = the gains above in every mode).
+    #[serde(default)]
+    pub trot_gain: f64,
     /// Higher-order observer: K_1..K_r (1/s) for every DoF; r = the number of values.
     #[serde(default = "default_higher_order")]
     pub higher_order_gains: Vec<f64>,
@@ -505,6 +509,13 @@ pub enum IsolationMethodKind {
 pub struct IdentificationSection {
     /// Cut-off of the disturbance low-pass (Hz).
     pub cutoff_hz: f64,
+    /// Look-back (s) in stance and arm motion: `F_dis` is frozen at its value this long before
+    /// the detection (bumper's option; 0 = the thesis).
+    #[serde(default)]
+    pub lookback_s: f64,
+    /// Look-back (s) while trotting.
+    #[serde(default)]
+    pub lookback_trot_s: f64,
 }
 
 /// The whole file.
@@ -552,6 +563,7 @@ impl ConfigFile {
                 gains_leg: g.leg,
                 gains_arm: g.arm,
                 gains_other: g.other,
+                trot_gain: 0.0,
                 higher_order_gains: default_higher_order(),
                 direct_accel_cutoff_hz: default_accel_cutoff(),
                 mbko: MbkoSection::default(),
@@ -593,7 +605,11 @@ impl ConfigFile {
                     thresholds: d::ISOLATION_THRESHOLDS.to_vec(),
                 }],
             },
-            identification: IdentificationSection { cutoff_hz: d::IDENTIFICATION_HZ },
+            identification: IdentificationSection {
+                cutoff_hz: d::IDENTIFICATION_HZ,
+                lookback_s: 0.0,
+                lookback_trot_s: 0.0,
+            },
             mode: ModeSection::default(),
             ft_sensor: None,
         }
@@ -657,7 +673,8 @@ impl ConfigFile {
             (
                 "[estimator]",
                 "# Step 1, torque estimator (Paper 1 Sec. III): kind = mbo | discrete_mbo | higher_order | mbko | direct | static.\n\
-                 # MBO gains K_O (1/s) per DoF role, Table D-6; higher_order_gains = K_1..K_r (r = their count).",
+                 # MBO gains K_O (1/s) per DoF role, Table D-6; higher_order_gains = K_1..K_r (r = their count);\n\
+                 # trot_gain (kind = mbo): one K_O (1/s) on every DoF while trotting (0: the gains above in every mode).",
             ),
             (
                 "[estimator.mbko]",
@@ -711,7 +728,8 @@ impl ConfigFile {
             ("[[isolation.group]]", "# A body group: a hypothesis name, its joints and their thresholds (N m)."),
             (
                 "[identification]",
-                "# Step 4, identification (Paper 2 Eq. (6)): cut-off of the disturbance low-pass (Hz).",
+                "# Step 4, identification (Paper 2 Eq. (6)): cut-off of the disturbance low-pass (Hz);\n\
+                 # lookback_s, lookback_trot_s (s): F_dis frozen at its value this long before the detection (0: the thesis).",
             ),
         ];
         let extra = [
@@ -792,6 +810,24 @@ impl ConfigFile {
             bumper_pipeline::estimate::Estimator::new(a, model.nv).map_err(|err| {
                 inv(ConfigError::Invalid { what: format!("[estimator] ({})", a.name()), error: Box::new(err) })
             })?;
+        }
+        if !(e.trot_gain.is_finite() && e.trot_gain >= 0.0) {
+            return Err(inv(ConfigError::OutOfRange {
+                what: "[estimator] trot_gain (1/s)".into(),
+                value: e.trot_gain,
+                requirement: "must be positive and finite (0: the same gains in every mode)".into(),
+            }));
+        }
+        for (key, v) in
+            [("lookback_s", self.identification.lookback_s), ("lookback_trot_s", self.identification.lookback_trot_s)]
+        {
+            if !(v.is_finite() && (0.0..=10.0).contains(&v)) {
+                return Err(inv(ConfigError::OutOfRange {
+                    what: format!("[identification] {key} (s)"),
+                    value: v,
+                    requirement: "must lie in [0, 10] s".into(),
+                }));
+            }
         }
         let [mbo, discrete, higher, mbko, direct] = alternatives;
         let estimator = match e.kind {
@@ -900,6 +936,7 @@ impl ConfigFile {
         let cfg = PipelineConfig {
             ts,
             estimator,
+            trot_gains: if e.trot_gain == 0.0 { Vec::new() } else { vec![e.trot_gain; model.nv] },
             ft: self.ft_sensor.as_ref().map(|f| FtConfig {
                 frame: f.frame.clone(),
                 alpha: f.alpha,
@@ -957,6 +994,7 @@ impl ConfigFile {
                 },
             },
             identification_hz: self.identification.cutoff_hz,
+            identification_lookback_s: [self.identification.lookback_s, self.identification.lookback_trot_s],
             mode_rule: ModeRuleConfig {
                 arm_dofs: roles.of(Role::Arm),
                 vdes_bound: self.mode.arm_vdes_bound,

@@ -61,6 +61,21 @@ fn bad_files_are_refused_with_the_place_named() {
     assert!(e.contains("bad.toml") && e.contains("line"), "{e}");
     let e = err(&good.replace("\"LF_FOOT\"", "\"LF_FOOTX\""));
     assert!(e.contains("LF_FOOTX"), "{e}");
+    // Trotting gains: the continuous MBO only, positive; look-backs in [0, 10] s.
+    let e = err(&good.replace("trot_gain = 0.0", "trot_gain = 25.0").replace("kind = \"mbo\"", "kind = \"mbko\""));
+    assert!(e.contains("bad.toml") && e.contains("trotting gains") && e.contains("mbko"), "{e}");
+    let e = err(&good.replace("trot_gain = 0.0", "trot_gain = -5.0"));
+    assert!(e.contains("bad.toml") && e.contains("trot_gain") && e.contains("-5"), "{e}");
+    let e = err(&good.replace("lookback_trot_s = 0.0", "lookback_trot_s = 12.0"));
+    assert!(e.contains("bad.toml") && e.contains("lookback_trot_s") && e.contains("12"), "{e}");
+    // Set, they reach the pipeline.
+    let text = good
+        .replace("trot_gain = 0.0", "trot_gain = 25.0")
+        .replace("lookback_s = 0.0", "lookback_s = 0.1")
+        .replace("lookback_trot_s = 0.0", "lookback_trot_s = 0.5");
+    let cfg = ConfigFile::from_toml(&text, "ok.toml").and_then(|c| c.to_pipeline(&anymal(), "ok.toml")).expect("ok");
+    assert_eq!(cfg.trot_gains, vec![25.0; 24]);
+    assert_eq!(cfg.identification_lookback_s, [0.1, 0.5]);
 }
 
 /// Every estimator x filter x threshold x detector the thesis compares builds from the file.

@@ -48,7 +48,13 @@ fn every_configuration_steps_without_allocating() {
     residual.isolation.method = bumper_io::config::IsolationMethodKind::Residual;
     residual.detector.release_fraction = 0.3;
     residual.detector.no2peaks_on_axis = true;
-    configs.push(("residual isolation + release guard + T_no2peaks on the axis".into(), residual));
+    residual.identification.lookback_s = 0.2;
+    residual.identification.lookback_trot_s = 0.5;
+    residual.estimator.trot_gain = 25.0;
+    configs.push((
+        "residual isolation + release guard + T_no2peaks on the axis + look-back + trotting gain".into(),
+        residual,
+    ));
     let mut chain = base.clone();
     chain.isolation.method = bumper_io::config::IsolationMethodKind::ResidualChain;
     chain.hypothesis.push(bumper_io::config::HypothesisSection {

@@ -6,6 +6,13 @@
 //! printed swaps `a` and `1 - a`; this is the author's code. During a detected collision it is
 //! frozen at its value of the tick before the detection, and the collision force is
 //! `F_c = F_ext - F_dis` (N, world frame), reported with its magnitude and unit direction.
+//!
+//! Look-back (bumper's option, `identification.lookback_s`; 0 = the thesis): a collision is
+//! detected some 0.1 s (stance) to 0.5 s (trot) after the push began, and until then the
+//! low-pass has been absorbing the push into `F_dis`. With a look-back `T_lb` the disturbance is
+//! frozen at its value `T_lb` before the tick before the detection instead (the low-pass rewound
+//! to it, so tracking resumes from there after the collision). A ring of `T_lb / T_s + 1`
+//! estimates, allocated by the constructor.
 
 use crate::detect::filter::LowPass;
 use crate::error::ConfigError;
@@ -28,21 +35,72 @@ pub struct Identification {
 pub struct Identifier {
     lp: LowPass<3>,
     last: Identification,
+    /// `F_dis` of the last `history.len()` ticks (N), a ring; `head` the next slot.
+    history: Vec<[f64; 3]>,
+    head: usize,
+    /// Slots written so far (up to `history.len()`).
+    filled: usize,
+    in_collision: bool,
 }
 
 impl Identifier {
     /// `f_c_hz`: cut-off of the disturbance low-pass (0.5 Hz in the thesis).
     pub fn new(ts: f64, f_c_hz: f64) -> Result<Self, ConfigError> {
-        Ok(Identifier { lp: LowPass::new(ts, f_c_hz)?, last: Identification::default() })
+        Self::with_lookback(ts, f_c_hz, 0.0)
+    }
+
+    /// As [`Identifier::new`], freezing `F_dis` at its value `lookback_s` (s, `0 <= T_lb <= 10`)
+    /// before the tick before a detection.
+    pub fn with_lookback(ts: f64, f_c_hz: f64, lookback_s: f64) -> Result<Self, ConfigError> {
+        let lp = LowPass::new(ts, f_c_hz)?;
+        if !(lookback_s.is_finite() && (0.0..=10.0).contains(&lookback_s)) {
+            return Err(ConfigError::OutOfRange {
+                what: "identification look-back (s)".into(),
+                value: lookback_s,
+                requirement: "must lie in [0, 10] s".into(),
+            });
+        }
+        let ticks = (lookback_s / ts).round() as usize;
+        Ok(Identifier {
+            lp,
+            last: Identification::default(),
+            history: vec![[0.0; 3]; ticks + 1],
+            head: 0,
+            filled: 0,
+            in_collision: false,
+        })
+    }
+
+    /// The look-back in ticks.
+    pub fn lookback_ticks(&self) -> usize {
+        self.history.len() - 1
     }
 
     /// One tick: `f_ext` the hypothesis force (N), `in_collision` the detector's output at this
-    /// tick. Non-finite forces return the last identification.
+    /// tick, with the look-back given at construction. Non-finite forces return the last
+    /// identification.
     pub fn step(&mut self, f_ext: &[f64; 3], in_collision: bool) -> Identification {
+        self.step_lookback(f_ext, in_collision, self.lookback_ticks())
+    }
+
+    /// As [`Identifier::step`] with a look-back of `ticks` (at most the constructor's; larger
+    /// values use that), e.g. one per mode.
+    pub fn step_lookback(&mut self, f_ext: &[f64; 3], in_collision: bool, ticks: usize) -> Identification {
         if f_ext.iter().any(|x| !x.is_finite()) {
             return self.last;
         }
+        if in_collision && !self.in_collision && self.filled > 0 {
+            // The estimate `ticks` before the tick before the detection (or the first one, when
+            // fewer ticks have passed).
+            let len = self.history.len();
+            let back = ticks.min(self.filled - 1);
+            self.lp.set(self.history[(self.head + len - 1 - back) % len]);
+        }
+        self.in_collision = in_collision;
         let dis = if in_collision { self.lp.output() } else { self.lp.step(f_ext) };
+        self.history[self.head] = dis;
+        self.head = if self.head + 1 == self.history.len() { 0 } else { self.head + 1 };
+        self.filled = (self.filled + 1).min(self.history.len());
         let f_c = [f_ext[0] - dis[0], f_ext[1] - dis[1], f_ext[2] - dis[2]];
         let magnitude = (f_c[0] * f_c[0] + f_c[1] * f_c[1] + f_c[2] * f_c[2]).sqrt();
         let direction =

@@ -131,6 +131,11 @@ pub struct PipelineConfig {
     pub ts: f64,
     /// Step 1: the torque estimator.
     pub estimator: EstimatorConfig,
+    /// Observer gains while trotting (1/s, one per velocity entry; empty: the estimator's gains
+    /// in every mode). Bumper's option for the continuous MBO (kind = mbo): one gain on every row
+    /// keeps the rows' bandwidths equal, so the feet's load swaps stay in the range of the
+    /// stacked Jacobian of Eq. (3) instead of leaking into the hypotheses.
+    pub trot_gains: Vec<f64>,
     /// F/T sensor, if the robot has one.
     pub ft: Option<FtConfig>,
     /// Feet and hypotheses; the detector runs on every hypothesis.
@@ -169,6 +174,9 @@ pub struct PipelineConfig {
     pub isolation: IsolationConfig,
     /// Identification low-pass (Hz), 0.5 in the thesis.
     pub identification_hz: f64,
+    /// Identification look-back (s) in stance and arm motion, and while trotting: `F_dis` is
+    /// frozen at its value this long before the detection ([`crate::identify`]; 0 in the thesis).
+    pub identification_lookback_s: [f64; 2],
     /// The mode when [`TickInput::mode`] is `None`.
     pub mode_rule: ModeRuleConfig,
 }
@@ -187,6 +195,7 @@ impl PipelineConfig {
         Ok(PipelineConfig {
             ts,
             estimator: EstimatorConfig::ContinuousMbo(defaults::mbo(&roles, ts)),
+            trot_gains: Vec::new(),
             ft: None,
             wrench: defaults::anymal_wrench(),
             detect: Vec::new(),
@@ -207,6 +216,7 @@ impl PipelineConfig {
                 method: crate::isolate::IsolationMethod::JointTorques,
             },
             identification_hz: defaults::IDENTIFICATION_HZ,
+            identification_lookback_s: [0.0; 2],
             mode_rule: ModeRuleConfig {
                 arm_dofs: roles.of(Role::Arm),
                 vdes_bound: defaults::MODE_VDES_BOUND,
@@ -346,6 +356,8 @@ struct Hyp {
     detector: HypDetector,
     sigma: Option<SigmaThreshold>,
     identifier: Identifier,
+    /// The identification look-back in ticks: stance and arm motion, trotting.
+    lookback: [usize; 2],
 }
 
 impl Hyp {
@@ -386,7 +398,12 @@ impl Hyp {
             id_force: [0.0; 3],
             detector,
             sigma,
-            identifier: Identifier::new(cfg.ts, cfg.identification_hz)?,
+            identifier: Identifier::with_lookback(
+                cfg.ts,
+                cfg.identification_hz,
+                cfg.identification_lookback_s[0].max(cfg.identification_lookback_s[1]),
+            )?,
+            lookback: cfg.identification_lookback_s.map(|s| (s / cfg.ts).round() as usize),
         })
     }
 }
@@ -570,7 +587,8 @@ impl EventStage {
             o.detection = det;
         }
         for (h, o) in self.hyps.iter_mut().zip(self.out.iter_mut()) {
-            o.identification = h.identifier.step(&h.id_force, collision);
+            let lookback = h.lookback[usize::from(mode == Mode::Trot)];
+            o.identification = h.identifier.step_lookback(&h.id_force, collision, lookback);
             h.peak_fc = if collision { h.peak_fc.max(o.identification.magnitude) } else { 0.0 };
         }
         self.body = self.isolator.step(tau_hat, collision);
@@ -674,7 +692,20 @@ pub struct Pipeline {
 impl Pipeline {
     /// Builds every stage (all validation happens here).
     pub fn new(cfg: &PipelineConfig, model: &Model) -> Result<Pipeline, ConfigError> {
-        let estimator = Estimator::new(&cfg.estimator, model.nv)?;
+        let mut estimator = Estimator::new(&cfg.estimator, model.nv)?;
+        if !cfg.trot_gains.is_empty() {
+            estimator = match estimator {
+                Estimator::ContinuousMbo(m) => Estimator::ContinuousMbo(m.with_alternate_gains(&cfg.trot_gains)?),
+                _ => {
+                    return Err(ConfigError::Incompatible {
+                        what: format!("trotting gains with estimator {}", cfg.estimator.name()),
+                        problem: "gains that switch with the mode are implemented for the continuous MBO \
+                                  (kind = mbo) only"
+                            .into(),
+                    });
+                }
+            };
+        }
         Self::with_estimator(cfg, model, estimator)
     }
 
@@ -826,6 +857,9 @@ impl Pipeline {
             } else {
                 self.stats.ft_nonfinite += 1;
             }
+        }
+        if let Estimator::ContinuousMbo(m) = &mut self.estimator {
+            m.use_alternate(self.mode == Mode::Trot);
         }
         let tau_hat = self.estimator.step(&EstimatorInput { terms: &self.terms, tau: self.tau.as_slice(), gap });
         // The contact set of Eq. (3): the flags, each foot held for `contact_hold` after it lifts.

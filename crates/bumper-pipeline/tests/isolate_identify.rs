@@ -53,6 +53,54 @@ fn identification_removes_the_disturbance_and_freezes_it_during_a_collision() {
 }
 
 #[test]
+fn lookback_freezes_the_disturbance_from_before_the_push_began() {
+    // A step push of X on a constant disturbance D from tick n0, detected d ticks later. Without a
+    // look-back Eq. (6) has absorbed X (1 - a^d) of it (a = exp(-2π f_c T_s)), so |F_c| = X a^d;
+    // with a look-back of at least d ticks F_dis is D and |F_c| = X.
+    let (x, d_off, n0, d) = (20.0, [3.0, -2.0, 1.0], 2000usize, 40usize);
+    let a = (-2.0 * PI * 0.5 * TS).exp();
+    for (lookback_s, expect) in [(0.0, x * a.powi(d as i32)), (0.1, x), (0.5, x)] {
+        let mut id = Identifier::with_lookback(TS, 0.5, lookback_s).expect("id");
+        let mut last = 0.0;
+        for k in 0..3000 {
+            let f = if k >= n0 { [d_off[0] + x, d_off[1], d_off[2]] } else { d_off };
+            last = id.step(&f, k >= n0 + d).magnitude;
+        }
+        assert!((last - expect).abs() < 1e-9 * x, "look-back {lookback_s} s: |F_c| {last}, expected {expect}");
+    }
+    // A look-back between: the estimate that many ticks before the tick before the detection.
+    let mut id = Identifier::with_lookback(TS, 0.5, 0.5).expect("id");
+    let mut last = 0.0;
+    for k in 0..3000 {
+        let f = if k >= n0 { [d_off[0] + x, d_off[1], d_off[2]] } else { d_off };
+        last = id.step_lookback(&f, k >= n0 + d, 15).magnitude;
+    }
+    let expect = x * a.powi((d - 15) as i32);
+    assert!((last - expect).abs() < 1e-9 * x, "15 ticks: |F_c| {last}, expected {expect}");
+    // After the collision tracking resumes from the rewound estimate: F_dis moves by at most one
+    // low-pass step, (1 - a) X, on every tick but the detection's (where it is rewound).
+    let mut id = Identifier::with_lookback(TS, 0.5, 0.2).expect("id");
+    let mut prev = [0.0; 3];
+    for k in 0..4000 {
+        let f = if (n0..n0 + 400).contains(&k) { [d_off[0] + x, d_off[1], d_off[2]] } else { d_off };
+        let r = id.step(&f, (n0 + d..n0 + 400).contains(&k));
+        if k > 10 && k != n0 + d {
+            let jump = (0..3).map(|i| (r.f_dis[i] - prev[i]).abs()).fold(0.0, f64::max);
+            assert!(jump <= (1.0 - a) * x + 1e-12, "F_dis jumped by {jump} N at tick {k}");
+        }
+        prev = r.f_dis;
+    }
+    // Detected on the first ticks: the oldest estimate there is.
+    let mut id = Identifier::with_lookback(TS, 0.5, 1.0).expect("id");
+    id.step(&d_off, false);
+    let r = id.step(&[d_off[0] + x, d_off[1], d_off[2]], true);
+    assert!((r.magnitude - x).abs() < 1e-12);
+    for bad in [-0.1, 10.5, f64::NAN, f64::INFINITY] {
+        assert!(Identifier::with_lookback(TS, 0.5, bad).is_err(), "look-back {bad} accepted");
+    }
+}
+
+#[test]
 fn isolation_bounds_the_hit_body_by_the_most_distal_responding_joint() {
     let model = common::anymal();
     let cfg = IsolationConfig {

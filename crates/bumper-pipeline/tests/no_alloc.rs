@@ -96,7 +96,7 @@ fn detection_isolation_identification_do_not_allocate() {
     .expect("st");
     let mut conv = ConventionalDetector::new(ts, 0.0).expect("conv");
     let mut tsd = TimeSpanDetector::new(&TimeSpanConfig { warmup: 0.0, ..TimeSpanConfig::thesis(ts) }).expect("tsd");
-    let mut id = Identifier::new(ts, 0.5).expect("id");
+    let mut id = Identifier::with_lookback(ts, 0.5, 0.3).expect("id");
     let mut iso = Isolator::new(
         &IsolationConfig {
             band: BandPassConfig::stance(ts),

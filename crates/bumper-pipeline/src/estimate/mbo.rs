@@ -45,6 +45,10 @@ pub struct ContinuousMbo {
     started: bool,
     resync: bool,
     stats: EstimatorStats,
+    /// The other gain set (1/s) and whether it is the one in `k` now
+    /// ([`ContinuousMbo::use_alternate`]).
+    k_alt: Option<DVector<f64>>,
+    alternate: bool,
 }
 
 impl ContinuousMbo {
@@ -63,7 +67,41 @@ impl ContinuousMbo {
             started: false,
             resync: false,
             stats: EstimatorStats::default(),
+            k_alt: None,
+            alternate: false,
         })
+    }
+
+    /// Adds a second gain set (1/s, one per velocity entry), e.g. a uniform gain while trotting,
+    /// selected by [`ContinuousMbo::use_alternate`].
+    pub fn with_alternate_gains(mut self, gains: &[f64]) -> Result<Self, ConfigError> {
+        check_len("MBO alternate gains K_O", gains, self.k.len())?;
+        check_positive("MBO alternate gains K_O", gains)?;
+        self.k_alt = Some(DVector::from_column_slice(gains));
+        Ok(self)
+    }
+
+    /// Selects the alternate gain set (`true`) or the configured one, bumplessly: `τ̂` is
+    /// `K (p - p(0) - I)` after every tick (the trapezoidal update keeps this exactly), so the
+    /// integral is re-anchored by `I += τ̂ / K_old - τ̂ / K_new` and `τ̂` continues from its value.
+    /// Without an alternate set, or when already selected, nothing changes. No allocation.
+    pub fn use_alternate(&mut self, on: bool) {
+        if on == self.alternate {
+            return;
+        }
+        let Some(k_alt) = self.k_alt.as_mut() else { return };
+        std::mem::swap(&mut self.k, k_alt);
+        self.alternate = on;
+        if self.started {
+            for i in 0..self.out.len() {
+                self.integral[i] += self.out[i] / k_alt[i] - self.out[i] / self.k[i];
+            }
+        }
+    }
+
+    /// Whether the alternate gain set is selected.
+    pub fn alternate(&self) -> bool {
+        self.alternate
     }
 }
 
@@ -114,6 +152,7 @@ impl TorqueEstimator for ContinuousMbo {
 
     fn reset(&mut self) {
         self.started = false;
+        self.use_alternate(false);
         self.resync = false;
         self.out.fill(0.0);
         self.stats = EstimatorStats::default();
