@@ -692,13 +692,30 @@ pub struct Pipeline {
 impl Pipeline {
     /// Builds every stage (all validation happens here).
     pub fn new(cfg: &PipelineConfig, model: &Model) -> Result<Pipeline, ConfigError> {
-        let mut estimator = Estimator::new(&cfg.estimator, model.nv)?;
+        let estimator = Estimator::new(&cfg.estimator, model.nv)?;
+        Self::with_estimator(cfg, model, estimator)
+    }
+
+    /// As [`Pipeline::new`] with an estimator built elsewhere (`cfg.estimator` is ignored;
+    /// `cfg.trot_gains`, when set, are added to it and need a continuous MBO).
+    pub fn with_estimator(
+        cfg: &PipelineConfig,
+        model: &Model,
+        mut estimator: Estimator,
+    ) -> Result<Pipeline, ConfigError> {
         if !cfg.trot_gains.is_empty() {
             estimator = match estimator {
                 Estimator::ContinuousMbo(m) => Estimator::ContinuousMbo(m.with_alternate_gains(&cfg.trot_gains)?),
-                _ => {
+                other => {
+                    let name = match other {
+                        Estimator::Direct(_) => "direct",
+                        Estimator::ContinuousMbo(_) => "mbo",
+                        Estimator::DiscreteMbo(_) => "discrete_mbo",
+                        Estimator::HigherOrderMbo(_) => "higher_order",
+                        Estimator::Mbko(_) => "mbko",
+                    };
                     return Err(ConfigError::Incompatible {
-                        what: format!("trotting gains with estimator {}", cfg.estimator.name()),
+                        what: format!("trotting gains with estimator {name}"),
                         problem: "gains that switch with the mode are implemented for the continuous MBO \
                                   (kind = mbo) only"
                             .into(),
@@ -706,11 +723,6 @@ impl Pipeline {
                 }
             };
         }
-        Self::with_estimator(cfg, model, estimator)
-    }
-
-    /// As [`Pipeline::new`] with an estimator built elsewhere (`cfg.estimator` is ignored).
-    pub fn with_estimator(cfg: &PipelineConfig, model: &Model, estimator: Estimator) -> Result<Pipeline, ConfigError> {
         crate::error::check_ts(cfg.ts)?;
         let wrench = WrenchEstimator::new(&cfg.wrench, model)?;
         let events = EventStage::new(cfg, model)?;
