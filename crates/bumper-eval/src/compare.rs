@@ -46,8 +46,8 @@ pub fn variants(base: &ConfigFile) -> Vec<Variant> {
     ] {
         out.push(mk("estimator", name, &|f| {
             f.estimator.kind = k;
-            // Mode-switched gains are the continuous MBO's option only.
-            if k != EstimatorKind::Mbo {
+            // Mode-switched gains are the momentum observers' option only.
+            if !matches!(k, EstimatorKind::Mbo | EstimatorKind::DiscreteMbo) {
                 f.estimator.trot_gain = 0.0;
             }
         }));

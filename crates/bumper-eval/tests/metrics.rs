@@ -305,11 +305,12 @@ fn compare_variants_cover_the_methods_and_flip_bumpers_options() {
     let v = bumper_eval::compare::variants(&on);
     let trot = v.iter().find(|x| x.group == "trot").expect("trot variant");
     assert_eq!((trot.file.estimator.trot_gain, trot.file.identification.lookback_trot_s), (0.0, 0.0));
-    // The other estimators drop the continuous MBO's trotting gain (they have none).
+    // The other estimators drop the momentum observers' trotting gain (they have none).
+    use bumper_io::config::EstimatorKind;
     assert!(
         v.iter()
             .filter(|x| x.group == "estimator")
-            .all(|x| (x.file.estimator.kind == bumper_io::config::EstimatorKind::Mbo)
+            .all(|x| matches!(x.file.estimator.kind, EstimatorKind::Mbo | EstimatorKind::DiscreteMbo)
                 == (x.file.estimator.trot_gain == 25.0))
     );
     let det = v.iter().find(|x| x.group == "detector").expect("detector variant");

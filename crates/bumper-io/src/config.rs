@@ -168,7 +168,7 @@ pub struct EstimatorSection {
     pub gains_arm: f64,
     /// MBO gain of any other joint, 1/s.
     pub gains_other: f64,
-    /// Continuous MBO (kind = mbo) while trotting: one gain K_O (1/s) for every DoF, switched
+    /// Momentum observers (kind = mbo, discrete_mbo) while trotting: one gain K_O (1/s) for every DoF, switched
     /// bumplessly with the mode (bumper's option; 0 = the gains above in every mode).
     #[serde(default)]
     pub trot_gain: f64,
@@ -674,7 +674,7 @@ impl ConfigFile {
                 "[estimator]",
                 "# Step 1, torque estimator (Paper 1 Sec. III): kind = mbo | discrete_mbo | higher_order | mbko | direct | static.\n\
                  # MBO gains K_O (1/s) per DoF role, Table D-6; higher_order_gains = K_1..K_r (r = their count);\n\
-                 # trot_gain (kind = mbo): one K_O (1/s) on every DoF while trotting (0: the gains above in every mode).",
+                 # trot_gain (kind = mbo, discrete_mbo): one K_O (1/s) on every DoF while trotting (0: the gains above in every mode).",
             ),
             (
                 "[estimator.mbko]",

@@ -76,6 +76,9 @@ fn bad_files_are_refused_with_the_place_named() {
     let cfg = ConfigFile::from_toml(&text, "ok.toml").and_then(|c| c.to_pipeline(&anymal(), "ok.toml")).expect("ok");
     assert_eq!(cfg.trot_gains, vec![25.0; 24]);
     assert_eq!(cfg.identification_lookback_s, [0.1, 0.5]);
+    // The discrete MBO takes them too.
+    let text = text.replace("kind = \"mbo\"", "kind = \"discrete_mbo\"");
+    ConfigFile::from_toml(&text, "ok.toml").and_then(|c| c.to_pipeline(&anymal(), "ok.toml")).expect("discrete");
 }
 
 /// Every estimator x filter x threshold x detector the thesis compares builds from the file.

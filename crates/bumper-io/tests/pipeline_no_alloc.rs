@@ -63,6 +63,10 @@ fn every_configuration_steps_without_allocating() {
         detect: false,
     });
     configs.push(("chain-rule isolation + a hypothesis that does not detect".into(), chain));
+    let mut discrete = base.clone();
+    discrete.estimator.kind = bumper_io::config::EstimatorKind::DiscreteMbo;
+    discrete.estimator.trot_gain = 25.0;
+    configs.push(("discrete MBO + trotting gain".into(), discrete));
     let mut downdate = base.clone();
     downdate.estimator.kind = bumper_io::config::EstimatorKind::Mbko;
     downdate.estimator.mbko.covariance_update = bumper_io::config::CovarianceUpdateKind::Downdate;
@@ -101,5 +105,5 @@ fn every_configuration_steps_without_allocating() {
         assert_eq!(allocs, 0, "{label}: {allocs} allocations");
         checked += 1;
     }
-    assert_eq!(checked, 57);
+    assert_eq!(checked, 58);
 }

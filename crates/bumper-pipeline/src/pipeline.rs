@@ -132,7 +132,7 @@ pub struct PipelineConfig {
     /// Step 1: the torque estimator.
     pub estimator: EstimatorConfig,
     /// Observer gains while trotting (1/s, one per velocity entry; empty: the estimator's gains
-    /// in every mode). Bumper's option for the continuous MBO (kind = mbo): one gain on every row
+    /// in every mode). Bumper's option for the momentum observers (kind = mbo, discrete_mbo): one gain on every row
     /// keeps the rows' bandwidths equal, so the feet's load swaps stay in the range of the
     /// stacked Jacobian of Eq. (3) instead of leaking into the hypotheses.
     pub trot_gains: Vec<f64>,
@@ -706,6 +706,7 @@ impl Pipeline {
         if !cfg.trot_gains.is_empty() {
             estimator = match estimator {
                 Estimator::ContinuousMbo(m) => Estimator::ContinuousMbo(m.with_alternate_gains(&cfg.trot_gains)?),
+                Estimator::DiscreteMbo(m) => Estimator::DiscreteMbo(m.with_alternate_gains(&cfg.trot_gains, cfg.ts)?),
                 other => {
                     let name = match other {
                         Estimator::Direct(_) => "direct",
@@ -716,8 +717,8 @@ impl Pipeline {
                     };
                     return Err(ConfigError::Incompatible {
                         what: format!("trotting gains with estimator {name}"),
-                        problem: "gains that switch with the mode are implemented for the continuous MBO \
-                                  (kind = mbo) only"
+                        problem: "gains that switch with the mode are implemented for the continuous and \
+                                  the discrete MBO (kind = mbo, discrete_mbo) only"
                             .into(),
                     });
                 }
@@ -870,8 +871,10 @@ impl Pipeline {
                 self.stats.ft_nonfinite += 1;
             }
         }
-        if let Estimator::ContinuousMbo(m) = &mut self.estimator {
-            m.use_alternate(self.mode == Mode::Trot);
+        match &mut self.estimator {
+            Estimator::ContinuousMbo(m) => m.use_alternate(self.mode == Mode::Trot),
+            Estimator::DiscreteMbo(m) => m.use_alternate(self.mode == Mode::Trot),
+            _ => {}
         }
         let tau_hat = self.estimator.step(&EstimatorInput { terms: &self.terms, tau: self.tau.as_slice(), gap });
         // The contact set of Eq. (3): the flags, each foot held for `contact_hold` after it lifts.

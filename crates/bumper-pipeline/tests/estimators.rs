@@ -138,6 +138,58 @@ fn continuous_mbo_switches_gains_bumplessly_and_follows_the_new_bandwidth() {
 }
 
 #[test]
+fn discrete_mbo_switches_gains_bumplessly() {
+    // The same switched step as for the continuous MBO, on the moving arm: the discrete observer
+    // follows the switched first-order response up to its first-order discretisation error (the
+    // unswitched test's 2e-3 N m at T_s = 1e-4 s); without re-anchoring y the switch would jump by
+    // (β2 - β1) p, tens of N m here.
+    let model = panda();
+    let nv = model.nv;
+    let (ts, k1, k2, t0) = (1e-4, 20.0, 60.0, 0.02);
+    let (k_sw, k_back) = (1000usize, 1800usize);
+    let mut mbo = DiscreteMbo::new(&MboConfig { ts, gains: vec![k1; nv] }, nv)
+        .expect("dmbo")
+        .with_alternate_gains(&vec![k2; nv], ts)
+        .expect("alternate");
+    let tau_ext = step_vector(nv);
+    let mut terms = Terms::new(&model);
+    let q0 = model.neutral();
+    terms.update(&model, &q0, &vec![0.0; nv]).expect("terms");
+    let tau_m: Vec<f64> = terms.g.iter().enumerate().map(|(i, g)| g + 0.3 * ((i % 3) as f64 - 1.0)).collect();
+    let mut sim = common::Sim::new(&model, q0, vec![0.0; nv]);
+    let t_sw = (k_sw - 1) as f64 * ts;
+    let t_back = (k_back - 1) as f64 * ts;
+    let e_back = (-k1 * (t_sw - t0)).exp() * (-k2 * (t_back - t_sw)).exp();
+    let mut worst: f64 = 0.0;
+    for k in 0..=2500usize {
+        let t = k as f64 * ts;
+        mbo.use_alternate((k_sw..k_back).contains(&k));
+        terms.update(&model, &sim.q, &sim.v).expect("terms");
+        let out = mbo.step(&EstimatorInput { terms: &terms, tau: &tau_m, gap: false }).clone();
+        let left = if t < t0 - 1e-12 {
+            1.0
+        } else if k < k_sw {
+            (-k1 * (t - t0)).exp()
+        } else if k < k_back {
+            (-k1 * (t_sw - t0)).exp() * (-k2 * (t - t_sw)).exp()
+        } else {
+            e_back * (-k1 * (t - t_back)).exp()
+        };
+        for i in 0..nv {
+            worst = worst.max((out[i] - tau_ext[i] * (1.0 - left)).abs());
+        }
+        let on = t >= t0 - 1e-12;
+        let total: Vec<f64> = (0..nv).map(|i| tau_m[i] + if on { tau_ext[i] } else { 0.0 }).collect();
+        sim.step(ts, &total);
+    }
+    assert!(worst < 2e-3, "deviation from the switched first-order response {worst:e} N m");
+    assert!(!mbo.alternate());
+    let base = || DiscreteMbo::new(&MboConfig { ts, gains: vec![k1; nv] }, nv).expect("dmbo");
+    assert!(base().with_alternate_gains(&vec![k2; nv + 1], ts).is_err());
+    assert!(base().with_alternate_gains(&vec![0.0; nv], ts).is_err());
+}
+
+#[test]
 fn discrete_mbo_has_its_z_domain_response() {
     // Robot held at rest by its motors against a constant external torque from tick k0: then
     // p = 0, u = -τ_ext and the observer is exactly (1-γ)/(1-γ z⁻¹): τ̂_k = τ_ext (1 - γ^(k-k0+1)).

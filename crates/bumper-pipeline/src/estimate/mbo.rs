@@ -181,6 +181,11 @@ pub struct DiscreteMbo {
     started: bool,
     resync: bool,
     stats: EstimatorStats,
+    /// The other (γ, β) and whether it is the one in use ([`DiscreteMbo::use_alternate`]), and
+    /// the last tick's momentum that a switch re-anchors with.
+    alt: Option<(DVector<f64>, DVector<f64>)>,
+    alternate: bool,
+    p_prev: DVector<f64>,
 }
 
 impl DiscreteMbo {
@@ -207,7 +212,43 @@ impl DiscreteMbo {
             started: false,
             resync: false,
             stats: EstimatorStats::default(),
+            alt: None,
+            alternate: false,
+            p_prev: DVector::zeros(nv),
         })
+    }
+
+    /// Adds a second gain set (continuous gains, 1/s, one per velocity entry; `γ = exp(-k T_s)`),
+    /// selected by [`DiscreteMbo::use_alternate`].
+    pub fn with_alternate_gains(mut self, gains: &[f64], ts: f64) -> Result<Self, ConfigError> {
+        check_len("MBO alternate gains K_O", gains, self.out.len())?;
+        check_positive("MBO alternate gains K_O", gains)?;
+        let other = Self::new(&MboConfig { ts, gains: gains.to_vec() }, self.out.len())?;
+        self.alt = Some((other.gamma, other.beta));
+        Ok(self)
+    }
+
+    /// Selects the alternate gain set (`true`) or the configured one, bumplessly: `τ̂ = β p - y`
+    /// after every tick, so `y += (β_new - β_old) p` with the last tick's `p` keeps `τ̂`. Without
+    /// an alternate set, or when already selected, nothing changes. No allocation.
+    pub fn use_alternate(&mut self, on: bool) {
+        if on == self.alternate {
+            return;
+        }
+        let Some((g_alt, b_alt)) = self.alt.as_mut() else { return };
+        std::mem::swap(&mut self.gamma, g_alt);
+        std::mem::swap(&mut self.beta, b_alt);
+        self.alternate = on;
+        if self.started {
+            for i in 0..self.out.len() {
+                self.y[i] += (self.beta[i] - b_alt[i]) * self.p_prev[i];
+            }
+        }
+    }
+
+    /// Whether the alternate gain set is selected.
+    pub fn alternate(&self) -> bool {
+        self.alternate
     }
 
     /// From continuous gains `k_i` (1/s) with `γ_i = exp(-k_i T_s)` (Paper 1 Sec. VI-A).
@@ -238,12 +279,18 @@ impl TorqueEstimator for DiscreteMbo {
             }
             self.started = true;
             self.resync = false;
+            if self.alt.is_some() {
+                self.p_prev.copy_from(p);
+            }
             return &self.out;
         }
         for i in 0..self.out.len() {
             let (g, b) = (self.gamma[i], self.beta[i]);
             self.y[i] = g * self.y[i] + (1.0 - g) * (input.tau[i] - n[i] + b * p[i]);
             self.out[i] = b * p[i] - self.y[i];
+        }
+        if self.alt.is_some() {
+            self.p_prev.copy_from(p);
         }
         &self.out
     }
@@ -254,6 +301,7 @@ impl TorqueEstimator for DiscreteMbo {
 
     fn reset(&mut self) {
         self.started = false;
+        self.use_alternate(false);
         self.resync = false;
         self.out.fill(0.0);
         self.stats = EstimatorStats::default();
