@@ -82,52 +82,72 @@ fn continuous_mbo_is_first_order_on_a_moving_robot() {
     }
 }
 
-#[test]
-fn continuous_mbo_switches_gains_bumplessly_and_follows_the_new_bandwidth() {
-    // On a moving arm, a torque step at t0 observed with k1 = 20 /s; at tick k_sw the alternate
-    // gains k2 = 60 /s are selected. The update into tick k_sw integrates over [t_sw, t_sw + T_s]
-    // with k2, t_sw = (k_sw - 1) T_s, so τ̂ = τ_ext (1 - e^{-k1 (t_sw - t0)} e^{-k2 (t - t_sw)})
-    // after it: continuous at the switch, then first order with the new gain. Back at tick k_back.
-    let model = panda();
+/// The switched step of the two first-order observers: on a moving arm (T_s = 1e-4 s), a torque
+/// step at t0 = 0.02 s observed with k1 = 20 /s; at tick K_SW the alternate gains k2 = 60 /s are
+/// selected (`select(true)`), at tick K_BACK the first ones again. The update into tick K_SW
+/// integrates over [t_sw, t_sw + T_s] with k2, t_sw = (K_SW - 1) T_s, so
+/// τ̂ = τ_ext (1 - e^{-k1 (t_sw - t0)} e^{-k2 (t - t_sw)}) after it: continuous at the switch,
+/// then first order with the new gain. Returns the largest deviation from that response,
+/// absolute (N m) and relative to τ_ext.
+fn switched_step(
+    model: &bumper_dynamics::Model,
+    mut step: impl FnMut(bool, &EstimatorInput) -> DVector<f64>,
+) -> (f64, f64) {
+    const K_SW: usize = 1000;
+    const K_BACK: usize = 1800;
     let nv = model.nv;
-    let (ts, k1, k2, t0) = (1e-4, 20.0, 60.0, 0.02);
-    let (k_sw, k_back) = (1000usize, 1800usize);
-    let mut mbo = ContinuousMbo::new(&MboConfig { ts, gains: vec![k1; nv] }, nv)
-        .expect("mbo")
-        .with_alternate_gains(&vec![k2; nv])
-        .expect("alternate");
+    let (ts, k1, k2, t0) = (SWITCH_TS, SWITCH_GAINS.0, SWITCH_GAINS.1, 0.02);
     let tau_ext = step_vector(nv);
-    let mut terms = Terms::new(&model);
+    let mut terms = Terms::new(model);
     let q0 = model.neutral();
-    terms.update(&model, &q0, &vec![0.0; nv]).expect("terms");
+    terms.update(model, &q0, &vec![0.0; nv]).expect("terms");
     let tau_m: Vec<f64> = terms.g.iter().enumerate().map(|(i, g)| g + 0.3 * ((i % 3) as f64 - 1.0)).collect();
-    let mut sim = common::Sim::new(&model, q0, vec![0.0; nv]);
-    let t_sw = (k_sw - 1) as f64 * ts;
-    let t_back = (k_back - 1) as f64 * ts;
-    // The error left at the switch back, then decaying with k1 again.
+    let mut sim = common::Sim::new(model, q0, vec![0.0; nv]);
+    let t_sw = (K_SW - 1) as f64 * ts;
+    let t_back = (K_BACK - 1) as f64 * ts;
     let e_back = (-k1 * (t_sw - t0)).exp() * (-k2 * (t_back - t_sw)).exp();
-    let mut worst: f64 = 0.0;
+    let (mut worst_abs, mut worst_rel): (f64, f64) = (0.0, 0.0);
     for k in 0..=2500usize {
         let t = k as f64 * ts;
-        mbo.use_alternate((k_sw..k_back).contains(&k));
-        terms.update(&model, &sim.q, &sim.v).expect("terms");
-        let out = mbo.step(&EstimatorInput { terms: &terms, tau: &tau_m, gap: false }).clone();
+        terms.update(model, &sim.q, &sim.v).expect("terms");
+        let out = step((K_SW..K_BACK).contains(&k), &EstimatorInput { terms: &terms, tau: &tau_m, gap: false });
         let left = if t < t0 - 1e-12 {
             1.0
-        } else if k < k_sw {
+        } else if k < K_SW {
             (-k1 * (t - t0)).exp()
-        } else if k < k_back {
+        } else if k < K_BACK {
             (-k1 * (t_sw - t0)).exp() * (-k2 * (t - t_sw)).exp()
         } else {
             e_back * (-k1 * (t - t_back)).exp()
         };
         for i in 0..nv {
-            worst = worst.max((out[i] - tau_ext[i] * (1.0 - left)).abs() / tau_ext[i]);
+            let d = (out[i] - tau_ext[i] * (1.0 - left)).abs();
+            worst_abs = worst_abs.max(d);
+            worst_rel = worst_rel.max(d / tau_ext[i]);
         }
         let on = t >= t0 - 1e-12;
         let total: Vec<f64> = (0..nv).map(|i| tau_m[i] + if on { tau_ext[i] } else { 0.0 }).collect();
         sim.step(ts, &total);
     }
+    (worst_abs, worst_rel)
+}
+
+const SWITCH_TS: f64 = 1e-4;
+const SWITCH_GAINS: (f64, f64) = (20.0, 60.0);
+
+#[test]
+fn continuous_mbo_switches_gains_bumplessly_and_follows_the_new_bandwidth() {
+    let model = panda();
+    let nv = model.nv;
+    let (ts, (k1, k2)) = (SWITCH_TS, SWITCH_GAINS);
+    let mut mbo = ContinuousMbo::new(&MboConfig { ts, gains: vec![k1; nv] }, nv)
+        .expect("mbo")
+        .with_alternate_gains(&vec![k2; nv])
+        .expect("alternate");
+    let (_, worst) = switched_step(&model, |alt, input| {
+        mbo.use_alternate(alt);
+        mbo.step(input).clone()
+    });
     assert!(worst < 1e-6, "deviation from the switched first-order response {worst:e} (relative)");
     assert!(!mbo.alternate());
     // Alternate gains are validated like the gains.
@@ -139,49 +159,19 @@ fn continuous_mbo_switches_gains_bumplessly_and_follows_the_new_bandwidth() {
 
 #[test]
 fn discrete_mbo_switches_gains_bumplessly() {
-    // The same switched step as for the continuous MBO, on the moving arm: the discrete observer
-    // follows the switched first-order response up to its first-order discretisation error (the
-    // unswitched test's 2e-3 N m at T_s = 1e-4 s); without re-anchoring y the switch would jump by
-    // (β2 - β1) p, tens of N m here.
+    // Up to its first-order discretisation error (the unswitched test's 2e-3 N m at this T_s);
+    // without re-anchoring y the switch would jump by (β2 - β1) p, several N m here.
     let model = panda();
     let nv = model.nv;
-    let (ts, k1, k2, t0) = (1e-4, 20.0, 60.0, 0.02);
-    let (k_sw, k_back) = (1000usize, 1800usize);
+    let (ts, (k1, k2)) = (SWITCH_TS, SWITCH_GAINS);
     let mut mbo = DiscreteMbo::new(&MboConfig { ts, gains: vec![k1; nv] }, nv)
         .expect("dmbo")
         .with_alternate_gains(&vec![k2; nv], ts)
         .expect("alternate");
-    let tau_ext = step_vector(nv);
-    let mut terms = Terms::new(&model);
-    let q0 = model.neutral();
-    terms.update(&model, &q0, &vec![0.0; nv]).expect("terms");
-    let tau_m: Vec<f64> = terms.g.iter().enumerate().map(|(i, g)| g + 0.3 * ((i % 3) as f64 - 1.0)).collect();
-    let mut sim = common::Sim::new(&model, q0, vec![0.0; nv]);
-    let t_sw = (k_sw - 1) as f64 * ts;
-    let t_back = (k_back - 1) as f64 * ts;
-    let e_back = (-k1 * (t_sw - t0)).exp() * (-k2 * (t_back - t_sw)).exp();
-    let mut worst: f64 = 0.0;
-    for k in 0..=2500usize {
-        let t = k as f64 * ts;
-        mbo.use_alternate((k_sw..k_back).contains(&k));
-        terms.update(&model, &sim.q, &sim.v).expect("terms");
-        let out = mbo.step(&EstimatorInput { terms: &terms, tau: &tau_m, gap: false }).clone();
-        let left = if t < t0 - 1e-12 {
-            1.0
-        } else if k < k_sw {
-            (-k1 * (t - t0)).exp()
-        } else if k < k_back {
-            (-k1 * (t_sw - t0)).exp() * (-k2 * (t - t_sw)).exp()
-        } else {
-            e_back * (-k1 * (t - t_back)).exp()
-        };
-        for i in 0..nv {
-            worst = worst.max((out[i] - tau_ext[i] * (1.0 - left)).abs());
-        }
-        let on = t >= t0 - 1e-12;
-        let total: Vec<f64> = (0..nv).map(|i| tau_m[i] + if on { tau_ext[i] } else { 0.0 }).collect();
-        sim.step(ts, &total);
-    }
+    let (worst, _) = switched_step(&model, |alt, input| {
+        mbo.use_alternate(alt);
+        mbo.step(input).clone()
+    });
     assert!(worst < 2e-3, "deviation from the switched first-order response {worst:e} N m");
     assert!(!mbo.alternate());
     let base = || DiscreteMbo::new(&MboConfig { ts, gains: vec![k1; nv] }, nv).expect("dmbo");
