@@ -47,7 +47,7 @@ pub fn variants(base: &ConfigFile) -> Vec<Variant> {
         out.push(mk("estimator", name, &|f| {
             f.estimator.kind = k;
             // Mode-switched gains are the momentum observers' option only.
-            if !matches!(k, EstimatorKind::Mbo | EstimatorKind::DiscreteMbo) {
+            if !k.switches_gains() {
                 f.estimator.trot_gain = 0.0;
             }
         }));

@@ -82,6 +82,14 @@ pub enum EstimatorKind {
     Mbko,
 }
 
+impl EstimatorKind {
+    /// Whether `estimator.trot_gain` applies: the first-order momentum observers have gains that
+    /// switch with the mode ([`bumper_pipeline::estimate::Estimator::with_alternate_gains`]).
+    pub fn switches_gains(self) -> bool {
+        matches!(self, EstimatorKind::Mbo | EstimatorKind::DiscreteMbo)
+    }
+}
+
 /// Per-role values in a file: `{ base = [6 values], leg = x, arm = x, other = x }`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -821,11 +829,12 @@ impl ConfigFile {
         for (key, v) in
             [("lookback_s", self.identification.lookback_s), ("lookback_trot_s", self.identification.lookback_trot_s)]
         {
-            if !(v.is_finite() && (0.0..=10.0).contains(&v)) {
+            let max = bumper_pipeline::identify::MAX_LOOKBACK_S;
+            if !(v.is_finite() && (0.0..=max).contains(&v)) {
                 return Err(inv(ConfigError::OutOfRange {
                     what: format!("[identification] {key} (s)"),
                     value: v,
-                    requirement: "must lie in [0, 10] s".into(),
+                    requirement: format!("must lie in [0, {max}] s"),
                 }));
             }
         }

@@ -17,6 +17,9 @@
 use crate::detect::filter::LowPass;
 use crate::error::ConfigError;
 
+/// The largest look-back [`Identifier::with_lookback`] accepts (s).
+pub const MAX_LOOKBACK_S: f64 = 10.0;
+
 /// The identified collision force of one tick.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Identification {
@@ -53,11 +56,11 @@ impl Identifier {
     /// before the tick before a detection.
     pub fn with_lookback(ts: f64, f_c_hz: f64, lookback_s: f64) -> Result<Self, ConfigError> {
         let lp = LowPass::new(ts, f_c_hz)?;
-        if !(lookback_s.is_finite() && (0.0..=10.0).contains(&lookback_s)) {
+        if !(lookback_s.is_finite() && (0.0..=MAX_LOOKBACK_S).contains(&lookback_s)) {
             return Err(ConfigError::OutOfRange {
                 what: "identification look-back (s)".into(),
                 value: lookback_s,
-                requirement: "must lie in [0, 10] s".into(),
+                requirement: format!("must lie in [0, {MAX_LOOKBACK_S}] s"),
             });
         }
         let ticks = (lookback_s / ts).round() as usize;

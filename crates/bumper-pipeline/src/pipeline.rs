@@ -704,25 +704,7 @@ impl Pipeline {
         mut estimator: Estimator,
     ) -> Result<Pipeline, ConfigError> {
         if !cfg.trot_gains.is_empty() {
-            estimator = match estimator {
-                Estimator::ContinuousMbo(m) => Estimator::ContinuousMbo(m.with_alternate_gains(&cfg.trot_gains)?),
-                Estimator::DiscreteMbo(m) => Estimator::DiscreteMbo(m.with_alternate_gains(&cfg.trot_gains, cfg.ts)?),
-                other => {
-                    let name = match other {
-                        Estimator::Direct(_) => "direct",
-                        Estimator::ContinuousMbo(_) => "mbo",
-                        Estimator::DiscreteMbo(_) => "discrete_mbo",
-                        Estimator::HigherOrderMbo(_) => "higher_order",
-                        Estimator::Mbko(_) => "mbko",
-                    };
-                    return Err(ConfigError::Incompatible {
-                        what: format!("trotting gains with estimator {name}"),
-                        problem: "gains that switch with the mode are implemented for the continuous and \
-                                  the discrete MBO (kind = mbo, discrete_mbo) only"
-                            .into(),
-                    });
-                }
-            };
+            estimator = estimator.with_alternate_gains(&cfg.trot_gains, cfg.ts)?;
         }
         crate::error::check_ts(cfg.ts)?;
         let wrench = WrenchEstimator::new(&cfg.wrench, model)?;
@@ -871,11 +853,7 @@ impl Pipeline {
                 self.stats.ft_nonfinite += 1;
             }
         }
-        match &mut self.estimator {
-            Estimator::ContinuousMbo(m) => m.use_alternate(self.mode == Mode::Trot),
-            Estimator::DiscreteMbo(m) => m.use_alternate(self.mode == Mode::Trot),
-            _ => {}
-        }
+        self.estimator.use_alternate(self.mode == Mode::Trot);
         let tau_hat = self.estimator.step(&EstimatorInput { terms: &self.terms, tau: self.tau.as_slice(), gap });
         // The contact set of Eq. (3): the flags, each foot held for `contact_hold` after it lifts.
         let contact: &[bool] = if input.contact.len() == self.contact_held.len() && self.hold_ticks > 0 {

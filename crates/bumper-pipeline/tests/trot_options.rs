@@ -2,14 +2,11 @@
 //! while trotting only: in stance the outputs are bit-identical to the thesis's configuration,
 //! while trotting τ̂ follows the other gains, and the pipeline survives the mode switches.
 
-use bumper_dynamics::{Model, RootJoint};
+mod common;
+
+use bumper_dynamics::Model;
 use bumper_io::demo::DEMO_LOGS;
 use bumper_pipeline::pipeline::{Mode, Pipeline, PipelineConfig, TickInput};
-
-fn model() -> Model {
-    let urdf = include_str!("../../../robots/anymal_kinova/anymal-kinova.urdf");
-    Model::from_urdf_str(urdf, "anymal-kinova.urdf", RootJoint::Floating).expect("model")
-}
 
 /// τ̂ and the first hypothesis's F_c per tick of the stance demo log, with `mode(t)`.
 fn run(model: &Model, cfg: &PipelineConfig, mode: impl Fn(f64) -> Mode) -> (Vec<Vec<f64>>, Vec<[f64; 3]>, Vec<f64>) {
@@ -42,7 +39,7 @@ fn run(model: &Model, cfg: &PipelineConfig, mode: impl Fn(f64) -> Mode) -> (Vec<
 
 #[test]
 fn trotting_options_change_the_trot_only() {
-    let model = model();
+    let model = common::anymal();
     let thesis = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
     let mut opts = thesis.clone();
     opts.trot_gains = vec![25.0; model.nv];

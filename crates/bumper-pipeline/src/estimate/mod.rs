@@ -142,6 +142,36 @@ impl Estimator {
             EstimatorConfig::Mbko(c) => Estimator::Mbko(Mbko::new(c, nv)?),
         })
     }
+
+    /// Adds a second gain set (1/s, one per velocity entry; `ts` the sampling time) to a momentum
+    /// observer (continuous or discrete), selected by [`Estimator::use_alternate`]; the other
+    /// estimators have no gains to switch and are refused.
+    pub fn with_alternate_gains(self, gains: &[f64], ts: f64) -> Result<Estimator, crate::ConfigError> {
+        let refuse = |name: &str| crate::ConfigError::Incompatible {
+            what: format!("trotting gains with estimator {name}"),
+            problem: "gains that switch with the mode are implemented for the continuous and the discrete \
+                      MBO (kind = mbo, discrete_mbo) only"
+                .into(),
+        };
+        Ok(match self {
+            Estimator::ContinuousMbo(m) => Estimator::ContinuousMbo(m.with_alternate_gains(gains)?),
+            Estimator::DiscreteMbo(m) => Estimator::DiscreteMbo(m.with_alternate_gains(gains, ts)?),
+            Estimator::Direct(_) => return Err(refuse("direct")),
+            Estimator::HigherOrderMbo(_) => return Err(refuse("higher_order")),
+            Estimator::Mbko(_) => return Err(refuse("mbko")),
+        })
+    }
+
+    /// Selects the alternate gain set of a momentum observer (`true`) or its configured one,
+    /// bumplessly ([`ContinuousMbo::use_alternate`], [`DiscreteMbo::use_alternate`]); nothing for
+    /// the other estimators or without an alternate set. No allocation.
+    pub fn use_alternate(&mut self, on: bool) {
+        match self {
+            Estimator::ContinuousMbo(m) => m.use_alternate(on),
+            Estimator::DiscreteMbo(m) => m.use_alternate(on),
+            _ => {}
+        }
+    }
 }
 
 macro_rules! dispatch {
