@@ -17,7 +17,7 @@ use bumper_io::config::{
 /// A named configuration.
 #[derive(Clone, Debug)]
 pub struct Variant {
-    /// Group ("estimator", "filter", "threshold", "detector", "trot", "isolation").
+    /// Group ("estimator", "filter", "threshold", "detector", "trot", "identification", "isolation").
     pub group: &'static str,
     /// Label.
     pub name: String,
@@ -87,6 +87,13 @@ pub fn variants(base: &ConfigFile) -> Vec<Variant> {
             f.estimator.trot_gain = if trot_on { 25.0 } else { 0.0 };
             f.identification.lookback_trot_s = if trot_on { 0.5 } else { 0.0 };
         },
+    ));
+    // The identification's force low-pass (the other setting than the base's: 10 Hz, or off).
+    let lowpass = if base.identification.force_lowpass_hz == 0.0 { 10.0 } else { 0.0 };
+    out.push(mk(
+        "identification",
+        if lowpass > 0.0 { "F_c low-passed at 10 Hz before its peak" } else { "F_c as in Eq. (6), no low-pass" },
+        &|f| f.identification.force_lowpass_hz = lowpass,
     ));
     // Bumper's addition beside the thesis's rule (the base configuration's isolation).
     let other = match base.isolation.method {

@@ -243,8 +243,12 @@ pub fn force_figure(
         for run in runs(t, ident, 1) {
             let s = chart.draw_series(LineSeries::new(run, IDENT.stroke_width(2)))?;
             if std::mem::take(&mut first) {
-                s.label("identified |F_c| = |F_ext - F_dis| (isolated body)")
-                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], IDENT.stroke_width(2)));
+                s.label(if trace.fc_lowpass_hz > 0.0 {
+                    format!("identified |F_c| = |F_ext - F_dis|, {} Hz low-pass (isolated body)", trace.fc_lowpass_hz)
+                } else {
+                    "identified |F_c| = |F_ext - F_dis| (isolated body)".to_string()
+                })
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], IDENT.stroke_width(2)));
             }
         }
         draw_legend(&mut chart)?;

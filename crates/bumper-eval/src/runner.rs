@@ -94,6 +94,8 @@ pub struct Trace {
     pub threshold: Vec<[Vec<f32>; 3]>,
     /// Hypothesis names.
     pub hypotheses: Vec<String>,
+    /// Cut-off (Hz) of identification's force low-pass on `fc` (0: none).
+    pub fc_lowpass_hz: f64,
 }
 
 /// What one log gave.
@@ -338,6 +340,7 @@ pub fn run_log(
         filtered: vec![Default::default(); nh],
         threshold: vec![Default::default(); nh],
         hypotheses: names.clone(),
+        fc_lowpass_hz: cfg.identification_force_lowpass_hz,
         ..Default::default()
     });
     let mut noise: [Welford; 3] = Default::default();

@@ -296,13 +296,19 @@ fn compare_variants_cover_the_methods_and_flip_bumpers_options() {
     let trot: Vec<_> = v.iter().filter(|x| x.group == "trot").collect();
     assert_eq!(trot.len(), 1);
     assert_eq!((trot[0].file.estimator.trot_gain, trot[0].file.identification.lookback_trot_s), (25.0, 0.5));
+    let id: Vec<_> = v.iter().filter(|x| x.group == "identification").collect();
+    assert_eq!(id.len(), 1);
+    assert_eq!(id[0].file.identification.force_lowpass_hz, 10.0);
     // From a base with the options on, the variants turn them off.
     let mut on = base.clone();
     on.detector.no2peaks_on_axis = true;
     on.isolation.method = IsolationMethodKind::ResidualChain;
     on.estimator.trot_gain = 25.0;
     on.identification.lookback_trot_s = 0.5;
+    on.identification.force_lowpass_hz = 10.0;
     let v = bumper_eval::compare::variants(&on);
+    let id = v.iter().find(|x| x.group == "identification").expect("identification variant");
+    assert_eq!(id.file.identification.force_lowpass_hz, 0.0);
     let trot = v.iter().find(|x| x.group == "trot").expect("trot variant");
     assert_eq!((trot.file.estimator.trot_gain, trot.file.identification.lookback_trot_s), (0.0, 0.0));
     // The other estimators drop the momentum observers' trotting gain (they have none).

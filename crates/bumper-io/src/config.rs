@@ -524,6 +524,10 @@ pub struct IdentificationSection {
     /// Look-back (s) while trotting.
     #[serde(default)]
     pub lookback_trot_s: f64,
+    /// Cut-off (Hz) of the low-pass on `F_c` before its magnitude and peak (bumper's option;
+    /// 0 = the thesis).
+    #[serde(default)]
+    pub force_lowpass_hz: f64,
 }
 
 /// The whole file.
@@ -617,6 +621,7 @@ impl ConfigFile {
                 cutoff_hz: d::IDENTIFICATION_HZ,
                 lookback_s: 0.0,
                 lookback_trot_s: 0.0,
+                force_lowpass_hz: 0.0,
             },
             mode: ModeSection::default(),
             ft_sensor: None,
@@ -737,7 +742,8 @@ impl ConfigFile {
             (
                 "[identification]",
                 "# Step 4, identification (Paper 2 Eq. (6)): cut-off of the disturbance low-pass (Hz);\n\
-                 # lookback_s, lookback_trot_s (s): F_dis frozen at its value this long before the detection (0: the thesis).",
+                 # lookback_s, lookback_trot_s (s): F_dis frozen at its value this long before the detection (0: the thesis);\n\
+                 # force_lowpass_hz (Hz): F_c low-passed before its magnitude and peak (0: the thesis).",
             ),
         ];
         let extra = [
@@ -837,6 +843,14 @@ impl ConfigFile {
                     requirement: format!("must lie in [0, {max}] s"),
                 }));
             }
+        }
+        let fl = self.identification.force_lowpass_hz;
+        if !(fl.is_finite() && fl >= 0.0 && fl < 0.5 / ts) {
+            return Err(inv(ConfigError::OutOfRange {
+                what: "[identification] force_lowpass_hz (Hz)".into(),
+                value: fl,
+                requirement: format!("must lie in [0, Nyquist = {} Hz) (0: off)", 0.5 / ts),
+            }));
         }
         let [mbo, discrete, higher, mbko, direct] = alternatives;
         let estimator = match e.kind {
@@ -1004,6 +1018,7 @@ impl ConfigFile {
             },
             identification_hz: self.identification.cutoff_hz,
             identification_lookback_s: [self.identification.lookback_s, self.identification.lookback_trot_s],
+            identification_force_lowpass_hz: self.identification.force_lowpass_hz,
             mode_rule: ModeRuleConfig {
                 arm_dofs: roles.of(Role::Arm),
                 vdes_bound: self.mode.arm_vdes_bound,

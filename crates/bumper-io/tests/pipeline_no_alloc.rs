@@ -50,9 +50,11 @@ fn every_configuration_steps_without_allocating() {
     residual.detector.no2peaks_on_axis = true;
     residual.identification.lookback_s = 0.2;
     residual.identification.lookback_trot_s = 0.5;
+    residual.identification.force_lowpass_hz = 10.0;
     residual.estimator.trot_gain = 25.0;
     configs.push((
-        "residual isolation + release guard + T_no2peaks on the axis + look-back + trotting gain".into(),
+        "residual isolation + release guard + T_no2peaks on the axis + look-back + force low-pass + trotting gain"
+            .into(),
         residual,
     ));
     let mut chain = base.clone();

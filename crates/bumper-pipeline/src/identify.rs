@@ -13,6 +13,15 @@
 //! frozen at its value `T_lb` before the tick before the detection instead (the low-pass rewound
 //! to it, so tracking resumes from there after the collision). A ring of `T_lb / T_s + 1`
 //! estimates, allocated by the constructor.
+//!
+//! Force low-pass (bumper's option, `identification.force_lowpass_hz`; 0 = the thesis): `F_c`
+//! low-passed at `f_s` before its magnitude and direction, `F_c'(k) = b F_c'(k-1) + (1 - b) F_c(k)`,
+//! `b = exp(-2π f_s T_s)`. The peak of |F_c| over a collision (Eq. (7)) picks the upper envelope of
+//! the estimate's noise: the momentum observer passes the velocity noise through `p = M q̇` times
+//! its gain, white up to Nyquist (on the simulated robot σ ≈ 2 N per hypothesis-force component,
+//! 70 % of its power above 60 Hz), so on a 20 N push the peak reads ~15 % high. At 10 Hz the
+//! low-pass keeps `(1 - b)/(1 + b)` ≈ 7.6 % of white noise's variance (T_s = 2.5 ms) and lags by
+//! `1/(2π f_s)` ≈ 16 ms.
 
 use crate::detect::filter::LowPass;
 use crate::error::ConfigError;
@@ -25,7 +34,8 @@ pub const MAX_LOOKBACK_S: f64 = 10.0;
 pub struct Identification {
     /// Disturbance estimate `F_dis` (N).
     pub f_dis: [f64; 3],
-    /// Collision force `F_c = F_ext - F_dis` (N).
+    /// Collision force `F_c = F_ext - F_dis` (N; low-passed when
+    /// [`Identifier::with_force_lowpass`] is set).
     pub f_c: [f64; 3],
     /// `|F_c|` (N).
     pub magnitude: f64,
@@ -44,6 +54,8 @@ pub struct Identifier {
     /// Slots written so far (up to `history.len()`).
     filled: usize,
     in_collision: bool,
+    /// The force low-pass, when configured.
+    smooth: Option<LowPass<3>>,
 }
 
 impl Identifier {
@@ -71,7 +83,15 @@ impl Identifier {
             head: 0,
             filled: 0,
             in_collision: false,
+            smooth: None,
         })
+    }
+
+    /// Low-passes `F_c` at `f_s_hz` (Hz, `0 < f_s < Nyquist`; 0 = off, the thesis) before its
+    /// magnitude and direction are formed.
+    pub fn with_force_lowpass(mut self, ts: f64, f_s_hz: f64) -> Result<Self, ConfigError> {
+        self.smooth = if f_s_hz == 0.0 { None } else { Some(LowPass::new(ts, f_s_hz)?) };
+        Ok(self)
     }
 
     /// The look-back in ticks.
@@ -104,7 +124,10 @@ impl Identifier {
         self.history[self.head] = dis;
         self.head = if self.head + 1 == self.history.len() { 0 } else { self.head + 1 };
         self.filled = (self.filled + 1).min(self.history.len());
-        let f_c = [f_ext[0] - dis[0], f_ext[1] - dis[1], f_ext[2] - dis[2]];
+        let mut f_c = [f_ext[0] - dis[0], f_ext[1] - dis[1], f_ext[2] - dis[2]];
+        if let Some(lp) = self.smooth.as_mut() {
+            f_c = lp.step(&f_c);
+        }
         let magnitude = (f_c[0] * f_c[0] + f_c[1] * f_c[1] + f_c[2] * f_c[2]).sqrt();
         let direction =
             if magnitude > 0.0 { [f_c[0] / magnitude, f_c[1] / magnitude, f_c[2] / magnitude] } else { [0.0; 3] };

@@ -177,6 +177,9 @@ pub struct PipelineConfig {
     /// Identification look-back (s) in stance and arm motion, and while trotting: `F_dis` is
     /// frozen at its value this long before the detection ([`crate::identify`]; 0 in the thesis).
     pub identification_lookback_s: [f64; 2],
+    /// Cut-off (Hz) of the low-pass on `F_c` before its magnitude, direction and peak
+    /// ([`crate::identify`]; 0 = off, the thesis).
+    pub identification_force_lowpass_hz: f64,
     /// The mode when [`TickInput::mode`] is `None`.
     pub mode_rule: ModeRuleConfig,
 }
@@ -217,6 +220,7 @@ impl PipelineConfig {
             },
             identification_hz: defaults::IDENTIFICATION_HZ,
             identification_lookback_s: [0.0; 2],
+            identification_force_lowpass_hz: 0.0,
             mode_rule: ModeRuleConfig {
                 arm_dofs: roles.of(Role::Arm),
                 vdes_bound: defaults::MODE_VDES_BOUND,
@@ -258,7 +262,9 @@ pub struct CollisionEvent {
     /// Unit direction of F_c at the peak (world).
     pub direction: [f64; 3],
     /// Peak |F_ext| of the isolated body's hypothesis during the collision, without
-    /// identification (the raw observer force; N).
+    /// identification (the raw observer force; N). With
+    /// [`PipelineConfig::identification_force_lowpass_hz`] set, through the same low-pass as
+    /// `F_c`, so that the two differ by `F_dis` only.
     pub peak_raw: f64,
 }
 
@@ -358,6 +364,11 @@ struct Hyp {
     identifier: Identifier,
     /// The identification look-back in ticks: stance and arm motion, trotting.
     lookback: [usize; 2],
+    /// The identification's force low-pass applied to `id_force` for the raw peak (so that
+    /// identification and raw differ by `F_dis` only), when configured.
+    raw_lp: Option<LowPass<3>>,
+    /// `id_force`, through `raw_lp` when configured (N).
+    raw_force: [f64; 3],
 }
 
 impl Hyp {
@@ -402,8 +413,14 @@ impl Hyp {
                 cfg.ts,
                 cfg.identification_hz,
                 cfg.identification_lookback_s[0].max(cfg.identification_lookback_s[1]),
-            )?,
+            )?
+            .with_force_lowpass(cfg.ts, cfg.identification_force_lowpass_hz)?,
             lookback: cfg.identification_lookback_s.map(|s| (s / cfg.ts).round() as usize),
+            raw_lp: match cfg.identification_force_lowpass_hz {
+                0.0 => None,
+                hz => Some(LowPass::new(cfg.ts, hz)?),
+            },
+            raw_force: [0.0; 3],
         })
     }
 }
@@ -589,6 +606,10 @@ impl EventStage {
         for (h, o) in self.hyps.iter_mut().zip(self.out.iter_mut()) {
             let lookback = h.lookback[usize::from(mode == Mode::Trot)];
             o.identification = h.identifier.step_lookback(&h.id_force, collision, lookback);
+            h.raw_force = match h.raw_lp.as_mut() {
+                Some(lp) => lp.step(&h.id_force),
+                None => h.id_force,
+            };
             h.peak_fc = if collision { h.peak_fc.max(o.identification.magnitude) } else { 0.0 };
         }
         self.body = self.isolator.step(tau_hat, collision);
@@ -638,7 +659,7 @@ impl EventStage {
                 if o.identification.magnitude > p.0 {
                     *p = (o.identification.magnitude, o.identification.direction);
                 }
-                let f = h.id_force;
+                let f = h.raw_force;
                 *r = r.max((f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt());
             }
             self.current.body = self.body.unwrap_or(0);

@@ -198,3 +198,66 @@ fn mode_rule_follows_contacts_and_arm_commands() {
     assert_eq!(r.step(&all, &vdes), Mode::Trot, "held between swing phases");
     assert!(ModeRule::new(vec![], -1.0, 0.5, 0.5, TS).is_err());
 }
+
+#[test]
+fn force_lowpass_follows_the_first_order_response_and_cuts_white_noise() {
+    // A step push X on a constant disturbance D from tick n0, detected at n0 (the tick before
+    // holds F_dis = D exactly after 4000 ticks of D from the first sample): F_c jumps from 0 to X
+    // and its low-pass b = exp(-2π f_s T_s) gives |F_c|(n0 + j) = X (1 - b^(j+1)).
+    let (x, d_off, n0, f_s) = (20.0, [3.0, -2.0, 1.0], 4000usize, 10.0);
+    let b = (-2.0 * PI * f_s * TS).exp();
+    let mut id = Identifier::new(TS, 0.5).and_then(|i| i.with_force_lowpass(TS, f_s)).expect("id");
+    for k in 0..n0 + 200 {
+        let f = if k >= n0 { [d_off[0] + x, d_off[1], d_off[2]] } else { d_off };
+        let r = id.step(&f, k >= n0);
+        if k >= n0 {
+            let expect = x * (1.0 - b.powi((k - n0 + 1) as i32));
+            assert!(
+                (r.magnitude - expect).abs() < 1e-9 * x,
+                "tick {}: |F_c| {}, expected {expect}",
+                k - n0,
+                r.magnitude
+            );
+            assert!((r.direction[0] - 1.0).abs() < 1e-12 && r.f_dis == d_off);
+        }
+    }
+    // White noise of variance σ² during a collision: the first-order low-pass keeps
+    // (1 - b)/(1 + b) of it (0.0756 at 10 Hz, T_s = 2.5 ms).
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut uniform = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut id = Identifier::new(TS, 0.5).and_then(|i| i.with_force_lowpass(TS, f_s)).expect("id");
+    id.step(&[0.0; 3], false);
+    let (n, sigma) = (400_000, 2.0);
+    let (mut s2_in, mut s2_out) = (0.0, 0.0);
+    for k in 0..n {
+        // Box–Muller: a normal sample on x, zero on y and z.
+        let (u1, u2) = (uniform().max(1e-300), uniform());
+        let w = sigma * (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos();
+        let r = id.step(&[w, 0.0, 0.0], true);
+        if k > 1000 {
+            s2_in += w * w;
+            s2_out += r.f_c[0] * r.f_c[0];
+        }
+    }
+    let ratio = s2_out / s2_in;
+    let expect = (1.0 - b) / (1.0 + b);
+    assert!((ratio / expect - 1.0).abs() < 0.02, "variance ratio {ratio}, expected {expect}");
+    // Off (0) is the thesis's identification, bit for bit; bad cut-offs are refused.
+    let mut plain = Identifier::new(TS, 0.5).expect("id");
+    let mut off = Identifier::new(TS, 0.5).and_then(|i| i.with_force_lowpass(TS, 0.0)).expect("id");
+    for k in 0..500 {
+        let f = [push(k as f64 * TS, 0.2, 20.0), 1.0, -1.0];
+        assert_eq!(plain.step(&f, k > 100), off.step(&f, k > 100));
+    }
+    for bad in [-1.0, 200.0, 500.0, f64::NAN, f64::INFINITY] {
+        assert!(
+            Identifier::new(TS, 0.5).and_then(|i| i.with_force_lowpass(TS, bad)).is_err(),
+            "cut-off {bad} accepted"
+        );
+    }
+}
