@@ -73,6 +73,11 @@ pub fn variants(base: &ConfigFile) -> Vec<Variant> {
         if on_axis { "T_no2peaks on the collision's axis" } else { "T_no2peaks on all three axes" },
         &|f| f.detector.no2peaks_on_axis = on_axis,
     ));
+    // The release window (the other setting than the base's: T_no2peaks, or off).
+    let window = if base.detector.release_window == 0.0 { base.detector.t_no2peaks } else { 0.0 };
+    out.push(mk("detector", if window > 0.0 { "release window T_no2peaks" } else { "no release window" }, &|f| {
+        f.detector.release_window = window
+    }));
     // The trotting observer gain with the trotting look-back (the other setting than the base's:
     // on at 25 /s and 0.5 s, or off).
     let trot_on = base.estimator.trot_gain == 0.0;

@@ -288,8 +288,9 @@ fn compare_variants_cover_the_methods_and_flip_bumpers_options() {
     let count = |g: &str| v.iter().filter(|x| x.group == g).count();
     assert_eq!((count("estimator"), count("filter"), count("threshold")), (6, 3, 2));
     let det: Vec<_> = v.iter().filter(|x| x.group == "detector").collect();
-    assert_eq!(det.len(), 1);
+    assert_eq!(det.len(), 2);
     assert!(det[0].file.detector.no2peaks_on_axis && !base.detector.no2peaks_on_axis);
+    assert_eq!((det[1].file.detector.release_window, det[1].file.detector.no2peaks_on_axis), (2.5, false));
     let iso: Vec<_> = v.iter().filter(|x| x.group == "isolation").collect();
     assert_eq!(iso.len(), 1);
     assert_eq!(iso[0].file.isolation.method, IsolationMethodKind::Residual);
@@ -306,7 +307,9 @@ fn compare_variants_cover_the_methods_and_flip_bumpers_options() {
     on.estimator.trot_gain = 25.0;
     on.identification.lookback_trot_s = 0.5;
     on.identification.force_lowpass_hz = 10.0;
+    on.detector.release_window = 2.5;
     let v = bumper_eval::compare::variants(&on);
+    assert!(v.iter().any(|x| x.group == "detector" && x.file.detector.release_window == 0.0));
     let id = v.iter().find(|x| x.group == "identification").expect("identification variant");
     assert_eq!(id.file.identification.force_lowpass_hz, 0.0);
     let trot = v.iter().find(|x| x.group == "trot").expect("trot variant");

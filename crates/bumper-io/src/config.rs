@@ -447,6 +447,10 @@ pub struct DetectorSection {
     /// once its own axis has stayed inside its threshold for T_no2peaks.
     #[serde(default)]
     pub no2peaks_on_axis: bool,
+    /// Bumper's option (0 = the thesis's detector): within this time (s) after a collision
+    /// ended, an opposite first peak on its axis is its release, not a new collision.
+    #[serde(default)]
+    pub release_window: f64,
 }
 
 /// `[mode]`: the rule for the mode when a log has no `mode` column.
@@ -606,6 +610,7 @@ impl ConfigFile {
                 warmup: 2.5,
                 release_fraction: 0.0,
                 no2peaks_on_axis: false,
+                release_window: 0.0,
             },
             isolation: IsolationSection {
                 default_group: "base".into(),
@@ -730,7 +735,8 @@ impl ConfigFile {
                 "[detector]",
                 "# Detector: kind = time_span (Paper 2 Sec. III-A) | conventional; T_no2peaks, T_rippling, warm-up (s);\n\
                  # release_fraction > 0: the second peak ends a collision only once |F_c| < fraction x its peak (0: thesis);\n\
-                 # no2peaks_on_axis: without a second peak, end once the collision's own axis stayed inside for T_no2peaks (false: thesis, all three axes).",
+                 # no2peaks_on_axis: without a second peak, end once the collision's own axis stayed inside for T_no2peaks (false: thesis, all three axes);\n\
+                 # release_window (s): after a collision ended, an opposite first peak on its axis within this time is its release, not a new collision (0: thesis).",
             ),
             (
                 "[isolation]",
@@ -1004,6 +1010,7 @@ impl ConfigFile {
                 warmup: self.detector.warmup,
                 release_fraction: self.detector.release_fraction,
                 no2peaks_on_axis: self.detector.no2peaks_on_axis,
+                release_window: self.detector.release_window,
             },
             isolation: IsolationConfig {
                 band,

@@ -68,6 +68,8 @@ fn bad_files_are_refused_with_the_place_named() {
     assert!(e.contains("bad.toml") && e.contains("trot_gain") && e.contains("-5"), "{e}");
     let e = err(&good.replace("lookback_trot_s = 0.0", "lookback_trot_s = 12.0"));
     assert!(e.contains("bad.toml") && e.contains("lookback_trot_s") && e.contains("12"), "{e}");
+    let e = err(&good.replace("release_window = 0.0", "release_window = -1.0"));
+    assert!(e.contains("bad.toml") && e.contains("release window") && e.contains("-1"), "{e}");
     // The force low-pass: [0, Nyquist) Hz.
     for bad in ["-1.0", "200.0", "nan"] {
         let e = err(&good.replace("force_lowpass_hz = 0.0", &format!("force_lowpass_hz = {bad}")));
@@ -78,11 +80,13 @@ fn bad_files_are_refused_with_the_place_named() {
         .replace("trot_gain = 0.0", "trot_gain = 25.0")
         .replace("lookback_s = 0.0", "lookback_s = 0.1")
         .replace("lookback_trot_s = 0.0", "lookback_trot_s = 0.5")
-        .replace("force_lowpass_hz = 0.0", "force_lowpass_hz = 10.0");
+        .replace("force_lowpass_hz = 0.0", "force_lowpass_hz = 10.0")
+        .replace("release_window = 0.0", "release_window = 2.5");
     let cfg = ConfigFile::from_toml(&text, "ok.toml").and_then(|c| c.to_pipeline(&anymal(), "ok.toml")).expect("ok");
     assert_eq!(cfg.trot_gains, vec![25.0; 24]);
     assert_eq!(cfg.identification_lookback_s, [0.1, 0.5]);
     assert_eq!(cfg.identification_force_lowpass_hz, 10.0);
+    assert_eq!(cfg.detector.release_window, 2.5);
     // The discrete MBO takes them too.
     let text = text.replace("kind = \"mbo\"", "kind = \"discrete_mbo\"");
     ConfigFile::from_toml(&text, "ok.toml").and_then(|c| c.to_pipeline(&anymal(), "ok.toml")).expect("discrete");

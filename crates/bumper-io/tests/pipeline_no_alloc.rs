@@ -51,9 +51,10 @@ fn every_configuration_steps_without_allocating() {
     residual.identification.lookback_s = 0.2;
     residual.identification.lookback_trot_s = 0.5;
     residual.identification.force_lowpass_hz = 10.0;
+    residual.detector.release_window = 2.5;
     residual.estimator.trot_gain = 25.0;
     configs.push((
-        "residual isolation + release guard + T_no2peaks on the axis + look-back + force low-pass + trotting gain"
+        "residual isolation + release guard + T_no2peaks on the axis + look-back + force low-pass + release window + trotting gain"
             .into(),
         residual,
     ));

@@ -290,6 +290,9 @@ pub struct PipelineStats {
     pub rank_deficient: u64,
     /// Collisions detected.
     pub collisions: u64,
+    /// First peaks taken for the release of the last collision
+    /// ([`TimeSpanConfig::release_window`]).
+    pub releases: u64,
 }
 
 impl PipelineStats {
@@ -304,6 +307,7 @@ impl PipelineStats {
             ("non-finite F/T readings", self.ft_nonfinite),
             ("contact changes", self.contact_changes),
             ("rank-deficient ticks", self.rank_deficient),
+            ("releases taken for second peaks", self.releases),
         ] {
             if v > 0 {
                 parts.push(format!("{v} {n}"));
@@ -369,6 +373,10 @@ struct Hyp {
     raw_lp: Option<LowPass<3>>,
     /// `id_force`, through `raw_lp` when configured (N).
     raw_force: [f64; 3],
+    /// This tick's forces were finite (the detector stepped).
+    fresh: bool,
+    /// `F_dis` as frozen during the last collision (N): the level before that push.
+    dis_frozen: [f64; 3],
 }
 
 impl Hyp {
@@ -421,6 +429,8 @@ impl Hyp {
                 hz => Some(LowPass::new(cfg.ts, hz)?),
             },
             raw_force: [0.0; 3],
+            fresh: false,
+            dis_frozen: [0.0; 3],
         })
     }
 }
@@ -452,6 +462,13 @@ pub struct EventStage {
     last_event: Option<CollisionEvent>,
     started: Option<CollisionEvent>,
     collisions: u64,
+    /// [`TimeSpanConfig::release_window`] in ticks (0: off), the ticks so far, and per
+    /// hypothesis the tick its last collision ended with that collision's first peak (axis,
+    /// sign), for the detecting hypotheses with the time-span detector.
+    release_ticks: u64,
+    ticks: u64,
+    last_end: Vec<Option<(u64, usize, f64)>>,
+    releases: u64,
 }
 
 impl EventStage {
@@ -532,7 +549,52 @@ impl EventStage {
             last_event: None,
             started: None,
             collisions: 0,
+            release_ticks: (cfg.detector.release_window / cfg.ts).round() as u64,
+            ticks: 0,
+            last_end: vec![None; cfg.wrench.hypotheses.len()],
+            releases: 0,
         })
+    }
+
+    /// First peaks taken for a release so far ([`TimeSpanConfig::release_window`]).
+    pub fn releases(&self) -> u64 {
+        self.releases
+    }
+
+    /// [`TimeSpanConfig::release_window`] on this tick's detections: the ends first (a
+    /// hypothesis's second peak can be another's first), then each new start whose first peak
+    /// is opposite to that of a collision that ended within the window on the same axis, on any
+    /// detecting hypothesis, is absorbed as that collision's release.
+    fn absorb_releases(&mut self) {
+        for ((h, o), last) in self.hyps.iter().zip(&self.out).zip(self.last_end.iter_mut()) {
+            if let HypDetector::TimeSpan(d) = &h.detector {
+                if h.fresh && h.detect && o.detection.edge == Some(Edge::End) {
+                    let (axis, sign) = d.first_peak();
+                    *last = Some((self.ticks, axis, sign));
+                }
+            }
+        }
+        for (h, o) in self.hyps.iter_mut().zip(self.out.iter_mut()) {
+            if let HypDetector::TimeSpan(d) = &mut h.detector {
+                if h.fresh && o.detection.edge == Some(Edge::Start) {
+                    let (axis, sign) = d.first_peak();
+                    let window = self.release_ticks;
+                    // ... and the force moves back towards its level before the last push
+                    // (a new push moves away from it).
+                    let back = sign * (o.force[axis] - h.dis_frozen[axis]) < 0.0;
+                    let release = back
+                        && self
+                            .last_end
+                            .iter()
+                            .flatten()
+                            .any(|&(end, a, s)| self.ticks - end <= window && a == axis && s == -sign);
+                    if release {
+                        o.detection = d.absorb_release(o.detection);
+                        self.releases += 1;
+                    }
+                }
+            }
+        }
     }
 
     /// Names of the isolation body groups (the `body` of events indexes this).
@@ -597,11 +659,19 @@ impl EventStage {
                 }
                 HypDetector::Conventional(d) => d.step(&filtered, &b),
             };
-            collision |= det.collision && h.detect;
+            h.fresh = true;
             o.force = f;
             o.filtered = filtered;
             o.threshold = b;
             o.detection = det;
+        }
+        self.ticks += 1;
+        if self.release_ticks > 0 && mode != Mode::Trot {
+            self.absorb_releases();
+        }
+        for (h, o) in self.hyps.iter_mut().zip(&self.out) {
+            collision |= h.fresh && h.detect && o.detection.collision;
+            h.fresh = false;
         }
         for (h, o) in self.hyps.iter_mut().zip(self.out.iter_mut()) {
             let lookback = h.lookback[usize::from(mode == Mode::Trot)];
@@ -611,6 +681,9 @@ impl EventStage {
                 None => h.id_force,
             };
             h.peak_fc = if collision { h.peak_fc.max(o.identification.magnitude) } else { 0.0 };
+            if collision {
+                h.dis_frozen = o.identification.f_dis;
+            }
         }
         self.body = self.isolator.step(tau_hat, collision);
         let by_residual = matches!(self.method, IsolationMethod::Residual | IsolationMethod::ResidualChain);
@@ -781,7 +854,7 @@ impl Pipeline {
 
     /// Counters.
     pub fn stats(&self) -> PipelineStats {
-        PipelineStats { collisions: self.events.collisions, ..self.stats }
+        PipelineStats { collisions: self.events.collisions, releases: self.events.releases, ..self.stats }
     }
 
     /// The torque estimator (its state, e.g. the Kalman covariance).

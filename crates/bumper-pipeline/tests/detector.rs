@@ -264,6 +264,44 @@ mod event_stage {
             assert!((peak - (30.0 - f_dis)).abs() < 1e-9, "{kind:?}: peak {peak}, F_dis {f_dis}");
         }
     }
+
+    /// Starts and ends of the event stage (first hypothesis) and the releases it absorbed, for a
+    /// force on y and a release window (s).
+    fn starts_ends(force: impl Fn(f64) -> f64, window: f64, mode: Mode) -> (usize, usize, u64) {
+        let model = common::anymal();
+        let mut cfg = PipelineConfig::anymal_kinova(&model, TS).expect("cfg");
+        cfg.detector.warmup = 0.5;
+        cfg.detector.release_window = window;
+        let mut ev = EventStage::new(&cfg, &model).expect("stage");
+        let tau = vec![0.0; model.nv];
+        let (mut starts, mut ends) = (0, 0);
+        for k in 0..6000 {
+            let t = k as f64 * TS;
+            ev.step(t, mode, &[[0.0, force(t), 0.0], [0.0; 3]], &tau, &[]);
+            let edge = ev.outputs()[0].detection.edge;
+            starts += usize::from(edge == Some(bumper_pipeline::detect::Edge::Start));
+            ends += usize::from(edge == Some(bumper_pipeline::detect::Edge::End));
+        }
+        (starts, ends, ev.releases())
+    }
+
+    #[test]
+    fn release_window_takes_a_held_pushs_release_for_its_second_peak_not_for_a_new_collision() {
+        // A 20 N push held 3.5 s: its band-passed force decays inside the thresholds, so the
+        // thesis's detector ends the collision after T_no2peaks while the push still holds, and
+        // the release (the opposite swing, ~0.7 s later) starts a second collision.
+        let held = |t: f64| push(t, 3.0, 20.0, 0.2, 3.5, 0.2);
+        assert_eq!(starts_ends(held, 0.0, Mode::Stance), (2, 2, 0), "thesis detector");
+        // With the window the release is that collision's owed second peak.
+        assert_eq!(starts_ends(held, 2.5, Mode::Stance), (1, 1, 1), "release window");
+        // The rule is off while trotting.
+        assert_eq!(starts_ends(held, 2.5, Mode::Trot).2, 0, "trot");
+        // A new push the opposite way within the window, after the first one was released
+        // (the force moves away from its level before the last push): a collision.
+        let two = |t: f64| push(t, 3.0, 20.0, 0.2, 0.6, 0.2) - push(t, 5.8, 20.0, 0.2, 0.6, 0.2);
+        assert_eq!(starts_ends(two, 0.0, Mode::Stance), (2, 2, 0), "two pushes, thesis detector");
+        assert_eq!(starts_ends(two, 2.5, Mode::Stance), (2, 2, 0), "two pushes, release window");
+    }
 }
 
 /// The release guard: a long push whose force dips mid-hold makes the band-passed force cross

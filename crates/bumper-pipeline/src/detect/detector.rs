@@ -43,6 +43,13 @@ pub struct TimeSpanConfig {
     /// inside — noise or ripple on another axis that grazes its threshold now and then keeps a
     /// collision open indefinitely, until it merges with the next push.
     pub no2peaks_on_axis: bool,
+    /// Release window (s; bumper's option, 0 = the thesis's detector), applied by the pipeline's
+    /// event stage across hypotheses: within this time after a collision ended, a new first peak
+    /// on that collision's axis with the *opposite* sign of its first peak is taken for the
+    /// release of the push — the second peak that a collision ended without one (after
+    /// `T_no2peaks`), or one ended early by a ripple of a varying push, was still owed — and
+    /// starts no collision ([`TimeSpanDetector::absorb_release`]).
+    pub release_window: f64,
 }
 
 impl TimeSpanConfig {
@@ -55,6 +62,7 @@ impl TimeSpanConfig {
             warmup: 1000.0 * ts,
             release_fraction: 0.0,
             no2peaks_on_axis: false,
+            release_window: 0.0,
         }
     }
 }
@@ -140,7 +148,12 @@ impl TimeSpanDetector {
     /// Validates the durations.
     pub fn new(cfg: &TimeSpanConfig) -> Result<Self, ConfigError> {
         check_ts(cfg.ts)?;
-        for (what, v) in [("T_no2peaks", cfg.t_no2peaks), ("T_rippling", cfg.t_rippling), ("warm-up", cfg.warmup)] {
+        for (what, v) in [
+            ("T_no2peaks", cfg.t_no2peaks),
+            ("T_rippling", cfg.t_rippling),
+            ("warm-up", cfg.warmup),
+            ("release window", cfg.release_window),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(ConfigError::OutOfRange {
                     what: format!("time-span detector {what} (s)"),
@@ -167,6 +180,22 @@ impl TimeSpanDetector {
     /// The current phase (0, 1, 2).
     pub fn phase(&self) -> u8 {
         self.phase
+    }
+
+    /// The axis (0, 1, 2 = x, y, z) and sign (±1) of the crossing that started the current or
+    /// last collision (its first peak).
+    pub fn first_peak(&self) -> (usize, f64) {
+        (self.axis, self.sign)
+    }
+
+    /// Takes the collision that started at this tick for a release instead (see
+    /// [`TimeSpanConfig::release_window`]): phase 2, so that no collision starts before all
+    /// components have stayed inside their thresholds for `T_rippling`, as after a second peak.
+    /// Returns the corrected detection of this tick.
+    pub fn absorb_release(&mut self, d: Detection) -> Detection {
+        self.phase = 2;
+        self.inside = 0;
+        Detection { collision: false, phase: 2, edge: None, ..d }
     }
 
     /// One tick with the filtered force `f` and the threshold `b` (N). A non-finite force keeps
