@@ -202,6 +202,8 @@ pub fn force_figure(
             t.last().copied().unwrap_or(1.0).max(t.first().copied().unwrap_or(0.0) + 1.0),
         );
         let (_, ymax) = range(trace.gt.iter().chain(&trace.force[hyp]).chain(ident).map(|&v| f64::from(v)), 0.08);
+        // Headroom above the data for the five-entry legend (upper right), so that it hides none.
+        let ymax = 1.4 * ymax;
         let mut chart = time_chart(root, title, t0..t1, 0.0..ymax, "force magnitude (N)")?;
         chart
             .draw_series(
