@@ -90,7 +90,7 @@ impl Identifier {
     /// Low-passes `F_c` at `f_s_hz` (Hz, `0 < f_s < Nyquist`; 0 = off, the thesis) before its
     /// magnitude and direction are formed.
     pub fn with_force_lowpass(mut self, ts: f64, f_s_hz: f64) -> Result<Self, ConfigError> {
-        self.smooth = if f_s_hz == 0.0 { None } else { Some(LowPass::new(ts, f_s_hz)?) };
+        self.smooth = LowPass::optional(ts, f_s_hz)?;
         Ok(self)
     }
 

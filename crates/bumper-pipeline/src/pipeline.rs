@@ -424,10 +424,7 @@ impl Hyp {
             )?
             .with_force_lowpass(cfg.ts, cfg.identification_force_lowpass_hz)?,
             lookback: cfg.identification_lookback_s.map(|s| (s / cfg.ts).round() as usize),
-            raw_lp: match cfg.identification_force_lowpass_hz {
-                0.0 => None,
-                hz => Some(LowPass::new(cfg.ts, hz)?),
-            },
+            raw_lp: LowPass::optional(cfg.ts, cfg.identification_force_lowpass_hz)?,
             raw_force: [0.0; 3],
             fresh: false,
             dis_frozen: [0.0; 3],
@@ -564,7 +561,8 @@ impl EventStage {
     /// [`TimeSpanConfig::release_window`] on this tick's detections: the ends first (a
     /// hypothesis's second peak can be another's first), then each new start whose first peak
     /// is opposite to that of a collision that ended within the window on the same axis, on any
-    /// detecting hypothesis, is absorbed as that collision's release.
+    /// detecting hypothesis, and whose force moves back towards its level before that push
+    /// (`dis_frozen`), is absorbed as that collision's release. Not called while trotting.
     fn absorb_releases(&mut self) {
         for ((h, o), last) in self.hyps.iter().zip(&self.out).zip(self.last_end.iter_mut()) {
             if let HypDetector::TimeSpan(d) = &h.detector {

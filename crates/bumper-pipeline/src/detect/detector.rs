@@ -45,10 +45,12 @@ pub struct TimeSpanConfig {
     pub no2peaks_on_axis: bool,
     /// Release window (s; bumper's option, 0 = the thesis's detector), applied by the pipeline's
     /// event stage across hypotheses: within this time after a collision ended, a new first peak
-    /// on that collision's axis with the *opposite* sign of its first peak is taken for the
-    /// release of the push — the second peak that a collision ended without one (after
-    /// `T_no2peaks`), or one ended early by a ripple of a varying push, was still owed — and
-    /// starts no collision ([`TimeSpanDetector::absorb_release`]).
+    /// on that collision's axis with the *opposite* sign of its first peak, while the force moves
+    /// back towards its level before the push (a new push the other way moves away from it), is
+    /// taken for the release of the push — the second peak that a collision ended without one
+    /// (after `T_no2peaks`), or one ended early by a ripple of a varying push, was still owed —
+    /// and starts no collision ([`TimeSpanDetector::absorb_release`]). Not applied while
+    /// trotting.
     pub release_window: f64,
 }
 

@@ -192,6 +192,11 @@ impl<const N: usize> LowPass<N> {
         Ok(LowPass { a: (-2.0 * PI * f_c_hz * ts).exp(), y: [0.0; N], started: false, skipped: 0 })
     }
 
+    /// As [`LowPass::new`], or `None` for `f_c_hz == 0` (a low-pass that an option switches off).
+    pub fn optional(ts: f64, f_c_hz: f64) -> Result<Option<Self>, ConfigError> {
+        if f_c_hz == 0.0 { Ok(None) } else { Self::new(ts, f_c_hz).map(Some) }
+    }
+
     /// The filter constant `a`.
     pub fn coefficient(&self) -> f64 {
         self.a
