@@ -18,8 +18,9 @@
 //! low-passed at `f_s` before its magnitude and direction, `F_c'(k) = b F_c'(k-1) + (1 - b) F_c(k)`,
 //! `b = exp(-2π f_s T_s)`. The peak of |F_c| over a collision (Eq. (7)) picks the upper envelope of
 //! the estimate's noise: the momentum observer passes the velocity noise through `p = M q̇` times
-//! its gain, white up to Nyquist (on the simulated robot σ ≈ 2 N per hypothesis-force component,
-//! 70 % of its power above 60 Hz), so on a 20 N push the peak reads ~15 % high. At 10 Hz the
+//! its gain, white up to Nyquist (on the simulated robot σ ≈ 0.5–2 N per hypothesis-force
+//! component, 70 % of its power above 60 Hz: `tools/results/noise_spectrum.py`), so on a 20 N
+//! push the peak reads up to ~15 % high. At 10 Hz the
 //! low-pass keeps `(1 - b)/(1 + b)` ≈ 7.6 % of white noise's variance (T_s = 2.5 ms) and lags by
 //! `1/(2π f_s)` ≈ 16 ms.
 
