@@ -32,5 +32,10 @@ fn main() {
     for _ in 0..n {
         acc += w.step(&model, terms.data(), &tau, &[true; 4])[0].force[0];
     }
-    println!("{:.2} us/tick ({acc}) {:?}", t.elapsed().as_secs_f64() * 1e6 / n as f64, w.estimates()[0].diag);
+    println!(
+        "{:.2} us/tick ({acc}) {:?} {:?}",
+        t.elapsed().as_secs_f64() * 1e6 / n as f64,
+        w.estimates()[0].diag,
+        w.stats()
+    );
 }

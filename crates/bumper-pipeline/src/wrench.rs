@@ -27,6 +27,8 @@
 //! condition number, rank (m unless flagged, else the exact count of σ_i above the tolerance from
 //! the eigen-decomposition).
 
+mod legs;
+
 use crate::error::ConfigError;
 use crate::linalg::{chol_solve, chol_solve_rows, cholesky, dot};
 use bumper_dynamics::{Data, Matrix6xX, Model, ReferenceFrame, frame_jacobian, point_jacobian};
@@ -100,6 +102,9 @@ pub struct WrenchStats {
     pub skipped_nonfinite: u64,
     /// Hypothesis solves flagged rank-deficient.
     pub rank_deficient: u64,
+    /// Hypothesis solves by leg elimination ([`WrenchEstimator`]'s module docs); the others
+    /// went through the block factor of `G`.
+    pub eliminated: u64,
 }
 
 #[derive(Clone, Debug)]
@@ -177,6 +182,12 @@ pub struct WrenchEstimator {
     cols: Vec<usize>,
     out: Vec<WrenchEstimate>,
     stats: WrenchStats,
+    /// The leg elimination, when the feet's structure allows it (see `legs`).
+    legs: Option<legs::Legs>,
+    /// Whether this tick's feet block of the block factor is computed.
+    feet_done: bool,
+    /// Trial copies of the eigenvector estimates (2 m_max).
+    vtmp: Vec<f64>,
 }
 
 impl WrenchEstimator {
@@ -265,6 +276,8 @@ impl WrenchEstimator {
         coupling.dedup();
         let fmax = 3 * feet.len();
         let nr = coupling.len();
+        let hyp_support: Vec<&[usize]> = hyps.iter().map(|h| h.support.as_slice()).collect();
+        let legs = legs::Legs::new(&foot_support, &coupling, &hyp_support);
         Ok(WrenchEstimator {
             foot_jac: vec![Matrix6xX::zeros(nv); feet.len()],
             feet,
@@ -301,6 +314,9 @@ impl WrenchEstimator {
             out,
             stats: WrenchStats::default(),
             tau2: 0.0,
+            legs,
+            feet_done: false,
+            vtmp: vec![0.0; 2 * m_max],
         })
     }
 
@@ -348,13 +364,43 @@ impl WrenchEstimator {
         // by all hypotheses; each hypothesis adds its six columns through the Schur complement.
         // A's entries are read from the Jacobians' columns (velocity entry i of a foot's
         // translational Jacobian: entries 6 i .. 6 i + 3 of its column-major storage).
-        let nf = self.feet.len();
-        let (jacs, gff) = (&self.foot_jac, &mut self.gff[..f * f]);
         for (r, &i) in self.coupling.iter().enumerate() {
             for (k, &j) in self.cols.iter().enumerate() {
-                self.afr[r * f + 3 * k..r * f + 3 * k + 3].copy_from_slice(&jacs[j].as_slice()[6 * i..6 * i + 3]);
+                self.afr[r * f + 3 * k..r * f + 3 * k + 3]
+                    .copy_from_slice(&self.foot_jac[j].as_slice()[6 * i..6 * i + 3]);
             }
         }
+        // The leg elimination when it applies (undamped, every leg in contact invertible); the
+        // block factor's feet part otherwise, or later for a hypothesis the elimination hands on.
+        let ready = match self.legs.as_mut() {
+            Some(l) if self.damping == 0.0 => {
+                l.prepare(&self.foot_jac, &self.cols, &self.afr[..nr * f], &self.coupling, tau_hat)
+            }
+            _ => false,
+        };
+        self.feet_done = false;
+        if !ready {
+            self.feet_block(tau_hat, f, nr);
+        }
+        for hi in 0..self.hyps.len() {
+            let h = &mut self.hyps[hi];
+            let _ = point_jacobian(model, data, h.frame, &h.offset, ReferenceFrame::LocalWorldAligned, &mut h.jac);
+            if ready && self.solve_legs(hi, tau_hat, f, nr) {
+                continue;
+            }
+            if !self.feet_done {
+                self.feet_block(tau_hat, f, nr);
+            }
+            self.solve(hi, tau_hat, f, nr);
+        }
+    }
+
+    /// The feet's part of the block factor of `G`, shared by the hypotheses that use it.
+    #[inline(always)]
+    fn feet_block(&mut self, tau_hat: &[f64], f: usize, nr: usize) {
+        self.feet_done = true;
+        let nf = self.feet.len();
+        let (jacs, gff) = (&self.foot_jac, &mut self.gff[..f * f]);
         // G_ff by 3 x 3 blocks J_f,j J_f,kᵀ over the velocity entries both feet depend on.
         for (ka, &ja) in self.cols.iter().enumerate() {
             let sa = jacs[ja].as_slice();
@@ -413,11 +459,6 @@ impl WrenchEstimator {
                 }
             }
         }
-        for hi in 0..self.hyps.len() {
-            let h = &mut self.hyps[hi];
-            let _ = point_jacobian(model, data, h.frame, &h.offset, ReferenceFrame::LocalWorldAligned, &mut h.jac);
-            self.solve(hi, tau_hat, f, nr);
-        }
     }
 
     /// The last estimates.
@@ -454,6 +495,69 @@ impl WrenchEstimator {
         for h in 0..6 {
             self.g[(f + h) * m + f..(f + h) * m + m].copy_from_slice(&self.gww[h * 6..h * 6 + 6]);
         }
+    }
+
+    /// One hypothesis by leg elimination, after `Legs::prepare` succeeded this tick. False
+    /// (nothing changed) when the block factor must take it: a contact set seen the first time
+    /// (exact σ from an eigen-decomposition), `S` not positive definite, a rank-deficient stack,
+    /// or a leg whose σ_min bound comes within 10x of the rank tolerance (the block factor's
+    /// feet pivots watch that).
+    #[inline(always)]
+    fn solve_legs(&mut self, hi: usize, tau: &[f64], f: usize, nr: usize) -> bool {
+        let (c, m) = (f / 3, f + 6);
+        let (slot, mm) = (self.slot, self.m_max);
+        let Some(legs) = self.legs.as_mut() else {
+            return false;
+        };
+        let h = &self.hyps[hi];
+        if h.seen[slot] != m || nr != 6 {
+            return false;
+        }
+        let js = h.jac.as_slice();
+        for (r, &i) in self.coupling.iter().enumerate() {
+            self.aw[r * 6..r * 6 + 6].copy_from_slice(&js[6 * i..6 * i + 6]);
+        }
+        let aw = &self.aw[..36];
+        if !legs.factor_link(hi, aw, js, tau) {
+            return false;
+        }
+        // σ² as in the block factor's path: refreshed on the same ticks from trial copies of the
+        // eigenvector estimates (kept only if this path takes the tick), the pivots of S (those
+        // of the full factor's link block) checked at every tick.
+        let switched = h.slot != slot;
+        let refresh = switched || self.stats.ticks % DIAGNOSTICS_EVERY as u64 == 0;
+        let iters = if switched { SWITCH_ITERATIONS } else { WARM_ITERATIONS };
+        let vs = slot * mm..slot * mm + m;
+        let (mut lmin, mut lmax) = (h.lmin, h.lmax);
+        let (vmax, vmin) = self.vtmp.split_at_mut(mm);
+        let (vmax, vmin) = (&mut vmax[..m], &mut vmin[..m]);
+        if refresh {
+            vmax.copy_from_slice(&h.v_max[vs.clone()]);
+            vmin.copy_from_slice(&h.v_min[vs.clone()]);
+            let legs = &*legs;
+            lmax = power_iteration(|x, y| legs.mul(hi, c, aw, js, x, y), vmax, &mut self.y[..m], iters);
+            lmin = inverse_iteration(|y| legs.solve_g(c, aw, y), vmin, &mut self.y[..m], iters);
+        }
+        let rmax = (0..6).map(|i| legs.s[i * 6 + i]).fold(0.0, f64::max);
+        let pivot_min = 1.0 / (rmax * rmax);
+        let tol2 = self.tol * self.tol;
+        if lmin.min(pivot_min) < tol2 * lmax || legs.floor < 100.0 * tol2 * lmax {
+            return false;
+        }
+        let h = &mut self.hyps[hi];
+        h.slot = slot;
+        if refresh {
+            h.lmax = lmax;
+            h.lmin = lmin;
+            h.v_max[vs.clone()].copy_from_slice(vmax);
+            h.v_min[vs].copy_from_slice(vmin);
+        }
+        legs.solve(c, &mut self.x[..m]);
+        self.b[..f].copy_from_slice(&legs.bf[..f]);
+        self.b[f..m].copy_from_slice(&legs.bw);
+        self.stats.eliminated += 1;
+        self.write_estimate(hi, c, lmin.min(pivot_min), lmax, m, false);
+        true
     }
 
     /// One hypothesis (`f` = 3 x feet in contact, `nr` coupling rows).
@@ -581,7 +685,8 @@ impl WrenchEstimator {
         let mut lmin = 0.0;
         if let Some(blocks) = &blocks {
             if refresh && !cold {
-                h.lmin = inverse_iteration(blocks, &mut h.v_min[vs], &mut self.y[..m], &mut self.y2, iters);
+                let s = &mut self.y2;
+                h.lmin = inverse_iteration(|y| blocks.solve(y, s), &mut h.v_min[vs], &mut self.y[..m], iters);
             }
             // Every pivot U_ii² (a Schur complement's diagonal) bounds λ_min from above.
             let pivot_min = (0..f)
@@ -638,6 +743,14 @@ impl WrenchEstimator {
             }
             self.stats.rank_deficient += 1;
         }
+        self.write_estimate(hi, c, lmin, lmax, rank, deficient);
+    }
+
+    /// Output `hi` from the solution in `self.x` (feet in contact, then the link's wrench) with
+    /// `b = Aᵀ τ̂` in `self.b`, for `c` feet in contact.
+    #[inline(always)]
+    fn write_estimate(&mut self, hi: usize, c: usize, lmin: f64, lmax: f64, rank: usize, deficient: bool) {
+        let m = 3 * c + 6;
         let est = &mut self.out[hi];
         for f in est.foot_forces.iter_mut() {
             *f = [0.0; 3];
@@ -793,14 +906,14 @@ fn power_iteration(mut mv: impl FnMut(&[f64], &mut [f64]), v: &mut [f64], y: &mu
     lam
 }
 
-/// Smallest eigenvalue of G (its block factor `b`) by inverse iteration from `v` (updated).
+/// Smallest eigenvalue of G (`solve(y)`: y ← G⁻¹ y) by inverse iteration from `v` (updated).
 #[inline(always)]
-fn inverse_iteration(b: &Blocks, v: &mut [f64], y: &mut [f64], w: &mut [f64], iters: usize) -> f64 {
+fn inverse_iteration(mut solve: impl FnMut(&mut [f64]), v: &mut [f64], y: &mut [f64], iters: usize) -> f64 {
     normalize(v);
     let mut lam = f64::INFINITY;
     for _ in 0..iters {
         y.copy_from_slice(v);
-        b.solve(y, w);
+        solve(y);
         // Rayleigh quotient of G⁻¹: vᵀ G⁻¹ v.
         let r = dot(v, y);
         let new = if r > 0.0 { 1.0 / r } else { 0.0 };

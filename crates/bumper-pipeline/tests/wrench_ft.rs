@@ -383,6 +383,110 @@ fn wrench_is_the_svd_pseudo_inverse_solution_for_inconsistent_torques() {
     }
 }
 
+/// The leg elimination (each foot's three leg rows eliminated first, then the 6 x 6 system of
+/// the link) is the pseudo-inverse solution too: for every contact subset once it has been seen
+/// (the first tick of a set goes through the block factor, for the exact singular values), with
+/// the same diagnostics. A straight leg (its 3 x 3 block singular) hands the tick to the block
+/// factor, which still gives the pseudo-inverse solution; a hypothesis on a leg link (rows the
+/// foot shares) turns the elimination off.
+#[test]
+fn leg_elimination_is_the_pseudo_inverse_solution_and_hands_straight_legs_on() {
+    let model = anymal();
+    let feet: Vec<usize> = defaults::ANYMAL_FEET.iter().map(|f| model.frame_id(f).expect("foot")).collect();
+    let cfg = defaults::anymal_wrench();
+    let check = |w: &mut WrenchEstimator, q: &[f64], contact: &[bool; 4], t: usize| {
+        let mut terms = Terms::new(&model);
+        terms.update(&model, q, &vec![0.0; model.nv]).expect("terms");
+        let tau: Vec<f64> = (0..model.nv).map(|k| 5.0 * ((k * 7 + t) as f64 * 0.61).sin() + 20.0).collect();
+        let before = w.stats().eliminated;
+        let est = w.step(&model, terms.data(), &tau, contact).to_vec();
+        let on: Vec<usize> = (0..4).filter(|&j| contact[j]).map(|j| feet[j]).collect();
+        for (h, e) in cfg.hypotheses.iter().zip(&est) {
+            let a = stacked(&model, &terms, &on, model.frame_id(&h.frame).expect("frame"));
+            let tv = DVector::from_column_slice(&tau);
+            // The stage's truncation: σ_i below 1e-4 σ_max dropped (none at full rank).
+            let sv = a.clone().svd(false, false).singular_values;
+            let x = a.clone().svd(true, true).pseudo_inverse(1e-4 * sv.max()).expect("pinv") * &tv;
+            let c = on.len();
+            let scale = x.amax().max(1.0);
+            for k in 0..3 {
+                assert!((e.force[k] - x[3 * c + k]).abs() < 1e-9 * scale, "{} {contact:?} F[{k}]", h.name);
+                assert!((e.moment[k] - x[3 * c + 3 + k]).abs() < 1e-9 * scale, "{} {contact:?} m[{k}]", h.name);
+            }
+            for (k, j) in (0..4).filter(|&j| contact[j]).enumerate() {
+                for r in 0..3 {
+                    assert!((e.foot_forces[j][r] - x[3 * k + r]).abs() < 1e-9 * scale, "{} foot {j}", h.name);
+                }
+            }
+            let r2 = (&tv - &a * &x).norm_squared();
+            assert!((e.diag.residual - r2).abs() < 1e-9 * tv.norm_squared(), "{} residual", h.name);
+            let rank = sv.iter().filter(|&&s| s > 1e-4 * sv.max()).count();
+            assert_eq!((e.diag.rank, e.diag.rank_deficient), (rank, rank < a.ncols()), "{} {contact:?}", h.name);
+            let (smin, smax) = (sv.min(), sv.max());
+            assert!((e.diag.sigma_min - smin).abs() < 1e-3 * smin + 1e-6 * smax, "{} σ_min {}", h.name, smin);
+            assert!((e.diag.sigma_max - smax).abs() < 1e-3 * smax, "{} σ_max", h.name);
+        }
+        w.stats().eliminated - before
+    };
+    let q = anymal_stand(&model);
+    let mut w = WrenchEstimator::new(&cfg, &model).expect("wrench");
+    let subsets =
+        [[true; 4], [true, false, true, true], [false, true, true, false], [false, false, true, false], [false; 4]];
+    for (t, contact) in subsets.iter().enumerate() {
+        // First tick of the set: the block factor; then the elimination, with the diagnostics
+        // refreshed (the set switched back) and not (the next tick).
+        assert_eq!(check(&mut w, &q, contact, t), 0, "{contact:?}: first tick");
+        for s in 0..3 {
+            assert_eq!(check(&mut w, &q, contact, t + s), 2, "{contact:?}: tick {s}");
+        }
+    }
+    // A straight LF leg (the knee angle where the leg's 3 x 3 block is singular, found from the
+    // foot's Jacobian): the block factor takes every tick LF is in contact (the base hypothesis
+    // is rank-deficient there: the foot's null direction pushes on the base rows only, as the
+    // base's wrench does); without LF the elimination applies.
+    let kfe = model.joints[model.joint_id("LF_KFE").expect("joint")].clone();
+    let leg_sigma_min = |x: f64| {
+        let mut qs = q.clone();
+        qs[kfe.idx_q] = x;
+        let mut terms = Terms::new(&model);
+        terms.update(&model, &qs, &vec![0.0; model.nv]).expect("terms");
+        let mut jac = Matrix6xX::zeros(model.nv);
+        frame_jacobian(&model, terms.data(), feet[0], ReferenceFrame::LocalWorldAligned, &mut jac).expect("j");
+        let m = Matrix3::from_fn(|r, c| jac[(r, kfe.idx_v - 2 + c)]);
+        m.singular_values().min()
+    };
+    let (mut best, mut step) = (0.0, 0.01);
+    for _ in 0..4 {
+        let centre = best;
+        for i in -100..=100 {
+            let x = centre + i as f64 * step;
+            if leg_sigma_min(x) < leg_sigma_min(best) {
+                best = x;
+            }
+        }
+        step /= 100.0;
+    }
+    assert!(leg_sigma_min(best) < 1e-6, "LF leg at its singularity: σ_min {}", leg_sigma_min(best));
+    let mut straight = q.clone();
+    straight[kfe.idx_q] = best;
+    let mut w = WrenchEstimator::new(&cfg, &model).expect("wrench");
+    for t in 0..3 {
+        assert_eq!(check(&mut w, &straight, &[true; 4], t), 0, "straight leg, tick {t}");
+    }
+    check(&mut w, &straight, &[false, true, true, true], 0);
+    assert_eq!(check(&mut w, &straight, &[false, true, true, true], 1), 2, "straight leg lifted");
+    // A hypothesis on the LF shank: no elimination at all.
+    let mut with_shank = cfg.clone();
+    with_shank.hypotheses.push(HypothesisConfig { name: "shank".into(), frame: "LF_SHANK".into(), offset: [0.0; 3] });
+    let mut w = WrenchEstimator::new(&with_shank, &model).expect("wrench");
+    let mut terms = Terms::new(&model);
+    terms.update(&model, &q, &vec![0.0; model.nv]).expect("terms");
+    for _ in 0..3 {
+        w.step(&model, terms.data(), &vec![1.0; model.nv], &[true; 4]);
+    }
+    assert_eq!(w.stats().eliminated, 0);
+}
+
 /// Foot lift-off seen through the momentum observer: a standing robot (v = 0) shifts the load of
 /// its LF foot onto the other three within one tick, and the flag of LF clears. The true external
 /// wrench on the arm is zero throughout. τ̂ still holds the lifted foot's force for a few observer
