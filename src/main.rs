@@ -454,6 +454,13 @@ fn run_batch(
     for r in results {
         match r {
             Ok(res) => {
+                if res.base_columns_ignored {
+                    eprintln!(
+                        "warning: {}: the log has a floating base's base.* columns but the model's base is fixed, \
+                         so they were not read; for a floating-base robot pass --floating-base",
+                        res.file
+                    );
+                }
                 if !res.feet_without_contact.is_empty() {
                     eprintln!(
                         "warning: {}: no contact.* column for the configured feet {} (counted as always in contact)",

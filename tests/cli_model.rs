@@ -495,3 +495,22 @@ fn contact_columns_are_matched_by_name() {
         &["trot_e.csv", "line 1", "contact.LEFT_FRONT"],
     );
 }
+
+/// A floating-base log read with a fixed-base model (the URDF given by path without
+/// `--floating-base`): the base.* columns are not read, and `run` says so, naming the file.
+#[test]
+fn base_columns_of_a_fixed_base_model_are_warned_about() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let log = root.join("crates/bumper-io/data/demo/stance_noload__r00.csv.gz");
+    let urdf = root.join("robots/anymal_kinova/anymal-kinova.urdf");
+    let (log, urdf) = (log.to_str().expect("utf8"), urdf.to_str().expect("utf8"));
+    let d = std::env::temp_dir().join(format!("bumper-fixed-{}", std::process::id()));
+    let d = d.to_str().expect("utf8");
+    let o = bumper(&["run", "--quiet", "--urdf", urdf, "--out", d, log]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("stance_noload__r00") && err.contains("base.*") && err.contains("--floating-base"), "{err}");
+    let o = bumper(&["run", "--quiet", "--urdf", urdf, "--floating-base", "--out", d, log]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success() && !err.contains("base.*"), "{err}");
+}

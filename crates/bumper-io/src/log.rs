@@ -684,6 +684,13 @@ impl LogReader {
         }
     }
 
+    /// True when the header has all thirteen `base.*` columns of a floating base, whether or not
+    /// the model reads them (a fixed-base model ignores them: a floating-base robot's URDF
+    /// loaded without a free-flyer root, most likely).
+    pub fn has_base_columns(&self) -> bool {
+        BASE.iter().all(|b| self.cols.names.iter().any(|n| n == b))
+    }
+
     /// Contact frames named by `contact.*` columns, in the order of [`Sample::contact`].
     pub fn contact_frames(&self) -> impl Iterator<Item = &str> {
         self.cols.contact.iter().map(|(_, f)| f.as_str())

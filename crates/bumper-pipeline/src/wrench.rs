@@ -12,7 +12,13 @@
 //!   entries two feet share), its factor, `y_f = G_ff⁻¹ b_f`, `W = G_ff⁻¹ A_f,Rᵀ` and
 //!   `P = A_f,R W`, with R the coupling rows (the entries both a foot and a hypothesis link depend
 //!   on: a floating base's six), so that `G_fw = A_f,Rᵀ A_w,R`. Per hypothesis: `G_ww` and the
-//!   6 x 6 Schur complement `S = G_ww - A_w,Rᵀ P A_w,R`, whose factor continues that of `G_ff`;
+//!   6 x 6 Schur complement `S = G_ww - A_w,Rᵀ P A_w,R`, whose factor continues that of `G_ff`.
+//!   For a floating base whose feet each hang on a leg of three joints of their own (the
+//!   thesis's quadruped), the same solution comes cheaper by *leg elimination* (module `legs`):
+//!   each leg's 3 x 3 block is inverted, the feet's part reduces to one 6 x 6 factor per tick,
+//!   and each hypothesis to its 6 x 6 normal equations (`WrenchStats::eliminated` counts these
+//!   solves). The block factor above takes a contact set's first tick, rank-deficient stacks,
+//!   near-singular legs and damping;
 //! - otherwise (a singular arm, a force in the null space) the stacked Jacobian is flagged
 //!   rank-deficient and the solution is the truncated pseudo-inverse `V Σ⁺² Vᵀ Aᵀ τ̂` from the
 //!   eigen-decomposition of `G` (its eigenvectors are A's right singular vectors, its eigenvalues
