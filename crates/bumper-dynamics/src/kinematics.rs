@@ -102,7 +102,7 @@ pub fn forward_kinematics_velocity(model: &Model, data: &mut Data, q: &[f64], v:
 
 /// One joint of the forward pass with velocities (parents first): fills `data.li_mi[i]`,
 /// `data.o_mi[i]` and `data.v[i]` (the body twist in its joint frame) and returns the last two.
-#[inline]
+#[inline(always)]
 pub(crate) fn fk_velocity_joint(
     model: &Model,
     data: &mut Data,

@@ -102,6 +102,18 @@ impl AxisCode {
             _ => AxisCode::General,
         }
     }
+
+    /// For a revolute joint about a coordinate axis, that axis (0, 1, 2): its motion subspace is
+    /// `(0, e_c)`.
+    #[inline(always)]
+    pub(crate) fn column(self) -> Option<usize> {
+        match self {
+            AxisCode::X => Some(0),
+            AxisCode::Y => Some(1),
+            AxisCode::Z => Some(2),
+            AxisCode::General => None,
+        }
+    }
 }
 
 /// What a [`Frame`] stands for.

@@ -21,7 +21,7 @@ use crate::data::Data;
 use crate::error::DynamicsError;
 use crate::kinematics::{check, fk_velocity_joint};
 use crate::model::Model;
-use crate::spatial::Force;
+use crate::spatial::{Force, Motion};
 
 /// `p = M(q) v` into `data.momentum`, `C(q, v)ᵀ v` into `data.ctv` and `g(q)` into `data.g`
 /// (each nv; N·m·s or N·s, N·m or N), in O(n). Also fills `data.o_mi`, `data.li_mi`, `data.v`,
@@ -37,10 +37,20 @@ pub fn momentum_terms(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> R
         data.o_hc[i] = o.act_force(&j.inertia.mul_motion(&vi));
         data.mass_c[i] = j.inertia.mass;
         data.first_moment_c[i] = o.act_point(&j.inertia.com) * j.inertia.mass;
-        for k in j.idx_v..j.idx_v + j.nv {
-            let s = o.act_motion(&model.dof_subspace[k]);
-            data.s_world[k] = s;
-            data.ds_world[k] = ov.cross(&s);
+        if let Some(c) = j.axis_code.column() {
+            // A revolute joint about a coordinate axis: S = (0, e_c), so o.act_motion(S) is
+            // (p × R e_c, R e_c) with R e_c a column of R (the same numbers, without the
+            // multiplications by 0 and 1).
+            let w = o.rot.column(c).into_owned();
+            let s = Motion { lin: o.trans.cross(&w), ang: w };
+            data.s_world[j.idx_v] = s;
+            data.ds_world[j.idx_v] = ov.cross(&s);
+        } else {
+            for k in j.idx_v..j.idx_v + j.nv {
+                let s = o.act_motion(&model.dof_subspace[k]);
+                data.s_world[k] = s;
+                data.ds_world[k] = ov.cross(&s);
+            }
         }
     }
     let a_g = -model.gravity;
