@@ -31,7 +31,7 @@ pub(crate) fn check(
 
 /// Placement of joint `j`'s frame in its parent's frame at configuration `q`: `placement * M_J(q)`.
 /// Rotations about a coordinate axis (almost every URDF joint) cost 12 multiplications.
-#[inline]
+#[inline(always)]
 pub(crate) fn joint_placement(j: &JointModel, q: &[f64]) -> Se3 {
     match j.kind {
         JointKind::Universe => Se3::identity(),
