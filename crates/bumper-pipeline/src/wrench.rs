@@ -544,8 +544,7 @@ impl WrenchEstimator {
             lmax = power_iteration(|x, y| legs.mul(hi, c, aw, js, x, y), vmax, &mut self.y[..m], iters);
             lmin = inverse_iteration(|y| legs.solve_g(c, aw, y), vmin, &mut self.y[..m], iters);
         }
-        let rmax = (0..6).map(|i| legs.s[i * 6 + i]).fold(0.0, f64::max);
-        let pivot_min = 1.0 / (rmax * rmax);
+        let pivot_min = legs.pivot_min();
         let tol2 = self.tol * self.tol;
         if lmin.min(pivot_min) < tol2 * lmax || legs.floor < 100.0 * tol2 * lmax {
             return false;

@@ -16,7 +16,7 @@
 //! `K = E⁻¹`, `E = I + C Cᵀ` (6 x 6, factored once per tick for all hypotheses), where it is
 //! `rᵀ K r`. What remains are the 6 x 6 normal equations of the link,
 //! `S w = Hᵀ K (τ_R - c) + H_oᵀ τ_O`, `S = Hᵀ K H + H_oᵀ H_o`.
-//! `S` is the Schur complement of G's feet block (the parent's `S`), so its Cholesky pivots
+//! `S` is the Schur complement of G's feet block (the parent's `S`), so its factor's pivots
 //! bound λ_min(G) from above exactly as there. The feet block itself satisfies
 //! `G_ff = Mᵀ (I + Cᵀ C) M ⪰ Mᵀ M`, so `λ_min(G_ff) >= min_k σ_min(M_k)²`; a leg whose bound
 //! `σ_min(M_k) >= 2 |det M_k| / ‖M_k‖_F²` comes near the rank tolerance hands the tick to the
@@ -27,7 +27,6 @@
 //! `G x = Aᵀ (A x)` block by block, and `G⁻¹ r` from `(G_ff)⁻¹ = M⁻¹ (I - Cᵀ K C) M⁻ᵀ`,
 //! `(G_ff)⁻¹ Bᵀ = M⁻¹ Cᵀ K` and the Schur complement.
 
-use crate::linalg::{chol_forward_rows_k, cholesky};
 use bumper_dynamics::Matrix6xX;
 
 /// The per-tick blocks of the feet in contact and the shared factor of `E`.
@@ -46,17 +45,18 @@ pub(super) struct Legs {
     f0: Vec<[f64; 3]>,
     /// `b_f = A_fᵀ τ̂` (3 per foot in contact), for the residual.
     pub(super) bf: Vec<f64>,
-    /// Factor of `E = I + Σ C_k C_kᵀ` (the format of [`cholesky`]).
+    /// Factor of `E = I + Σ C_k C_kᵀ` ([`ldl6`]: `E = Uᵀ D U`).
     e: [f64; 36],
-    /// `τ_R`, `τ_R - c` and `z = U_E⁻ᵀ (τ_R - c)`.
+    /// `τ_R`, `τ_R - c` and `z = U⁻ᵀ (τ_R - c)`.
     tau_r: [f64; 6],
     tr: [f64; 6],
     z: [f64; 6],
     /// `min_k` of the lower bound of `σ_min(M_k)²`.
     pub(super) floor: f64,
-    /// Per hypothesis this tick: `Y = U_E⁻ᵀ H`, the factor of `S`, and `b_w = A_wᵀ τ̂`.
+    /// Per hypothesis this tick: `Y = U⁻ᵀ H` (E's U), the factor of `S` ([`ldl6`]), and
+    /// `b_w = A_wᵀ τ̂`.
     y: [f64; 36],
-    pub(super) s: [f64; 36],
+    s: [f64; 36],
     pub(super) bw: [f64; 6],
     rhs: [f64; 6],
 }
@@ -180,11 +180,11 @@ impl Legs {
             self.c[k] = c;
             self.f0[k] = f0;
         }
-        if !cholesky(&mut e, 6) {
+        if !ldl6(&mut e) {
             return false;
         }
         let mut z = tr;
-        forward6(&e, &mut z);
+        forward_unit6(&e, &mut z);
         self.e = e;
         self.tau_r = tau_r;
         self.tr = tr;
@@ -214,21 +214,30 @@ impl Legs {
                 }
             }
         }
-        // Y = U_E⁻ᵀ H (six right-hand sides), S += Yᵀ Y, rhs = Yᵀ z + H_oᵀ τ_O,
+        // Y = U⁻ᵀ H (six right-hand sides; E = Uᵀ D U), S += Yᵀ D⁻¹ Y, rhs = Yᵀ D⁻¹ z + H_oᵀ τ_O,
         // b_w = Hᵀ τ_R + H_oᵀ τ_O.
         let mut y = [0.0; 36];
         y.copy_from_slice(&aw[..36]);
-        chol_forward_rows_k::<false>(&self.e, 6, &mut y, 6);
+        for k in 0..6 {
+            for i in k + 1..6 {
+                let u = self.e[k * 6 + i];
+                for h in 0..6 {
+                    y[i * 6 + h] -= u * y[k * 6 + h];
+                }
+            }
+        }
         let mut rhs = bo;
         let mut bw = bo;
         for r in 0..6 {
             let (yr, hr) = (&y[6 * r..6 * r + 6], &aw[6 * r..6 * r + 6]);
-            let (zr, tr) = (self.z[r], self.tau_r[r]);
+            let dinv = self.e[r * 6 + r];
+            let (zr, tr) = (self.z[r] * dinv, self.tau_r[r]);
             for h in 0..6 {
+                let yd = yr[h] * dinv;
                 rhs[h] += yr[h] * zr;
                 bw[h] += hr[h] * tr;
                 for k in h..6 {
-                    s[h * 6 + k] += yr[h] * yr[k];
+                    s[h * 6 + k] += yd * yr[k];
                 }
             }
         }
@@ -236,20 +245,27 @@ impl Legs {
         self.rhs = rhs;
         self.bw = bw;
         self.s = s;
-        cholesky(&mut self.s, 6)
+        ldl6(&mut self.s)
+    }
+
+    /// The smallest pivot of `S`'s factor (an upper bound of λ_min(G), as every pivot of the
+    /// full factor is), after [`Legs::factor_link`].
+    pub(super) fn pivot_min(&self) -> f64 {
+        1.0 / (0..6).map(|i| self.s[i * 6 + i]).fold(0.0, f64::max)
     }
 
     /// The solution after [`Legs::factor_link`]: `x` = (f_0 .. f_{c-1}, w) for c feet in
     /// contact (length 3c + 6).
     pub(super) fn solve(&self, ncontact: usize, x: &mut [f64]) {
         let mut w = self.rhs;
-        chol_solve6(&self.s, &mut w);
-        // K r = U_E⁻¹ (z - Y w); g_k = C_kᵀ K r; f_k = f0_k + M_k⁻¹ g_k.
+        ldl_solve6(&self.s, &mut w);
+        // K r = U⁻¹ D⁻¹ (z - Y w); g_k = C_kᵀ K r; f_k = f0_k + M_k⁻¹ g_k.
         let mut kr = self.z;
         for (r, k) in kr.iter_mut().enumerate() {
             *k -= (0..6).map(|h| self.y[6 * r + h] * w[h]).sum::<f64>();
+            *k *= self.e[r * 6 + r];
         }
-        back6(&self.e, &mut kr);
+        back_unit6(&self.e, &mut kr);
         for k in 0..ncontact {
             let g = ct_mul(&self.c[k], &kr);
             let (minv, f0) = (&self.minv[k], &self.f0[k]);
@@ -315,7 +331,7 @@ impl Legs {
                 *tr += (0..3).map(|a| c[3 * r + a] * s[a]).sum::<f64>();
             }
         }
-        chol_solve6(&self.e, &mut t);
+        ldl_solve6(&self.e, &mut t);
         let mut v = [0.0; 6];
         for k in 0..ncontact {
             let g = ct_mul(&self.c[k], &t);
@@ -334,13 +350,13 @@ impl Legs {
         }
         let mut w = [0.0; 6];
         w.copy_from_slice(xw);
-        chol_solve6(&self.s, &mut w);
+        ldl_solve6(&self.s, &mut w);
         xw.copy_from_slice(&w);
         let mut q = [0.0; 6];
         for (r, qr) in q.iter_mut().enumerate() {
             *qr = (0..6).map(|h| aw[6 * r + h] * w[h]).sum();
         }
-        chol_solve6(&self.e, &mut q);
+        ldl_solve6(&self.e, &mut q);
         for k in 0..ncontact {
             let g = ct_mul(&self.c[k], &q);
             let d = m_mul(&self.minv[k], &g);
@@ -397,33 +413,64 @@ fn ct_mul(c: &[f64; 18], x: &[f64; 6]) -> [f64; 3] {
     std::array::from_fn(|a| (0..6).map(|r| c[3 * r + a] * x[r]).sum())
 }
 
-/// `x ← U⁻ᵀ x` for the 6 x 6 factor of [`cholesky`] (reciprocal diagonal).
+/// In-place `A = Uᵀ D U` (U unit upper triangular) of the symmetric positive definite 6 x 6
+/// row-major `a` (its upper triangle read): U's strict upper triangle and `1 / D` on the
+/// diagonal. False if a pivot is not positive (or not finite). One division per pivot and no
+/// square root on the serial chain (Cholesky's `U_ii = √D_ii`; the pivots `D_ii` are the same).
 #[inline(always)]
-fn forward6(u: &[f64; 36], x: &mut [f64; 6]) {
+fn ldl6(a: &mut [f64; 36]) -> bool {
+    // t: the rows of D U (unscaled), so that row i's entries are a_ij - Σ_k U_ki (D U)_kj.
+    let mut t = [0.0; 36];
+    for i in 0..6 {
+        for j in i..6 {
+            let mut s = a[i * 6 + j];
+            for k in 0..i {
+                s -= a[k * 6 + i] * t[k * 6 + j];
+            }
+            t[i * 6 + j] = s;
+        }
+        let d = t[i * 6 + i];
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let inv = 1.0 / d;
+        a[i * 6 + i] = inv;
+        for j in i + 1..6 {
+            a[i * 6 + j] = t[i * 6 + j] * inv;
+        }
+    }
+    true
+}
+
+/// `x ← U⁻ᵀ x` for the unit upper U of [`ldl6`].
+#[inline(always)]
+fn forward_unit6(u: &[f64; 36], x: &mut [f64; 6]) {
     for k in 0..6 {
-        let xk = x[k] * u[k * 6 + k];
-        x[k] = xk;
+        let xk = x[k];
         for i in k + 1..6 {
             x[i] -= u[k * 6 + i] * xk;
         }
     }
 }
 
-/// `x ← U⁻¹ x` for the 6 x 6 factor of [`cholesky`].
+/// `x ← U⁻¹ x` for the unit upper U of [`ldl6`].
 #[inline(always)]
-fn back6(u: &[f64; 36], x: &mut [f64; 6]) {
+fn back_unit6(u: &[f64; 36], x: &mut [f64; 6]) {
     for i in (0..6).rev() {
         let mut s = x[i];
         for j in i + 1..6 {
             s -= u[i * 6 + j] * x[j];
         }
-        x[i] = s * u[i * 6 + i];
+        x[i] = s;
     }
 }
 
-/// `x ← A⁻¹ x` for the 6 x 6 factor of [`cholesky`].
+/// `x ← A⁻¹ x` for the factor of [`ldl6`].
 #[inline(always)]
-fn chol_solve6(u: &[f64; 36], x: &mut [f64; 6]) {
-    forward6(u, x);
-    back6(u, x);
+fn ldl_solve6(u: &[f64; 36], x: &mut [f64; 6]) {
+    forward_unit6(u, x);
+    for (i, xi) in x.iter_mut().enumerate() {
+        *xi *= u[i * 6 + i];
+    }
+    back_unit6(u, x);
 }
