@@ -281,6 +281,22 @@ fn standing(model: &bumper_dynamics::Model) -> (Vec<f64>, Terms) {
     (q, terms)
 }
 
+/// The stage's estimate `e` is the solution `x` = (feet in contact, then F, m) to 1e-9 of its
+/// largest entry.
+fn assert_solution(e: &bumper_pipeline::wrench::WrenchEstimate, x: &DVector<f64>, contact: &[bool; 4], name: &str) {
+    let c = contact.iter().filter(|&&on| on).count();
+    let scale = x.amax().max(1.0);
+    for k in 0..3 {
+        assert!((e.force[k] - x[3 * c + k]).abs() < 1e-9 * scale, "{name} {contact:?} F[{k}]");
+        assert!((e.moment[k] - x[3 * c + 3 + k]).abs() < 1e-9 * scale, "{name} {contact:?} m[{k}]");
+    }
+    for (k, j) in (0..4).filter(|&j| contact[j]).enumerate() {
+        for r in 0..3 {
+            assert!((e.foot_forces[j][r] - x[3 * k + r]).abs() < 1e-9 * scale, "{name} {contact:?} foot {j}");
+        }
+    }
+}
+
 /// The stacked matrix `[J_f,1ᵀ … J_f,cᵀ J_iᵀ]` (nv x (3c + 6)) built independently of the stage.
 fn stacked(model: &bumper_dynamics::Model, terms: &Terms, feet: &[usize], link: usize) -> nalgebra::DMatrix<f64> {
     let mut a = nalgebra::DMatrix::zeros(model.nv, 3 * feet.len() + 6);
@@ -341,17 +357,7 @@ fn wrench_is_the_svd_pseudo_inverse_solution_for_inconsistent_torques() {
                 } else {
                     a.clone().svd(true, true).pseudo_inverse(1e-12).expect("pinv") * &tv
                 };
-                let c = on.len();
-                let scale = x.amax().max(1.0);
-                for k in 0..3 {
-                    assert!((e.force[k] - x[3 * c + k]).abs() < 1e-9 * scale, "{} {contact:?} F[{k}]", h.name);
-                    assert!((e.moment[k] - x[3 * c + 3 + k]).abs() < 1e-9 * scale, "{} {contact:?} m[{k}]", h.name);
-                }
-                for (k, j) in (0..4).filter(|&j| contact[j]).enumerate() {
-                    for r in 0..3 {
-                        assert!((e.foot_forces[j][r] - x[3 * k + r]).abs() < 1e-9 * scale, "{} foot {j}", h.name);
-                    }
-                }
+                assert_solution(e, &x, contact, &h.name);
                 if damping == 0.0 {
                     // The residual of Eq. (3): ‖τ̂ - A A⁺ τ̂‖².
                     let r2 = (&tv - &a * &x).norm_squared();
@@ -407,17 +413,7 @@ fn leg_elimination_is_the_pseudo_inverse_solution_and_hands_straight_legs_on() {
             // The stage's truncation: σ_i below 1e-4 σ_max dropped (none at full rank).
             let sv = a.clone().svd(false, false).singular_values;
             let x = a.clone().svd(true, true).pseudo_inverse(1e-4 * sv.max()).expect("pinv") * &tv;
-            let c = on.len();
-            let scale = x.amax().max(1.0);
-            for k in 0..3 {
-                assert!((e.force[k] - x[3 * c + k]).abs() < 1e-9 * scale, "{} {contact:?} F[{k}]", h.name);
-                assert!((e.moment[k] - x[3 * c + 3 + k]).abs() < 1e-9 * scale, "{} {contact:?} m[{k}]", h.name);
-            }
-            for (k, j) in (0..4).filter(|&j| contact[j]).enumerate() {
-                for r in 0..3 {
-                    assert!((e.foot_forces[j][r] - x[3 * k + r]).abs() < 1e-9 * scale, "{} foot {j}", h.name);
-                }
-            }
+            assert_solution(e, &x, contact, &h.name);
             let r2 = (&tv - &a * &x).norm_squared();
             assert!((e.diag.residual - r2).abs() < 1e-9 * tv.norm_squared(), "{} residual", h.name);
             let rank = sv.iter().filter(|&&s| s > 1e-4 * sv.max()).count();
