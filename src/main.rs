@@ -784,6 +784,31 @@ fn apply_tuning(
     notes
 }
 
+/// For `tune` and `compare` (which report per variant, not per log): warns, naming the files,
+/// when logs have a floating base's base.* columns and the model's base is fixed (only headers
+/// are read; a file that cannot be opened is reported later, where it is used).
+fn warn_fixed_base(model: &bumper_dynamics::Model, logs: &[String]) {
+    if model.root == bumper_dynamics::RootJoint::Floating {
+        return;
+    }
+    let with_base: Vec<&str> = logs
+        .iter()
+        .filter(|l| {
+            bumper_io::LogReader::open(l, model, bumper_io::ReadOptions::default()).is_ok_and(|r| r.has_base_columns())
+        })
+        .map(|l| l.as_str())
+        .collect();
+    if !with_base.is_empty() {
+        eprintln!(
+            "warning: {} of the logs ({}{}) have a floating base's base.* columns but the model's base is fixed, \
+             so they are not read; for a floating-base robot pass --floating-base",
+            with_base.len(),
+            with_base[..with_base.len().min(3)].join(", "),
+            if with_base.len() > 3 { ", ..." } else { "" }
+        );
+    }
+}
+
 /// The tuning logs and the held-apart validation logs: every `every`-th log (0 or 1: none).
 fn split_logs(logs: &[String], every: usize) -> (Vec<&str>, Vec<&str>) {
     let (mut tuning, mut validation) = (Vec::new(), Vec::new());
@@ -812,6 +837,7 @@ fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
     if base.thresholds.kind != bumper_io::config::ThresholdKind::Constant {
         bail!("tune: thresholds.kind must be \"constant\" (the dynamic thresholds' parameters are not tuned)");
     }
+    warn_fixed_base(&model, &args.logs);
     let (tuning, validation) = split_logs(&args.logs, args.validation_every);
     let read = bumper_io::ReadOptions { strict: args.strict, ..Default::default() };
     let opts = bumper_eval::tune::TuneOptions { margin: args.margin, ..Default::default() };
@@ -933,6 +959,7 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
     let out = std::path::Path::new(&args.out);
     let pdir = out.join("plots");
     std::fs::create_dir_all(&pdir).with_context(|| format!("{}: cannot create", pdir.display()))?;
+    warn_fixed_base(&model, &args.logs);
     let k = args.validation_every;
     let (tuning, mut validation) = split_logs(&args.logs, k);
     if validation.is_empty() {

@@ -513,4 +513,12 @@ fn base_columns_of_a_fixed_base_model_are_warned_about() {
     let o = bumper(&["run", "--quiet", "--urdf", urdf, "--floating-base", "--out", d, log]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success() && !err.contains("base.*"), "{err}");
+    // tune (and compare) say it once for all their logs, before the work.
+    let toml = format!("{d}/tuned.toml");
+    let o = bumper(&["tune", "--urdf", urdf, "--out", &toml, log]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("1 of the logs (") && err.contains("stance_noload__r00") && err.contains("--floating-base"),
+        "{err}"
+    );
 }
