@@ -37,7 +37,7 @@ mod legs;
 
 use crate::error::ConfigError;
 use crate::linalg::{chol_solve, chol_solve_rows, cholesky, dot};
-use bumper_dynamics::{Data, Matrix6xX, Model, ReferenceFrame, frame_jacobian, point_jacobian};
+use bumper_dynamics::{Data, Matrix6xX, Model, ReferenceFrame, point_jacobian};
 use nalgebra::Vector3;
 
 /// A collision hypothesis: the link (frame) the collision is assumed on.
@@ -345,8 +345,7 @@ impl WrenchEstimator {
                 if slotted {
                     self.slot |= 1 << j;
                 }
-                let _ =
-                    frame_jacobian(model, data, self.feet[j], ReferenceFrame::LocalWorldAligned, &mut self.foot_jac[j]);
+                foot_translation_jacobian(model, data, self.feet[j], &mut self.foot_jac[j]);
             }
         }
         // The shapes of a quadruped on a floating base (1..4 feet in contact, six coupling rows)
@@ -867,6 +866,31 @@ const SWITCH_ITERATIONS: usize = 6;
 /// 6e-4 for σ_max with one iteration, 7e-5 and 6e-4 with two: the staleness between refreshes
 /// dominates; one iteration takes a tenth off the stage's time).
 const WARM_ITERATIONS: usize = 1;
+
+/// The translational rows (0..3) of a foot frame's LOCAL_WORLD_ALIGNED Jacobian (as
+/// [`bumper_dynamics::frame_jacobian`] gives them), written into its supporting columns only: the other columns
+/// and the angular rows, which the wrench estimate never reads, stay as they were (zero from
+/// construction), so nothing is cleared per tick.
+#[inline(always)]
+fn foot_translation_jacobian(model: &Model, data: &Data, frame: usize, out: &mut Matrix6xX) {
+    let out = out.as_mut_slice();
+    let Some(f) = model.frames.get(frame) else {
+        return;
+    };
+    let (Some(oj), Some(jm)) = (data.o_mi.get(f.parent_joint), model.joints.get(f.parent_joint)) else {
+        return;
+    };
+    let p = oj.mul(&f.placement).trans;
+    let mut k = if jm.nv > 0 { Some(jm.idx_v + jm.nv - 1) } else { None };
+    while let Some(c) = k {
+        let (Some(s), Some(col)) = (data.s_world.get(c), out.get_mut(6 * c..6 * c + 3)) else {
+            return;
+        };
+        let lin = s.lin - p.cross(&s.ang);
+        col.copy_from_slice(lin.as_slice());
+        k = model.dof_parent.get(c).copied().flatten();
+    }
+}
 
 #[inline(always)]
 fn normalize(v: &mut [f64]) -> f64 {
