@@ -37,7 +37,7 @@ mod legs;
 
 use crate::error::ConfigError;
 use crate::linalg::{chol_solve, chol_solve_rows, cholesky, dot};
-use bumper_dynamics::{Data, Matrix6xX, Model, ReferenceFrame, point_jacobian};
+use bumper_dynamics::{Data, Matrix6xX, Model, Se3};
 use nalgebra::Vector3;
 
 /// A collision hypothesis: the link (frame) the collision is assumed on.
@@ -124,8 +124,10 @@ struct Hyp {
     lmax: f64,
     /// Velocity entries on which the link's Jacobian can be non-zero (its supporting joints).
     support: Vec<usize>,
-    frame: usize,
-    offset: Vector3<f64>,
+    /// The joint whose body carries the link, and the wrench point's placement in its frame
+    /// (the link frame's placement, moved by the configured offset).
+    joint: usize,
+    at: Se3,
     jac: Matrix6xX,
     /// Eigenvector estimates of λ_min and λ_max of G, one per slot (stride m_max).
     v_min: Vec<f64>,
@@ -266,8 +268,8 @@ impl WrenchEstimator {
                 lmin: 0.0,
                 lmax: 0.0,
                 support,
-                frame: f,
-                offset: Vector3::from(h.offset),
+                joint: model.frames[f].parent_joint,
+                at: model.frames[f].placement.mul(&Se3::new(nalgebra::Matrix3::identity(), Vector3::from(h.offset))),
                 jac: Matrix6xX::zeros(nv),
                 v_min: vec![0.0; slots * m_max],
                 v_max: vec![0.0; slots * m_max],
@@ -345,7 +347,9 @@ impl WrenchEstimator {
                 if slotted {
                     self.slot |= 1 << j;
                 }
-                foot_translation_jacobian(model, data, self.feet[j], &mut self.foot_jac[j]);
+                if let Some(f) = model.frames.get(self.feet[j]) {
+                    support_jacobian::<3>(model, data, f.parent_joint, &f.placement, &mut self.foot_jac[j]);
+                }
             }
         }
         // The shapes of a quadruped on a floating base (1..4 feet in contact, six coupling rows)
@@ -389,7 +393,7 @@ impl WrenchEstimator {
         }
         for hi in 0..self.hyps.len() {
             let h = &mut self.hyps[hi];
-            let _ = point_jacobian(model, data, h.frame, &h.offset, ReferenceFrame::LocalWorldAligned, &mut h.jac);
+            support_jacobian::<6>(model, data, h.joint, &h.at, &mut h.jac);
             if ready && self.solve_legs(hi, tau_hat, f, nr) {
                 continue;
             }
@@ -867,27 +871,26 @@ const SWITCH_ITERATIONS: usize = 6;
 /// dominates; one iteration takes a tenth off the stage's time).
 const WARM_ITERATIONS: usize = 1;
 
-/// The translational rows (0..3) of a foot frame's LOCAL_WORLD_ALIGNED Jacobian (as
-/// [`bumper_dynamics::frame_jacobian`] gives them), written into its supporting columns only: the other columns
-/// and the angular rows, which the wrench estimate never reads, stay as they were (zero from
-/// construction), so nothing is cleared per tick.
+/// The first `ROWS` rows of the LOCAL_WORLD_ALIGNED Jacobian of the point at `at` (in joint
+/// `joint`'s frame), as [`bumper_dynamics::jacobian_at`] gives them (linear rows 0..3, angular
+/// 3..6), written into the joint's supporting columns only: the other columns (and, with
+/// `ROWS = 3`, the angular rows, which the wrench estimate does not read for a foot) stay as they
+/// were, zero from construction, so nothing is cleared per tick.
 #[inline(always)]
-fn foot_translation_jacobian(model: &Model, data: &Data, frame: usize, out: &mut Matrix6xX) {
+fn support_jacobian<const ROWS: usize>(model: &Model, data: &Data, joint: usize, at: &Se3, out: &mut Matrix6xX) {
     let out = out.as_mut_slice();
-    let Some(f) = model.frames.get(frame) else {
+    let (Some(oj), Some(jm)) = (data.o_mi.get(joint), model.joints.get(joint)) else {
         return;
     };
-    let (Some(oj), Some(jm)) = (data.o_mi.get(f.parent_joint), model.joints.get(f.parent_joint)) else {
-        return;
-    };
-    let p = oj.mul(&f.placement).trans;
+    let p = oj.mul(at).trans;
     let mut k = if jm.nv > 0 { Some(jm.idx_v + jm.nv - 1) } else { None };
     while let Some(c) = k {
-        let (Some(s), Some(col)) = (data.s_world.get(c), out.get_mut(6 * c..6 * c + 3)) else {
+        let (Some(s), Some(col)) = (data.s_world.get(c), out.get_mut(6 * c..6 * c + ROWS)) else {
             return;
         };
         let lin = s.lin - p.cross(&s.ang);
-        col.copy_from_slice(lin.as_slice());
+        let full = [lin.x, lin.y, lin.z, s.ang.x, s.ang.y, s.ang.z];
+        col.copy_from_slice(&full[..ROWS]);
         k = model.dof_parent.get(c).copied().flatten();
     }
 }
