@@ -36,7 +36,7 @@ pub fn coriolis_matrix<'a>(
 /// composite inertias `Ic` and the world Jacobian columns `S`, so `M[a, b] = S_bᵀ Ic S_a` (a in
 /// the subtree of b, the world-frame CRBA) and `g_k = S_kᵀ Ic a_g` (every body's spatial
 /// acceleration at rest is the world's `a_g = (-gravity, 0)`) come almost free. Results equal
-/// [`crate::crba`], [`coriolis_matrix`] and [`crate::gravity`] called one after the other.
+/// [`crate::crba()`], [`coriolis_matrix`] and [`crate::gravity`] called one after the other.
 pub fn mass_coriolis_gravity(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> Result<(), DynamicsError> {
     check(model, data, Some(q), Some(v), None)?;
     data.m.as_mut_slice().fill(0.0);

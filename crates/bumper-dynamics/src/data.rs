@@ -30,7 +30,7 @@ pub struct Data {
     pub a: Vec<Motion>,
     /// Net spatial force transmitted by joint `i`, in its frame (N, N·m) (njoints).
     pub f: Vec<Force>,
-    /// Joint torques of [`crate::rnea`] (N·m or N) (nv).
+    /// Joint torques of [`crate::rnea()`] (N·m or N) (nv).
     pub tau: DVector<f64>,
     /// Nonlinear effects `h = C(q,v) v + g(q)` of [`crate::nonlinear_effects`] (nv).
     pub nle: DVector<f64>,

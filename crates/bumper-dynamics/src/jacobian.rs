@@ -25,7 +25,7 @@ pub enum ReferenceFrame {
 
 /// Forward kinematics plus the world-frame joint Jacobian columns `data.s_world` and `data.j`
 /// (6 x nv, each the joint's motion subspace in world axes about the world origin). Frame
-/// Jacobians read them afterwards ([`crate::crba`] and [`crate::coriolis_matrix`] fill
+/// Jacobians read them afterwards ([`crate::crba()`] and [`crate::coriolis_matrix`] fill
 /// `data.s_world` too, so frame Jacobians may follow them directly).
 pub fn compute_joint_jacobians<'a>(
     model: &Model,
@@ -42,7 +42,7 @@ pub fn compute_joint_jacobians<'a>(
     Ok(&data.j)
 }
 
-/// Jacobian (6 x nv, into `out`) of `frame` after [`compute_joint_jacobians`] (or [`crate::crba`],
+/// Jacobian (6 x nv, into `out`) of `frame` after [`compute_joint_jacobians`] (or [`crate::crba()`],
 /// [`crate::coriolis_matrix`]) for the current `q`.
 pub fn frame_jacobian(
     model: &Model,

@@ -276,7 +276,7 @@ fn tune_chain(st: &TuneStats, rules_out: &[u64], start: &[f64], margin: f64) -> 
 
 /// Merges per-log statistics and applies the rule; `iso_start` are the configured isolation
 /// thresholds; `chain`: the isolation stage's [`bumper_pipeline::isolate::Isolator::rules_out`]
-/// when its method is the chain rule (its thresholds are then tuned by [`tune_chain`]).
+/// when its method is the chain rule (its thresholds are then tuned by `tune_chain`).
 pub fn choose(stats: &[TuneStats], opts: &TuneOptions, iso_start: &[f64], chain: Option<&[u64]>) -> Tuned {
     let mut all = TuneStats::default();
     for s in stats {

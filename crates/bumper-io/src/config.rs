@@ -669,7 +669,7 @@ impl ConfigFile {
     }
 
     /// The configuration that applies to `model` without a `--config`: the thesis's for the
-    /// bundled robot; `None` for any other robot (propose one with [`ConfigFile::propose`]).
+    /// bundled robot; `None` for any other robot (propose one with [`crate::propose::propose`]).
     pub fn default_for(model: &Model) -> Option<ConfigFile> {
         Self::is_anymal_kinova(model).then(ConfigFile::anymal_kinova)
     }
