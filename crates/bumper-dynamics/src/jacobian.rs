@@ -80,14 +80,41 @@ pub fn jacobian_at(
     rf: ReferenceFrame,
     out: &mut Matrix6xX,
 ) -> Result<(), DynamicsError> {
+    check_jacobian(model, data, joint, out)?;
+    out.as_mut_slice().fill(0.0);
+    supporting_columns(model, data, joint, placement, rf, out.as_mut_slice());
+    Ok(())
+}
+
+/// As [`jacobian_at`], but only the columns of the velocity entries that move joint `joint`'s
+/// body are written; the others are left as they are. For a caller that keeps one `out` per
+/// frame, zeroed once: those columns stay zero, and nothing is cleared per call.
+pub fn jacobian_columns_at(
+    model: &Model,
+    data: &Data,
+    joint: usize,
+    placement: &Se3,
+    rf: ReferenceFrame,
+    out: &mut Matrix6xX,
+) -> Result<(), DynamicsError> {
+    check_jacobian(model, data, joint, out)?;
+    supporting_columns(model, data, joint, placement, rf, out.as_mut_slice());
+    Ok(())
+}
+
+fn check_jacobian(model: &Model, data: &Data, joint: usize, out: &Matrix6xX) -> Result<(), DynamicsError> {
     if out.ncols() != model.nv {
         return Err(DynamicsError::SizeMismatch { what: "out", expected: model.nv, found: out.ncols() });
     }
     if data.j.ncols() != model.nv || joint >= data.o_mi.len() {
         return Err(DynamicsError::DataMismatch { expected: model.nv, found: data.j.ncols() });
     }
-    let out = out.as_mut_slice(); // column-major 6 x nv
-    out.fill(0.0);
+    Ok(())
+}
+
+/// The supporting columns of [`jacobian_at`] into the column-major 6 x nv `out` (sizes checked).
+#[inline(always)]
+fn supporting_columns(model: &Model, data: &Data, joint: usize, placement: &Se3, rf: ReferenceFrame, out: &mut [f64]) {
     let o = data.o_mi[joint].mul(placement);
     let p = o.trans;
     let jm = &model.joints[joint];
@@ -103,7 +130,6 @@ pub fn jacobian_at(
         write_col(out, c, &Motion::new(lin, w));
         k = model.dof_parent[c];
     }
-    Ok(())
 }
 
 /// Writes a twist as column `k` of a column-major 6 x n matrix.

@@ -56,7 +56,9 @@ pub use coriolis::{coriolis_matrix, coriolis_transpose_times_v, mass_coriolis_gr
 pub use crba::crba;
 pub use data::{Data, Matrix6xX};
 pub use error::{DynamicsError, Location, UrdfError};
-pub use jacobian::{ReferenceFrame, compute_joint_jacobians, frame_jacobian, jacobian_at, point_jacobian};
+pub use jacobian::{
+    ReferenceFrame, compute_joint_jacobians, frame_jacobian, jacobian_at, jacobian_columns_at, point_jacobian,
+};
 pub use kinematics::{
     forward_kinematics, forward_kinematics_velocity, frame_placement, frame_velocity_world_aligned, integrate,
     update_frame_placements,

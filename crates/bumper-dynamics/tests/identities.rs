@@ -4,7 +4,7 @@
 use bumper_dynamics::{
     Data, Matrix6xX, Model, ReferenceFrame, RootJoint, compute_joint_jacobians, coriolis_matrix,
     coriolis_transpose_times_v, crba, forward_kinematics, forward_kinematics_velocity, frame_jacobian, frame_placement,
-    frame_velocity_world_aligned, gravity, integrate, mass_matrix_dot, nonlinear_effects, rnea,
+    frame_velocity_world_aligned, gravity, integrate, jacobian_columns_at, mass_matrix_dot, nonlinear_effects, rnea,
 };
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use std::path::Path;
@@ -157,6 +157,22 @@ fn frame_jacobians_match_finite_differences_and_velocities() {
                 let lwa = jac.clone();
                 frame_jacobian(&model, &data, fid, ReferenceFrame::Local, &mut jac).expect("fj");
                 let local = jac.clone();
+                // jacobian_columns_at writes the same supporting columns and leaves the others.
+                let f = &model.frames[fid];
+                for (rf, full) in [(ReferenceFrame::LocalWorldAligned, &lwa), (ReferenceFrame::Local, &local)] {
+                    let mut cols = Matrix6xX::from_element(model.nv, 7.0);
+                    jacobian_columns_at(&model, &data, f.parent_joint, &f.placement, rf, &mut cols).expect("cols");
+                    let mut written = 0;
+                    for k in 0..model.nv {
+                        if cols.column(k).iter().all(|&x| x == 7.0) {
+                            assert!(full.column(k).iter().all(|&x| x == 0.0), "{name}: column {k} not written");
+                        } else {
+                            assert_eq!(cols.column(k), full.column(k), "{name}: column {k}");
+                            written += 1;
+                        }
+                    }
+                    assert!(written > 0, "{name}: no column written");
+                }
                 let r0 = frame_placement(&model, &data, fid).rot;
                 for k in 0..model.nv {
                     let mut e = vec![0.0; model.nv];
@@ -274,4 +290,8 @@ fn size_errors_instead_of_panics() {
     compute_joint_jacobians(&model, &mut data, &q).expect("jac");
     assert!(frame_jacobian(&model, &data, 0, ReferenceFrame::Local, &mut j).is_err());
     assert!(frame_jacobian(&model, &data, 10_000, ReferenceFrame::Local, &mut Matrix6xX::zeros(model.nv)).is_err());
+    let id = bumper_dynamics::Se3::identity();
+    assert!(jacobian_columns_at(&model, &data, 1, &id, ReferenceFrame::Local, &mut j).is_err());
+    let mut full = Matrix6xX::zeros(model.nv);
+    assert!(jacobian_columns_at(&model, &data, 10_000, &id, ReferenceFrame::Local, &mut full).is_err());
 }

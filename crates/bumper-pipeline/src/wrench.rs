@@ -37,7 +37,7 @@ mod legs;
 
 use crate::error::ConfigError;
 use crate::linalg::{chol_solve, chol_solve_rows, cholesky, dot};
-use bumper_dynamics::{Data, Matrix6xX, Model, Se3};
+use bumper_dynamics::{Data, Matrix6xX, Model, ReferenceFrame, Se3, jacobian_columns_at};
 use nalgebra::Vector3;
 
 /// A collision hypothesis: the link (frame) the collision is assumed on.
@@ -347,8 +347,10 @@ impl WrenchEstimator {
                 if slotted {
                     self.slot |= 1 << j;
                 }
+                // Only the supporting columns: the others stay zero from construction.
                 if let Some(f) = model.frames.get(self.feet[j]) {
-                    support_jacobian::<3>(model, data, f.parent_joint, &f.placement, &mut self.foot_jac[j]);
+                    let lwa = ReferenceFrame::LocalWorldAligned;
+                    let _ = jacobian_columns_at(model, data, f.parent_joint, &f.placement, lwa, &mut self.foot_jac[j]);
                 }
             }
         }
@@ -393,7 +395,7 @@ impl WrenchEstimator {
         }
         for hi in 0..self.hyps.len() {
             let h = &mut self.hyps[hi];
-            support_jacobian::<6>(model, data, h.joint, &h.at, &mut h.jac);
+            let _ = jacobian_columns_at(model, data, h.joint, &h.at, ReferenceFrame::LocalWorldAligned, &mut h.jac);
             if ready && self.solve_legs(hi, tau_hat, f, nr) {
                 continue;
             }
@@ -870,30 +872,6 @@ const SWITCH_ITERATIONS: usize = 6;
 /// 6e-4 for σ_max with one iteration, 7e-5 and 6e-4 with two: the staleness between refreshes
 /// dominates; one iteration takes a tenth off the stage's time).
 const WARM_ITERATIONS: usize = 1;
-
-/// The first `ROWS` rows of the LOCAL_WORLD_ALIGNED Jacobian of the point at `at` (in joint
-/// `joint`'s frame), as [`bumper_dynamics::jacobian_at`] gives them (linear rows 0..3, angular
-/// 3..6), written into the joint's supporting columns only: the other columns (and, with
-/// `ROWS = 3`, the angular rows, which the wrench estimate does not read for a foot) stay as they
-/// were, zero from construction, so nothing is cleared per tick.
-#[inline(always)]
-fn support_jacobian<const ROWS: usize>(model: &Model, data: &Data, joint: usize, at: &Se3, out: &mut Matrix6xX) {
-    let out = out.as_mut_slice();
-    let (Some(oj), Some(jm)) = (data.o_mi.get(joint), model.joints.get(joint)) else {
-        return;
-    };
-    let p = oj.mul(at).trans;
-    let mut k = if jm.nv > 0 { Some(jm.idx_v + jm.nv - 1) } else { None };
-    while let Some(c) = k {
-        let (Some(s), Some(col)) = (data.s_world.get(c), out.get_mut(6 * c..6 * c + ROWS)) else {
-            return;
-        };
-        let lin = s.lin - p.cross(&s.ang);
-        let full = [lin.x, lin.y, lin.z, s.ang.x, s.ang.y, s.ang.z];
-        col.copy_from_slice(&full[..ROWS]);
-        k = model.dof_parent.get(c).copied().flatten();
-    }
-}
 
 #[inline(always)]
 fn normalize(v: &mut [f64]) -> f64 {
