@@ -439,6 +439,7 @@ fn run_batch(
 ) -> Result<(Vec<bumper_eval::LogResult>, usize)> {
     let out = std::path::Path::new(&args.out);
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the output directory", args.out))?;
+    warn_fixed_base(model, &args.logs);
     let sources: Vec<LogSource> = args.logs.iter().map(|p| LogSource::File(p)).collect();
     let opts = BatchOptions {
         run,
@@ -454,13 +455,6 @@ fn run_batch(
     for r in results {
         match r {
             Ok(res) => {
-                if res.base_columns_ignored {
-                    eprintln!(
-                        "warning: {}: the log has a floating base's base.* columns but the model's base is fixed, \
-                         so they were not read; for a floating-base robot pass --floating-base",
-                        res.file
-                    );
-                }
                 if !res.feet_without_contact.is_empty() {
                     eprintln!(
                         "warning: {}: no contact.* column for the configured feet {} (counted as always in contact)",
@@ -784,7 +778,7 @@ fn apply_tuning(
     notes
 }
 
-/// For `tune` and `compare` (which report per variant, not per log): warns, naming the files,
+/// Warns once before `run`, `eval`, `tune` and `compare` start, naming the files (up to three),
 /// when logs have a floating base's base.* columns and the model's base is fixed (only headers
 /// are read; a file that cannot be opened is reported later, where it is used).
 fn warn_fixed_base(model: &bumper_dynamics::Model, logs: &[String]) {

@@ -185,7 +185,6 @@ pub fn torque_detection(
         step_ns: 0,
         trace: None,
         feet_without_contact: Vec::new(),
-        base_columns_ignored: false,
     })
 }
 

@@ -133,9 +133,6 @@ pub struct LogResult {
     /// Configured feet without a `contact.*` column although the log has such columns (a naming
     /// mismatch, most likely; they counted as always in contact).
     pub feet_without_contact: Vec<String>,
-    /// The log has a floating base's `base.*` columns and the model a fixed base, so they were
-    /// not read (the URDF loaded without `--floating-base`, most likely).
-    pub base_columns_ignored: bool,
 }
 
 impl LogResult {
@@ -324,7 +321,6 @@ pub fn run_log(
     let mut pipe = Pipeline::new(cfg, model)?;
     let has_gt = reader.has_ground_truth();
     let mut contacts = ContactMap::new(&reader, cfg);
-    let base_columns_ignored = model.root != bumper_dynamics::RootJoint::Floating && reader.has_base_columns();
     let feet_without_contact: Vec<String> = if reader.contact_frames().next().is_some() {
         contacts.missing(cfg).iter().map(|f| f.to_string()).collect()
     } else {
@@ -480,7 +476,6 @@ pub fn run_log(
         step_ns,
         trace,
         feet_without_contact,
-        base_columns_ignored,
     })
 }
 

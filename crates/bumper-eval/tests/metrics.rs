@@ -43,7 +43,6 @@ fn log(file: &str, events: Vec<DetectedEvent>, gts: Vec<GtCollision>) -> LogResu
         step_ns: 5_000_000,
         trace: None,
         feet_without_contact: Vec::new(),
-        base_columns_ignored: false,
     }
 }
 
