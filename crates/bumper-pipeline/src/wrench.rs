@@ -396,7 +396,7 @@ impl WrenchEstimator {
         for hi in 0..self.hyps.len() {
             let h = &mut self.hyps[hi];
             let _ = jacobian_columns_at(model, data, h.joint, &h.at, ReferenceFrame::LocalWorldAligned, &mut h.jac);
-            if ready && self.solve_legs(hi, tau_hat, f, nr) {
+            if ready && self.solve_legs(hi, tau_hat, f) {
                 continue;
             }
             if !self.feet_done {
@@ -514,14 +514,15 @@ impl WrenchEstimator {
     /// or a leg whose σ_min bound comes within 10x of the rank tolerance (the block factor's
     /// feet pivots watch that).
     #[inline(always)]
-    fn solve_legs(&mut self, hi: usize, tau: &[f64], f: usize, nr: usize) -> bool {
+    fn solve_legs(&mut self, hi: usize, tau: &[f64], f: usize) -> bool {
         let (c, m) = (f / 3, f + 6);
         let (slot, mm) = (self.slot, self.m_max);
         let Some(legs) = self.legs.as_mut() else {
             return false;
         };
         let h = &self.hyps[hi];
-        if h.seen[slot] != m || nr != 6 {
+        // (Legs exist only with six coupling rows: `aw` below is 6 x 6.)
+        if h.seen[slot] != m {
             return false;
         }
         let js = h.jac.as_slice();
