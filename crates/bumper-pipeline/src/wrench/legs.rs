@@ -267,10 +267,9 @@ impl Legs {
         }
         back_unit6(&self.e, &mut kr);
         for k in 0..ncontact {
-            let g = ct_mul(&self.c[k], &kr);
-            let (minv, f0) = (&self.minv[k], &self.f0[k]);
+            let d = m_mul(&self.minv[k], &ct_mul(&self.c[k], &kr));
             for a in 0..3 {
-                x[3 * k + a] = f0[a] + (0..3).map(|col| minv[3 * a + col] * g[col]).sum::<f64>();
+                x[3 * k + a] = self.f0[k][a] + d[a];
             }
         }
         x[3 * ncontact..3 * ncontact + 6].copy_from_slice(&w);
@@ -291,13 +290,7 @@ impl Legs {
                 *tr += (0..3).map(|a| b[3 * r + a] * xk[a]).sum::<f64>();
             }
             // y_k = M_kᵀ (M_k x_k) + B_kᵀ t_R once t_R is complete (below).
-            let mut tp = [0.0; 3];
-            for (a, v) in tp.iter_mut().enumerate() {
-                *v = (0..3).map(|col| m[3 * a + col] * xk[col]).sum();
-            }
-            for a in 0..3 {
-                y[3 * k + a] = (0..3).map(|row| m[3 * row + a] * tp[row]).sum();
-            }
+            y[3 * k..3 * k + 3].copy_from_slice(&mt_mul(m, &m_mul(m, xk)));
         }
         for k in 0..ncontact {
             let b = &self.b[k];
