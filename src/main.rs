@@ -107,7 +107,8 @@ enum LogCommand {
     /// Duration, rate, columns found/missing, modes, dropouts and ground-truth collisions of logs.
     #[command(after_help = "Examples:\n  \
         bumper log info run.csv.gz\n  \
-        bumper log info --urdf robots/panda/panda.urdf arm.csv --json")]
+        bumper log info --urdf robots/panda/panda.urdf arm.csv --json\n  \
+        bumper log info --config mine.toml recorder.csv     (a log in another shape: the config's [log] section)")]
     Info(LogInfoArgs),
 }
 
@@ -121,7 +122,8 @@ struct RobotArgs {
     #[arg(long)]
     floating_base: bool,
     /// Pipeline configuration (TOML: `bumper config default`, `bumper config init`); default: the
-    /// thesis's parameters when the robot is the bundled anymal-kinova.
+    /// thesis's parameters when the robot is the bundled anymal-kinova. Its `[log]` section, if
+    /// any, names the logs' columns (docs/log-format.md, *Other logs*).
     #[arg(long, value_name = "C.toml")]
     config: Option<String>,
 }
@@ -269,6 +271,10 @@ struct LogInfoArgs {
     /// Print JSON instead of text.
     #[arg(long)]
     json: bool,
+    /// Configuration file whose `[log]` section names the logs' columns (docs/log-format.md,
+    /// *Other logs*); its other sections are not used here.
+    #[arg(long, value_name = "C.toml")]
+    config: Option<String>,
 }
 
 #[derive(clap::Args)]
@@ -377,14 +383,15 @@ fn cmd_model(args: &ModelArgs) -> Result<ExitCode> {
 
 fn cmd_log_info(args: &LogInfoArgs) -> Result<ExitCode> {
     let (model, _) = load_robot(&args.urdf, args.floating_base)?;
+    let columns = match &args.config {
+        Some(path) => load_config_file(Some(path), &model)?.column_map(&model, path)?,
+        None => None,
+    };
+    let read = bumper_io::ReadOptions { strict: args.strict, columns, ..Default::default() };
     let mut failures = 0;
     let mut reports = Vec::new();
     for path in &args.logs {
-        match bumper_io::info::log_info(
-            path,
-            &model,
-            bumper_io::ReadOptions { strict: args.strict, ..Default::default() },
-        ) {
+        match bumper_io::info::log_info(path, &model, read.clone()) {
             Ok(info) => {
                 if args.json {
                     reports.push(serde_json::to_value(&info)?);
@@ -408,23 +415,31 @@ fn cmd_log_info(args: &LogInfoArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The pipeline configuration of `path`, or the built-in one for the bundled robot.
-fn load_config(path: Option<&str>, model: &bumper_dynamics::Model) -> Result<bumper_pipeline::PipelineConfig> {
+/// The log reader's column map of a configuration (`[log]`; None: bumper's format).
+type Columns = Option<std::sync::Arc<bumper_io::ColumnMap>>;
+
+/// The pipeline configuration of `path`, or the built-in one for the bundled robot, and its
+/// logs' column map.
+fn load_config(
+    path: Option<&str>,
+    model: &bumper_dynamics::Model,
+) -> Result<(bumper_pipeline::PipelineConfig, Columns)> {
     let file = load_config_file(path, model)?;
-    Ok(file.to_pipeline(model, path.unwrap_or("(default configuration)"))?)
+    let name = path.unwrap_or("(default configuration)");
+    Ok((file.to_pipeline(model, name)?, file.column_map(model, name)?))
 }
 
 fn load_robot_and_config(
     urdf: &str,
     floating: bool,
     config: Option<&str>,
-) -> Result<(bumper_dynamics::Model, bumper_pipeline::PipelineConfig)> {
+) -> Result<(bumper_dynamics::Model, bumper_pipeline::PipelineConfig, Columns)> {
     let (model, _) = load_robot(urdf, floating)?;
     for w in &model.warnings {
         eprintln!("warning: {w}");
     }
-    let cfg = load_config(config, &model)?;
-    Ok((model, cfg))
+    let (cfg, columns) = load_config(config, &model)?;
+    Ok((model, cfg, columns))
 }
 
 /// Runs the logs, prints one line per log (unless quiet) and the errors; returns the results
@@ -433,17 +448,19 @@ fn run_batch(
     args: &RunArgs,
     model: &bumper_dynamics::Model,
     cfg: &bumper_pipeline::PipelineConfig,
+    columns: Columns,
     run: bumper_eval::RunOptions,
     timeseries: bool,
     trace_logs: usize,
 ) -> Result<(Vec<bumper_eval::LogResult>, usize)> {
     let out = std::path::Path::new(&args.out);
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the output directory", args.out))?;
-    warn_fixed_base(model, &args.logs);
+    let read = bumper_io::ReadOptions { strict: args.strict, columns, ..Default::default() };
+    warn_fixed_base(model, &args.logs, &read);
     let sources: Vec<LogSource> = args.logs.iter().map(|p| LogSource::File(p)).collect();
     let opts = BatchOptions {
         run,
-        read: bumper_io::ReadOptions { strict: args.strict, ..Default::default() },
+        read,
         timeseries_dir: timeseries.then(|| out.to_path_buf()),
         workers: args.jobs,
         progress: !args.quiet,
@@ -489,8 +506,9 @@ fn run_batch(
 }
 
 fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
-    let (model, cfg) = load_robot_and_config(&args.robot.urdf, args.robot.floating_base, args.robot.config.as_deref())?;
-    let (_, failures) = run_batch(args, &model, &cfg, bumper_eval::RunOptions::default(), true, 0)?;
+    let (model, cfg, columns) =
+        load_robot_and_config(&args.robot.urdf, args.robot.floating_base, args.robot.config.as_deref())?;
+    let (_, failures) = run_batch(args, &model, &cfg, columns, bumper_eval::RunOptions::default(), true, 0)?;
     if failures > 0 {
         eprintln!("{failures} of {} logs failed", args.logs.len());
         return Ok(ExitCode::from(1));
@@ -582,9 +600,9 @@ fn write_evaluation(
 
 fn cmd_eval(args: &EvalArgs) -> Result<ExitCode> {
     let a = &args.run;
-    let (model, cfg) = load_robot_and_config(&a.robot.urdf, a.robot.floating_base, a.robot.config.as_deref())?;
+    let (model, cfg, columns) = load_robot_and_config(&a.robot.urdf, a.robot.floating_base, a.robot.config.as_deref())?;
     let run = bumper_eval::RunOptions { gt_threshold: args.gt_threshold, trace_ticks: 400_000, ..Default::default() };
-    let (results, mut failures) = run_batch(a, &model, &cfg, run, !args.no_timeseries, args.plots)?;
+    let (results, mut failures) = run_batch(a, &model, &cfg, columns, run, !args.no_timeseries, args.plots)?;
     for r in results.iter().filter(|r| r.ground_truth.is_none()) {
         eprintln!(
             "error: {}: no ground truth (columns gt.fx, gt.fy, gt.fz): it cannot be evaluated (use `bumper run`)",
@@ -619,7 +637,7 @@ fn cmd_demo(out_dir: &str) -> Result<ExitCode> {
     println!("bumper demo: the thesis's pipeline (continuous MBO, arm/base wrench, 0.4-3 Hz band-pass, constant");
     println!("thresholds per mode, time-span detector, isolation, identification) on the embedded MuJoCo logs");
     println!("of the bundled {} ({}).\n", b.name, b.description);
-    let cfg = load_config(None, &model)?;
+    let (cfg, _) = load_config(None, &model)?;
     let out = std::path::Path::new(out_dir);
     std::fs::create_dir_all(out).with_context(|| format!("{out_dir}: cannot create the output directory"))?;
     let sources: Vec<LogSource> = bumper_io::demo::DEMO_LOGS.iter().map(LogSource::Demo).collect();
@@ -781,15 +799,13 @@ fn apply_tuning(
 /// Warns once before `run`, `eval`, `tune` and `compare` start, naming the files (up to three),
 /// when logs have a floating base's base.* columns and the model's base is fixed (only headers
 /// are read; a file that cannot be opened is reported later, where it is used).
-fn warn_fixed_base(model: &bumper_dynamics::Model, logs: &[String]) {
+fn warn_fixed_base(model: &bumper_dynamics::Model, logs: &[String], read: &bumper_io::ReadOptions) {
     if model.root == bumper_dynamics::RootJoint::Floating {
         return;
     }
     let with_base: Vec<&str> = logs
         .iter()
-        .filter(|l| {
-            bumper_io::LogReader::open(l, model, bumper_io::ReadOptions::default()).is_ok_and(|r| r.has_base_columns())
-        })
+        .filter(|l| bumper_io::LogReader::open(l, model, read.clone()).is_ok_and(|r| r.has_base_columns()))
         .map(|l| l.as_str())
         .collect();
     if !with_base.is_empty() {
@@ -831,12 +847,13 @@ fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
     if base.thresholds.kind != bumper_io::config::ThresholdKind::Constant {
         bail!("tune: thresholds.kind must be \"constant\" (the dynamic thresholds' parameters are not tuned)");
     }
-    warn_fixed_base(&model, &args.logs);
+    let columns = base.column_map(&model, args.robot.config.as_deref().unwrap_or("(default configuration)"))?;
+    let read = bumper_io::ReadOptions { strict: args.strict, columns, ..Default::default() };
+    warn_fixed_base(&model, &args.logs, &read);
     let (tuning, validation) = split_logs(&args.logs, args.validation_every);
-    let read = bumper_io::ReadOptions { strict: args.strict, ..Default::default() };
     let opts = bumper_eval::tune::TuneOptions { margin: args.margin, ..Default::default() };
     let sources: Vec<LogSource> = tuning.iter().map(|p| LogSource::File(p)).collect();
-    let run = bumper_eval::tune::tune_logs(&sources, &model, &cfg, read, &opts);
+    let run = bumper_eval::tune::tune_logs(&sources, &model, &cfg, &read, &opts);
     for (file, e) in &run.failures {
         eprintln!("error: {file}: {e}");
     }
@@ -848,7 +865,7 @@ fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
     let eval_on = |logs: &[&str], cfg: &bumper_pipeline::PipelineConfig| -> Result<bumper_eval::Evaluation> {
         let sources: Vec<LogSource> = logs.iter().map(|p| LogSource::File(p)).collect();
         let res: Vec<bumper_eval::LogResult> =
-            run_all(&sources, &model, cfg, &BatchOptions { read, ..Default::default() })
+            run_all(&sources, &model, cfg, &BatchOptions { read: read.clone(), ..Default::default() })
                 .into_iter()
                 .filter_map(|r| r.ok())
                 .collect();
@@ -949,17 +966,18 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
     }
     let (model, _) = load_robot(&args.robot.urdf, args.robot.floating_base)?;
     let base = load_config_file(args.robot.config.as_deref(), &model)?;
-    base.to_pipeline(&model, args.robot.config.as_deref().unwrap_or("(default configuration)"))?;
+    let name = args.robot.config.as_deref().unwrap_or("(default configuration)");
+    base.to_pipeline(&model, name)?;
+    let read = bumper_io::ReadOptions { columns: base.column_map(&model, name)?, ..Default::default() };
     let out = std::path::Path::new(&args.out);
     let pdir = out.join("plots");
     std::fs::create_dir_all(&pdir).with_context(|| format!("{}: cannot create", pdir.display()))?;
-    warn_fixed_base(&model, &args.logs);
+    warn_fixed_base(&model, &args.logs, &read);
     let k = args.validation_every;
     let (tuning, mut validation) = split_logs(&args.logs, k);
     if validation.is_empty() {
         validation = tuning.clone();
     }
-    let read = bumper_io::ReadOptions::default();
     let opts = bumper_eval::tune::TuneOptions { margin: args.margin, ..Default::default() };
     let tsrc: Vec<LogSource> = tuning.iter().map(|p| LogSource::File(p)).collect();
     let vsrc: Vec<LogSource> = validation.iter().map(|p| LogSource::File(p)).collect();
@@ -973,7 +991,7 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
         let mut file = v.file.clone();
         let cfg0 = file.to_pipeline(&model, &v.name)?;
         if v.tune {
-            let run = bumper_eval::tune::tune_logs(&tsrc, &model, &cfg0, read, &opts);
+            let run = bumper_eval::tune::tune_logs(&tsrc, &model, &cfg0, &read, &opts);
             if let Some(tuned) = &run.tuned {
                 apply_tuning(&mut file, tuned, &run.default_group);
             }
@@ -985,8 +1003,12 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
         // The estimators' figure needs the trace of the first validation log.
         let trace_first = v.group == "estimator";
         let run = bumper_eval::RunOptions { trace_ticks: if trace_first { 400_000 } else { 0 }, ..Default::default() };
-        let mut results =
-            run_all(&vsrc, &model, &cfg, &BatchOptions { run, read, trace_logs: 1, ..Default::default() });
+        let mut results = run_all(
+            &vsrc,
+            &model,
+            &cfg,
+            &BatchOptions { run, read: read.clone(), trace_logs: 1, ..Default::default() },
+        );
         if let Some(Ok(r)) = results.first_mut() {
             if trace_first && first_gt.is_none() {
                 first_gt = r.ground_truth.as_ref().and_then(|g| g.first().cloned());
@@ -1017,16 +1039,17 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
         let bodies = bumper_eval::BodyMap::new(&model, &cfg.isolation);
         let run = bumper_eval::RunOptions::default();
         let mut forces: Vec<bumper_eval::LogResult> =
-            run_all(&vsrc, &model, cfg, &BatchOptions { run: run.clone(), read, ..Default::default() })
+            run_all(&vsrc, &model, cfg, &BatchOptions { run: run.clone(), read: read.clone(), ..Default::default() })
                 .into_iter()
                 .filter_map(|r| r.ok())
                 .collect();
-        let mut torques: Vec<bumper_eval::LogResult> =
-            bumper_eval::batch::par_map(&vsrc, 0, |s| bumper_eval::compare::torque_detection(s, &model, cfg, &run))
-                .into_iter()
-                .flatten()
-                .filter_map(|r| r.ok())
-                .collect();
+        let mut torques: Vec<bumper_eval::LogResult> = bumper_eval::batch::par_map(&vsrc, 0, |s| {
+            bumper_eval::compare::torque_detection(s, &model, cfg, &read, &run)
+        })
+        .into_iter()
+        .flatten()
+        .filter_map(|r| r.ok())
+        .collect();
         for r in forces.iter_mut().chain(torques.iter_mut()) {
             bumper_eval::compare::restrict_to_group(r, &bodies, "arm");
         }
@@ -1118,7 +1141,8 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
 }
 
 fn cmd_bench(args: &BenchArgs) -> Result<ExitCode> {
-    let (model, cfg) = load_robot_and_config(&args.robot.urdf, args.robot.floating_base, args.robot.config.as_deref())?;
+    let (model, cfg, _) =
+        load_robot_and_config(&args.robot.urdf, args.robot.floating_base, args.robot.config.as_deref())?;
     let report = bumper_eval::bench::bench(&model, &cfg, args.ticks.max(100))?;
     if args.json {
         print_json(&report)?;

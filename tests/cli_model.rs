@@ -1,6 +1,10 @@
 //! `bumper model` end to end: output shape, agreement with Pinocchio through the CLI, bad input.
 
+#[path = "support/foreign_log.rs"]
+mod foreign_log;
+
 use serde_json::Value;
+use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -521,4 +525,80 @@ fn base_columns_of_a_fixed_base_model_are_warned_about() {
         err.contains("1 of the logs (") && err.contains("stance_noload__r00") && err.contains("--floating-base"),
         "{err}"
     );
+}
+
+#[test]
+fn a_foreign_log_gives_the_same_events_through_a_log_section() {
+    // The demo log as another recorder would write it (tests/support/foreign_log.rs), read with
+    // `[log]`: the same collisions as the original through run, and log info agrees.
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/bumper-io/data/demo/stance_noload__r00.csv.gz");
+    let mut text = String::new();
+    flate2::read::MultiGzDecoder::new(std::fs::File::open(&demo).expect("demo"))
+        .read_to_string(&mut text)
+        .expect("gunzip");
+    let plain = tmp("foreign_plain.csv", &text);
+    let other = tmp("foreign_other.csv", &foreign_log::rewrite(&text));
+    let joints: Vec<&str> =
+        text.lines().next().expect("header").split(',').filter_map(|c| c.strip_prefix("q.")).collect();
+    let default = String::from_utf8_lossy(&bumper(&["config", "default"]).stdout).to_string();
+    let cfg =
+        tmp("foreign.toml", &(default.clone() + foreign_log::LOG_SECTION + &foreign_log::joint_names_section(&joints)));
+    let s = |p: &Path| p.to_str().expect("utf8").to_string();
+    let dir = |x: &str| std::env::temp_dir().join(format!("bumper-foreign-{x}-{}", std::process::id()));
+    let (a, b) = (dir("a"), dir("b"));
+    let out = bumper(&["run", "--quiet", "--out", &s(&a), &s(&plain)]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = bumper(&["run", "--quiet", "--config", &s(&cfg), "--out", &s(&b), &s(&other)]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let events = |d: &Path| -> Vec<Value> {
+        let v: Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("events.json")).expect("events")).expect("json");
+        v.as_array().expect("list").clone()
+    };
+    let (ea, eb) = (events(&a), events(&b));
+    assert_eq!(ea.len(), 3, "{ea:?}");
+    assert_eq!(ea.len(), eb.len());
+    for (x, y) in ea.iter().zip(&eb) {
+        assert_eq!(x["body"], y["body"]);
+        for k in ["start", "end", "peak_force"] {
+            let (p, q) = (x[k].as_f64().expect("num"), y[k].as_f64().expect("num"));
+            assert!((p - q).abs() <= 1e-6 * (1.0 + p.abs()), "{k}: {p} vs {q}");
+        }
+    }
+    // Every per-tick output agrees (the times and base velocities went through a scale and two
+    // rotations: equal to rounding).
+    let ts = |d: &Path| std::fs::read_to_string(d.join("timeseries.csv")).expect("timeseries");
+    let (ta, tb) = (ts(&a), ts(&b));
+    assert_eq!(ta.lines().count(), tb.lines().count());
+    assert_eq!(ta.lines().next(), tb.lines().next());
+    for (la, lb) in ta.lines().zip(tb.lines()).skip(1) {
+        for (x, y) in la.split(',').zip(lb.split(',')) {
+            match (x.parse::<f64>(), y.parse::<f64>()) {
+                (Ok(p), Ok(q)) => assert!((p - q).abs() <= 1e-6 * (1.0 + p.abs()), "{la}\n{lb}"),
+                _ => assert_eq!(x, y),
+            }
+        }
+    }
+    let info = |args: &[&str]| -> Value {
+        let out = bumper(args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice::<Value>(&out.stdout).expect("json")[0].clone()
+    };
+    let (ia, ib) = (
+        info(&["log", "info", "--json", &s(&plain)]),
+        info(&["log", "info", "--json", "--config", &s(&cfg), &s(&other)]),
+    );
+    assert_eq!(ia["ticks"], ib["ticks"]);
+    assert_eq!(ia["collisions"], ib["collisions"]);
+    // Without the section the foreign log is refused, naming the first missing column.
+    fails(&["run", "--quiet", "--out", &s(&b), &s(&other)], 1, &["foreign_other.csv", "missing column 't'"]);
+    // A bad [log] value: the file and the key.
+    let bad = tmp("foreign_bad.toml", &(default + "\n[log]\ntime_scale = 0.0\n"));
+    fails(
+        &["run", "--quiet", "--config", &s(&bad), "--out", &s(&b), &s(&other)],
+        1,
+        &["foreign_bad.toml", "time_scale"],
+    );
+    fails(&["log", "info", "--config", &s(&bad), &s(&other)], 1, &["foreign_bad.toml", "time_scale"]);
+    fails(&["config", "check", &s(&bad)], 1, &["foreign_bad.toml", "time_scale"]);
 }

@@ -30,9 +30,9 @@ impl LogSource<'_> {
     }
 
     /// A streaming reader of the log.
-    pub fn open(&self, model: &Model, opts: ReadOptions) -> Result<LogReader, RunError> {
+    pub fn open(&self, model: &Model, opts: &ReadOptions) -> Result<LogReader, RunError> {
         Ok(match self {
-            LogSource::File(p) => LogReader::open(p, model, opts)?,
+            LogSource::File(p) => LogReader::open(p, model, opts.clone())?,
             LogSource::Demo(d) => d.reader(model)?,
         })
     }
@@ -73,12 +73,12 @@ pub fn run_all(
     let workers = allowed.min(logs.len()).max(1);
     // Fewer logs than threads allowed: each worker's gzip decompression runs on a thread of its
     // own (the same rows; `--jobs 1` stays one thread).
-    let read = ReadOptions { read_ahead: opts.read.read_ahead || allowed >= 2 * workers, ..opts.read };
+    let read = ReadOptions { read_ahead: opts.read.read_ahead || allowed >= 2 * workers, ..opts.read.clone() };
     let rows = AtomicU64::new(0);
     let done = AtomicUsize::new(0);
     let single = logs.len() == 1;
     let one = |i: usize, src: &LogSource| -> Result<LogResult, RunError> {
-        let reader = src.open(model, read)?;
+        let reader = src.open(model, &read)?;
         let mut run = opts.run.clone();
         if i >= opts.trace_logs {
             run.trace_ticks = 0;

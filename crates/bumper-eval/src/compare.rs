@@ -119,10 +119,11 @@ pub fn torque_detection(
     src: &crate::batch::LogSource,
     model: &bumper_dynamics::Model,
     cfg: &bumper_pipeline::PipelineConfig,
+    read: &bumper_io::ReadOptions,
     opts: &crate::runner::RunOptions,
 ) -> Result<crate::runner::LogResult, crate::runner::RunError> {
     use bumper_pipeline::pipeline::{CollisionEvent, Pipeline};
-    let mut reader = src.open(model, bumper_io::ReadOptions::default())?;
+    let mut reader = src.open(model, read)?;
     let mut s = reader.new_sample(model);
     let mut pipe = Pipeline::new(cfg, model)?;
     let has_mode = reader.has_mode();

@@ -106,7 +106,7 @@ pub fn collect(
     src: &LogSource,
     model: &Model,
     cfg: &PipelineConfig,
-    read: ReadOptions,
+    read: &ReadOptions,
     opts: &TuneOptions,
     group_of: &dyn Fn(&str) -> Option<usize>,
     default_group: usize,
@@ -323,7 +323,7 @@ pub fn tune_logs(
     sources: &[LogSource],
     model: &Model,
     cfg: &PipelineConfig,
-    read: ReadOptions,
+    read: &ReadOptions,
     opts: &TuneOptions,
 ) -> TuneRun {
     let bodies = crate::metrics::BodyMap::new(model, &cfg.isolation);

@@ -268,7 +268,8 @@ fn torque_detection_finds_the_arm_pushes_of_the_demo_log() {
     let cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
     // gripper_stance: arm pushes at 4.04-6.71 s and 9.88-11.27 s, a base push at 13.40-15.99 s.
     let src = LogSource::Demo(&bumper_io::demo::DEMO_LOGS[2]);
-    let r = bumper_eval::compare::torque_detection(&src, &model, &cfg, &Default::default()).expect("run");
+    let r = bumper_eval::compare::torque_detection(&src, &model, &cfg, &Default::default(), &Default::default())
+        .expect("run");
     for (a, b) in [(4.04, 6.71), (9.88, 11.27)] {
         assert!(
             r.events.iter().any(|e| e.event.start >= a && e.event.start <= b),

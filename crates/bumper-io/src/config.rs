@@ -4,6 +4,7 @@
 //! are errors (a typo must not silently fall back to a default); TOML syntax errors name the line
 //! and column; values are validated when the pipeline is built ([`ConfigFile::to_pipeline`]).
 
+use crate::columns::{ColumnMap, ColumnsError, LogColumns};
 use bumper_dynamics::Model;
 use bumper_pipeline::defaults as d;
 use bumper_pipeline::detect::{
@@ -19,6 +20,7 @@ use bumper_pipeline::terms::{DofRoles, Role, RoleValues};
 use bumper_pipeline::wrench::{HypothesisConfig, WrenchConfig};
 use bumper_pipeline::{ConfigError, PipelineConfig};
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 use thiserror::Error;
 
 /// A configuration file could not be used.
@@ -40,6 +42,14 @@ pub enum ConfigFileError {
         file: String,
         /// What the pipeline said.
         error: ConfigError,
+    },
+    /// A `[log]` value the log reader refuses.
+    #[error("{file}: {error}")]
+    Log {
+        /// File.
+        file: String,
+        /// What is wrong.
+        error: ColumnsError,
     },
 }
 
@@ -534,6 +544,11 @@ pub struct IdentificationSection {
     pub force_lowpass_hz: f64,
 }
 
+/// The comment over `[log]` in [`ConfigFile::to_commented_toml`].
+const LOG_NOTE: &str = "# Logs (docs/log-format.md, *Other logs*): column names, {joint} / {frame} standing for a URDF joint's (log)\n\
+     # name / a contact frame; time_scale = seconds per unit of the time column (1e-9: nanosecond stamps);\n\
+     # base_orientation = the quaternion's x y z w columns; base_velocity_frame = base | world (both base velocities).";
+
 /// The whole file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -560,6 +575,10 @@ pub struct ConfigFile {
     /// `[ft_sensor]` (absent: no sensor).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ft_sensor: Option<FtSection>,
+    /// `[log]`: the logs' column names and conventions (absent: bumper's format,
+    /// docs/log-format.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub log: Option<LogColumns>,
 }
 
 impl ConfigFile {
@@ -630,6 +649,7 @@ impl ConfigFile {
             },
             mode: ModeSection::default(),
             ft_sensor: None,
+            log: None,
         }
     }
 
@@ -761,6 +781,8 @@ impl ConfigFile {
                 "[ft_sensor]",
                 "# F/T sensor (Appendix D-2): frame, low-pass alpha, offset (N, N m), gripper mass (kg) and COM (m).",
             ),
+            ("[log]", LOG_NOTE),
+            ("[log.joint_names]", "# A joint's name in the log's columns, by URDF joint name, where they differ."),
         ];
         let notes: Vec<(&str, &str)> = notes.into_iter().chain(extra).collect();
         let mut out = String::from(
@@ -785,7 +807,33 @@ impl ConfigFile {
             out.push_str(line);
             out.push('\n');
         }
+        if self.log.is_none() {
+            // The section's keys with their defaults (bumper's format), commented out.
+            let example = ConfigFile { log: Some(LogColumns::default()), ..self.clone() };
+            let body = toml::to_string(&example).unwrap_or_default();
+            if let Some(at) = body.find("[log]") {
+                out.push('\n');
+                out.push_str(LOG_NOTE);
+                out.push_str(
+                    "\n# Without it, bumper's format: the defaults below. Uncomment and edit to read other logs.\n",
+                );
+                for line in body[at..].lines() {
+                    out.push_str(if line.is_empty() { "#" } else { "# " });
+                    out.push_str(line);
+                    out.push('\n');
+                }
+            }
+        }
         out
+    }
+
+    /// The log reader's column map from `[log]` (None without the section: bumper's format),
+    /// checked against `model`.
+    pub fn column_map(&self, model: &Model, file: &str) -> Result<Option<Arc<ColumnMap>>, ConfigFileError> {
+        self.log
+            .as_ref()
+            .map(|l| l.map_for(model).map(Arc::new).map_err(|error| ConfigFileError::Log { file: file.into(), error }))
+            .transpose()
     }
 
     /// Builds the pipeline configuration for `model` (names resolved; numbers validated by

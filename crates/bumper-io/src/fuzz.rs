@@ -19,7 +19,8 @@ pub enum Target {
     Urdf,
     /// `LogReader` over the whole input, against the bundled anymal-kinova.
     Log,
-    /// `ConfigFile::from_toml` and `to_pipeline` against the bundled anymal-kinova.
+    /// `ConfigFile::from_toml`, `to_pipeline` and `column_map` (`[log]`) against the bundled
+    /// anymal-kinova.
     Config,
 }
 
@@ -174,7 +175,9 @@ pub fn run(target: Target, n: u64, seed_value: u64) -> FuzzReport {
                 }
                 Target::Config => {
                     let text = String::from_utf8_lossy(&input);
-                    ConfigFile::from_toml(&text, "fuzz.toml").is_ok_and(|c| c.to_pipeline(&model, "fuzz.toml").is_ok())
+                    ConfigFile::from_toml(&text, "fuzz.toml").is_ok_and(|c| {
+                        c.to_pipeline(&model, "fuzz.toml").is_ok() && c.column_map(&model, "fuzz.toml").is_ok()
+                    })
                 }
             }
         }));

@@ -45,12 +45,6 @@ pub struct LogInfo {
     pub gt_peak_range_n: Option<[f64; 2]>,
 }
 
-fn known(name: &str) -> bool {
-    name == "t"
-        || name == "mode"
-        || ["base.", "q.", "v.", "tau.", "vdes.", "contact.", "ft.", "gt."].iter().any(|p| name.starts_with(p))
-}
-
 /// Reads a whole log (streaming) and summarises it.
 pub fn log_info(path: &str, model: &Model, opts: ReadOptions) -> Result<LogInfo, LogError> {
     summarize(LogReader::open(path, model, opts)?, model)
@@ -83,10 +77,9 @@ pub fn summarize(mut r: LogReader, model: &Model) -> Result<LogInfo, LogError> {
     let names = r.column_names();
     let mut found = Vec::new();
     let mut missing = Vec::new();
-    let has = |p: &str| names.iter().any(|n| n.starts_with(p));
     for (group, present) in [
-        ("vdes.*", has("vdes.")),
-        ("contact.*", has("contact.")),
+        ("vdes.*", s.has_vdes),
+        ("contact.*", r.contact_frames().next().is_some()),
         ("mode", r.has_mode()),
         ("ft.*", r.has_ft()),
         ("gt.f*", r.has_ground_truth()),
@@ -118,7 +111,7 @@ pub fn summarize(mut r: LogReader, model: &Model) -> Result<LogInfo, LogError> {
         columns: names.len(),
         found,
         missing,
-        ignored: names.iter().filter(|n| !known(n)).cloned().collect(),
+        ignored: names.iter().enumerate().filter(|&(c, _)| !r.reads_column(c)).map(|(_, n)| n.clone()).collect(),
         modes: modes.into_iter().map(|(m, k)| (m.as_str().to_string(), k as f64 / n)).collect(),
         dropout_rows: st.nonfinite_rows,
         gaps: st.gaps,

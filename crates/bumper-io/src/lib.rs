@@ -9,6 +9,7 @@
 // Load-time errors carry file, line and value; never on a per-tick path.
 #![allow(clippy::result_large_err)]
 
+pub mod columns;
 pub mod config;
 pub mod demo;
 pub mod fuzz;
@@ -21,6 +22,7 @@ pub mod robots;
 mod rows;
 pub mod state;
 
+pub use columns::{ColumnMap, ColumnsError, LogColumns, VelocityFrame};
 pub use log::{
     GroundTruth, GtCollision, GtIntervals, LogError, LogReader, Mode, ReadOptions, ReadStats, Sample, Wanted,
     parse_number,

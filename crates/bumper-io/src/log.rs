@@ -8,12 +8,14 @@
 //! Sensor dropouts (NaN/Inf or empty data fields) and gaps in `t` are passed on *flagged*
 //! ([`Sample::flags`]) and counted ([`ReadStats`]); with [`ReadOptions::strict`] they are errors.
 
+use crate::columns::{ColumnMap, VelocityFrame};
 use crate::rows::Rows;
 use bumper_dynamics::{Model, RootJoint};
 use flate2::read::MultiGzDecoder;
 use std::fs::File;
 use std::io::{BufReader, Read};
 use std::path::Path;
+use std::sync::Arc;
 use thiserror::Error;
 
 /// How far from 1 the norm of a logged base quaternion may be and still be normalised.
@@ -126,13 +128,16 @@ pub enum LogError {
 }
 
 /// Options of the reader.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct ReadOptions {
     /// Refuse dropouts and time gaps instead of flagging them.
     pub strict: bool,
     /// Decompress a gzip log on a thread of its own ([`crate::prefetch::Prefetch`]): the same
     /// rows, one more core.
     pub read_ahead: bool,
+    /// The log's column names and conventions ([`crate::columns::LogColumns::map_for`], the `[log]` section of
+    /// a configuration file); `None`: bumper's own format.
+    pub columns: Option<Arc<ColumnMap>>,
 }
 
 /// The operating mode of a tick (`mode` column).
@@ -258,58 +263,62 @@ struct JointCols {
     idx_v: usize,
 }
 
-const BASE: [&str; 13] = [
-    "base.px", "base.py", "base.pz", "base.qx", "base.qy", "base.qz", "base.qw", "base.vx", "base.vy", "base.vz",
-    "base.wx", "base.wy", "base.wz",
-];
-
-fn map_columns(headers: &csv::StringRecord, model: &Model, file: &str) -> Result<Columns, LogError> {
+fn map_columns(headers: &csv::StringRecord, model: &Model, map: &ColumnMap, file: &str) -> Result<Columns, LogError> {
     let names: Vec<String> = headers.iter().map(|h| h.trim().to_string()).collect();
     let find = |n: &str| names.iter().position(|h| h == n);
     let missing = |c: &str, why: &'static str| LogError::MissingColumn { file: file.into(), column: c.into(), why };
-    let t = find("t").ok_or_else(|| missing("t", "time is required"))?;
+    let t = find(&map.time).ok_or_else(|| missing(&map.time, "time is required"))?;
     let base = if model.root == RootJoint::Floating {
         let mut idx = [0; 13];
-        for (k, n) in BASE.iter().enumerate() {
+        for (k, n) in map.base.iter().enumerate() {
             idx[k] = find(n).ok_or_else(|| missing(n, "the model has a floating base"))?;
         }
         Some(idx)
     } else {
         None
     };
-    // Every q./v./tau./vdes. column must name an actuated joint of the model.
+    // Every column of a joint template's shape must be a column of an actuated joint of the
+    // model (a typo in a joint's name is not an extra column).
+    let actuated = || model.joints.iter().filter(|j| j.nv == 1);
+    let expected: std::collections::HashSet<String> =
+        actuated().flat_map(|j| (0..4).map(|w| map.joint_column(w, &j.name))).collect();
     for n in &names {
-        for prefix in ["q.", "v.", "tau.", "vdes."] {
-            if let Some(j) = n.strip_prefix(prefix) {
-                let ok = model.joint_id(j).is_some_and(|i| model.joints[i].nv == 1);
-                if !ok {
-                    return Err(LogError::UnknownColumn {
-                        file: file.into(),
-                        column: n.clone(),
-                        what: format!("the URDF has no actuated joint '{j}'"),
-                    });
-                }
+        for template in &map.joint {
+            if let Some(j) = template.name_in(n)
+                && template.claims()
+                && !expected.contains(n)
+            {
+                return Err(LogError::UnknownColumn {
+                    file: file.into(),
+                    column: n.clone(),
+                    what: format!("the URDF has no actuated joint '{j}'"),
+                });
             }
         }
     }
     let mut joints = Vec::new();
-    for j in model.joints.iter().filter(|j| j.nv == 1) {
-        let col = |p: &str| find(&format!("{p}{}", j.name));
-        let req =
-            |p: &str| col(p).ok_or_else(|| missing(&format!("{p}{}", j.name), "every URDF joint needs q., v., tau."));
+    for j in actuated() {
+        let name = |which: usize| map.joint_column(which, &j.name);
+        let req = |which: usize| {
+            let c = name(which);
+            find(&c).ok_or_else(|| missing(&c, "every URDF joint needs its position, velocity and torque"))
+        };
         joints.push(JointCols {
-            q: req("q.")?,
-            v: req("v.")?,
-            tau: req("tau.")?,
-            vdes: col("vdes."),
+            q: req(0)?,
+            v: req(1)?,
+            tau: req(2)?,
+            vdes: find(&name(3)),
             idx_q: j.idx_q,
             idx_v: j.idx_v,
         });
     }
     let mut contact = Vec::new();
     for (i, n) in names.iter().enumerate() {
-        if let Some(f) = n.strip_prefix("contact.") {
+        if let Some(f) = map.contact.name_in(n) {
             if model.frame_id(f).is_none() {
+                if !map.contact.claims() {
+                    continue;
+                }
                 return Err(LogError::UnknownColumn {
                     file: file.into(),
                     column: n.clone(),
@@ -331,8 +340,8 @@ fn map_columns(headers: &csv::StringRecord, model: &Model, file: &str) -> Result
         }
         Ok(Some(found.into_iter().flatten().collect()))
     };
-    let ft =
-        group(&["ft.fx", "ft.fy", "ft.fz", "ft.mx", "ft.my", "ft.mz"])?.map(|v| [v[0], v[1], v[2], v[3], v[4], v[5]]);
+    let ft_names: Vec<&str> = map.ft.iter().map(String::as_str).collect();
+    let ft = group(&ft_names)?.map(|v| [v[0], v[1], v[2], v[3], v[4], v[5]]);
     let gt_f = group(&["gt.fx", "gt.fy", "gt.fz"])?.map(|v| [v[0], v[1], v[2]]);
     let gt_p = group(&["gt.px", "gt.py", "gt.pz"])?.map(|v| [v[0], v[1], v[2]]);
     let mut cols = Columns {
@@ -340,7 +349,7 @@ fn map_columns(headers: &csv::StringRecord, model: &Model, file: &str) -> Result
         base,
         joints,
         contact,
-        mode: find("mode"),
+        mode: find(&map.mode),
         ft,
         gt_f,
         gt_p,
@@ -393,6 +402,7 @@ pub struct LogReader {
     rows: Rows,
     file: String,
     cols: Columns,
+    map: Arc<ColumnMap>,
     opts: ReadOptions,
     last_t: Option<f64>,
     nominal_dt: f64,
@@ -634,7 +644,11 @@ impl LogReader {
         if headers.is_empty() || (headers.len() == 1 && headers[0].trim().is_empty()) {
             return Err(LogError::Empty { file: file.into() });
         }
-        let cols = map_columns(&headers, model, file)?;
+        let map = match &opts.columns {
+            Some(m) => Arc::clone(m),
+            None => Arc::new(ColumnMap::bumper(model)),
+        };
+        let cols = map_columns(&headers, model, &map, file)?;
         Ok(LogReader {
             rows,
             file: file.into(),
@@ -642,6 +656,7 @@ impl LogReader {
             vals: vec![f64::NAN; headers.len()],
             slow: Vec::with_capacity(headers.len()),
             cols,
+            map,
             opts,
             last_t: None,
             nominal_dt: f64::INFINITY,
@@ -688,12 +703,19 @@ impl LogReader {
     /// the model reads them (a fixed-base model ignores them: a floating-base robot's URDF
     /// loaded without a free-flyer root, most likely).
     pub fn has_base_columns(&self) -> bool {
-        BASE.iter().all(|b| self.cols.names.iter().any(|n| n == b))
+        self.map.base_columns().iter().all(|b| self.cols.names.iter().any(|n| n == b))
     }
 
     /// Contact frames named by `contact.*` columns, in the order of [`Sample::contact`].
     pub fn contact_frames(&self) -> impl Iterator<Item = &str> {
         self.cols.contact.iter().map(|(_, f)| f.as_str())
+    }
+
+    /// True when column `c` of the header is read (a data, flag, F/T, mode or ground-truth
+    /// column of the groups selected); the others are extra columns.
+    pub fn reads_column(&self, c: usize) -> bool {
+        let text = [self.cols.mode, self.cols.gt_link, self.cols.gt_label];
+        self.cols.numeric.get(c).copied().unwrap_or(false) || text.contains(&Some(c))
     }
 
     /// Column names of the header.
@@ -796,7 +818,7 @@ impl LogReader {
                 s.flags.nonfinite = true;
             }
         }
-        let t = self.vals[self.cols.t];
+        let t = self.vals[self.cols.t] * self.map.time_scale;
         if let Some(last) = self.last_t {
             let dt = t - last;
             if dt <= 0.0 {
@@ -815,7 +837,7 @@ impl LogReader {
                     return Err(LogError::Strict {
                         file: self.file.clone(),
                         line,
-                        column: "t".into(),
+                        column: self.map.time.clone(),
                         message: format!("gap of {dt} s (nominal {} s)", self.nominal_dt),
                     });
                 }
@@ -855,6 +877,14 @@ impl LogReader {
             s.q[0..3].copy_from_slice(&x[0..3]);
             s.q[3..7].copy_from_slice(&quat);
             s.v[0..6].copy_from_slice(&x[7..13]);
+            if self.map.base_velocity_frame == VelocityFrame::World {
+                // v_B = Rᵀ v_W for both velocities.
+                let conj = [-quat[0], -quat[1], -quat[2], quat[3]];
+                for k in [0, 3] {
+                    let v: [f64; 3] = std::array::from_fn(|a| s.v[k + a]);
+                    s.v[k..k + 3].copy_from_slice(&rotate(conj, v));
+                }
+            }
         }
         for j in &self.cols.joints {
             s.q[j.idx_q] = self.vals[j.q];
@@ -879,7 +909,7 @@ impl LogReader {
                     return Err(LogError::NotANumber {
                         file: self.file.clone(),
                         line,
-                        column: "mode".into(),
+                        column: self.map.mode.clone(),
                         value: format!("{} (expected stance, arm_motion or trot)", String::from_utf8_lossy(other)),
                     });
                 }
@@ -913,6 +943,16 @@ impl LogReader {
         self.stats.gaps += u64::from(s.flags.gap);
         Ok(true)
     }
+}
+
+/// `v` rotated by the unit quaternion `q` (x, y, z, w): `v + 2w (u × v) + 2 u × (u × v)`.
+fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
+    let cross =
+        |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+    let u = [q[0], q[1], q[2]];
+    let c = cross(u, v);
+    let cc = cross(u, c);
+    std::array::from_fn(|a| v[a] + 2.0 * (q[3] * c[a] + cc[a]))
 }
 
 /// Ground-truth collisions: maximal intervals where |gt.f| >= `threshold` N, merged when closer

@@ -102,7 +102,10 @@ fn gzip_logs_and_truncated_gzip() {
     assert!(e.to_string().contains("cut.csv.gz"), "{e}");
     // Decompressed on a thread of its own: the same samples, the same error after the same line.
     let ahead = ReadOptions { read_ahead: true, ..Default::default() };
-    assert_eq!(read_all(&p, &m, ahead).expect("gz reads"), read_all(&p, &m, ReadOptions::default()).expect("gz"));
+    assert_eq!(
+        read_all(&p, &m, ahead.clone()).expect("gz reads"),
+        read_all(&p, &m, ReadOptions::default()).expect("gz")
+    );
     let e2 = read_all(&cut, &m, ahead).expect_err("truncated gzip is an error");
     assert_eq!(e2.to_string(), e.to_string());
 }
