@@ -168,7 +168,8 @@ pub struct ColumnMap {
 impl ColumnMap {
     /// Bumper's own format.
     pub fn bumper(model: &Model) -> ColumnMap {
-        // Cannot fail: the defaults are valid for every model.
+        // Cannot fail: the defaults are valid, and a model's joint names are unique (the URDF
+        // loader refuses duplicates), so no two joints share a log name.
         LogColumns::default().map_for(model).unwrap_or_else(|_| unreachable!("the default [log] is valid"))
     }
 

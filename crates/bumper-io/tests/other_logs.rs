@@ -75,6 +75,10 @@ fn a_foreign_log_reads_as_the_same_samples() {
     let plain = tmp("plain.csv", &text);
     let other = tmp("foreign.csv", &foreign_log::rewrite(&text));
     let cfg = foreign_config(&m);
+    // What `bumper tune` writes back keeps the section, joint names included.
+    let again = ConfigFile::from_toml(&cfg.to_commented_toml(), "again.toml").expect("round trip");
+    assert_eq!(again, cfg);
+    assert_eq!(cfg.log.as_ref().map(|l| l.joint_names.len()), Some(m.actuated_joint_names().count()));
     let columns = cfg.column_map(&m, "foreign.toml").expect("map");
     assert!(columns.is_some());
     let want = read_all(&plain, &m, ReadOptions::default()).expect("plain");
