@@ -44,12 +44,16 @@ enum Command {
     /// Run the collision pipeline over logs: DIR/events.json and per-tick DIR/timeseries.csv.
     #[command(after_help = "Examples:\n  \
         bumper run --out out/ run1.csv.gz\n  \
-        bumper run --urdf my_robot.urdf --floating-base --config bumper.toml --out out/ a.csv b.csv.gz\n\n\
+        bumper run --urdf my_robot.urdf --floating-base --config bumper.toml --out out/ a.csv b.csv.gz\n  \
+        my_recorder | bumper run --live --quiet --config mine.toml --out out/ -\n\n\
+        LOG '-' is standard input (plain or gzip CSV, read once). --live: one JSON line on stdout per\n\
+        collision when detected, {\"type\":\"start\",\"file\",\"t\",\"body\"}, and when it ends,\n\
+        {\"type\":\"event\", and the events.json fields}; the per-log summaries then go to stderr.\n\
         events.json: [{\"file\",\"start\",\"end\",\"body\",\"peak_force\",\"direction\",\"peak_force_raw\"}] (s, N, world);\n\
         timeseries.csv (one log) or FILE.timeseries.csv (several): per tick t, mode, collision, body,\n\
         tau_ext.<dof>, and per hypothesis F_ext, filtered F', threshold, F_dis, F_c (x/y/z), detector\n\
         phase, epsilon, |F_c|, rank flag. Fault counters (gaps, duplicates, non-finite ticks, ...) per log.")]
-    Run(RunArgs),
+    Run(RunCmd),
     /// Run the pipeline over logs with ground truth and evaluate it with the thesis's metrics:
     /// everything `run` writes, plus DIR/metrics.json, DIR/report.md, DIR/collisions.csv (one row per
     /// true collision: detected, delay, errors), DIR/false_positives.csv and figures in DIR/plots/.
@@ -129,8 +133,18 @@ struct RobotArgs {
 }
 
 #[derive(clap::Args)]
+struct RunCmd {
+    #[command(flatten)]
+    run: RunArgs,
+    /// Print each collision as a JSON line on stdout when it is detected and when it ends (for
+    /// a log streamed on standard input, `-`); per-log summaries go to stderr.
+    #[arg(long)]
+    live: bool,
+}
+
+#[derive(clap::Args)]
 struct RunArgs {
-    /// Log files (.csv or .csv.gz, docs/log-format.md).
+    /// Log files (.csv or .csv.gz, docs/log-format.md); `-`: standard input.
     #[arg(required = true, value_name = "LOG")]
     logs: Vec<String>,
     /// Output directory (created).
@@ -442,6 +456,16 @@ fn load_robot_and_config(
     Ok((model, cfg, columns))
 }
 
+/// What [`run_batch`] writes besides events.json.
+struct Outputs {
+    /// Per-tick CSVs.
+    timeseries: bool,
+    /// Plot traces for the first this-many logs.
+    trace_logs: usize,
+    /// JSON lines on stdout as collisions happen (`run --live`).
+    live: bool,
+}
+
 /// Runs the logs, prints one line per log (unless quiet) and the errors; returns the results
 /// that worked, the number of failures, and all events as JSON.
 fn run_batch(
@@ -450,14 +474,36 @@ fn run_batch(
     cfg: &bumper_pipeline::PipelineConfig,
     columns: Columns,
     run: bumper_eval::RunOptions,
-    timeseries: bool,
-    trace_logs: usize,
+    what: Outputs,
 ) -> Result<(Vec<bumper_eval::LogResult>, usize)> {
+    let Outputs { timeseries, trace_logs, live } = what;
     let out = std::path::Path::new(&args.out);
+    if args.logs.iter().filter(|l| *l == "-").count() > 1 {
+        bail!("'-' (standard input) is given more than once: it can be read once");
+    }
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the output directory", args.out))?;
     let read = bumper_io::ReadOptions { strict: args.strict, columns, ..Default::default() };
     warn_fixed_base(model, &args.logs, &read);
-    let sources: Vec<LogSource> = args.logs.iter().map(|p| LogSource::File(p)).collect();
+    let sources: Vec<LogSource> =
+        args.logs.iter().map(|p| if p == "-" { LogSource::Stdin } else { LogSource::File(p) }).collect();
+    let sink = live.then(|| {
+        bumper_eval::batch::LiveOut(std::sync::Arc::new(|file: &str, l: bumper_eval::Live<'_>| {
+            let line = match l {
+                bumper_eval::Live::Start(e) => {
+                    serde_json::json!({"type": "start", "file": file, "t": e.event.start, "body": e.body})
+                }
+                bumper_eval::Live::End(e) => {
+                    let mut v = bumper_eval::runner::event_json(file, e);
+                    v["type"] = "event".into();
+                    v
+                }
+            };
+            // One line per report, flushed at once; a closed stdout (the consumer quit) is not
+            // the pipeline's failure, and events.json is still written.
+            let mut o = std::io::stdout().lock();
+            let _ = writeln!(o, "{line}").and_then(|()| o.flush());
+        }) as std::sync::Arc<bumper_eval::LiveSink>)
+    });
     let opts = BatchOptions {
         run,
         read,
@@ -465,6 +511,7 @@ fn run_batch(
         workers: args.jobs,
         progress: !args.quiet,
         trace_logs,
+        live: sink,
     };
     let results = run_all(&sources, model, cfg, &opts);
     let mut ok = Vec::new();
@@ -481,14 +528,15 @@ fn run_batch(
                 }
                 if !args.quiet {
                     let faults = res.stats.summary();
-                    println!(
+                    let say = |text: String| if live { eprintln!("{text}") } else { println!("{text}") };
+                    say(format!(
                         "{}: {} ticks, {} collisions detected{}{}",
                         res.file,
                         res.ticks,
                         res.events.len(),
                         res.ground_truth.as_ref().map_or(String::new(), |g| format!(" (ground truth: {})", g.len())),
                         if faults.is_empty() { String::new() } else { format!("; {faults}") }
-                    );
+                    ));
                 }
                 ok.push(res);
             }
@@ -505,10 +553,18 @@ fn run_batch(
     Ok((ok, failures))
 }
 
-fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
+fn cmd_run(cmd: &RunCmd) -> Result<ExitCode> {
+    let args = &cmd.run;
     let (model, cfg, columns) =
         load_robot_and_config(&args.robot.urdf, args.robot.floating_base, args.robot.config.as_deref())?;
-    let (_, failures) = run_batch(args, &model, &cfg, columns, bumper_eval::RunOptions::default(), true, 0)?;
+    let (_, failures) = run_batch(
+        args,
+        &model,
+        &cfg,
+        columns,
+        bumper_eval::RunOptions::default(),
+        Outputs { timeseries: true, trace_logs: 0, live: cmd.live },
+    )?;
     if failures > 0 {
         eprintln!("{failures} of {} logs failed", args.logs.len());
         return Ok(ExitCode::from(1));
@@ -602,7 +658,14 @@ fn cmd_eval(args: &EvalArgs) -> Result<ExitCode> {
     let a = &args.run;
     let (model, cfg, columns) = load_robot_and_config(&a.robot.urdf, a.robot.floating_base, a.robot.config.as_deref())?;
     let run = bumper_eval::RunOptions { gt_threshold: args.gt_threshold, trace_ticks: 400_000, ..Default::default() };
-    let (results, mut failures) = run_batch(a, &model, &cfg, columns, run, !args.no_timeseries, args.plots)?;
+    let (results, mut failures) = run_batch(
+        a,
+        &model,
+        &cfg,
+        columns,
+        run,
+        Outputs { timeseries: !args.no_timeseries, trace_logs: args.plots, live: false },
+    )?;
     for r in results.iter().filter(|r| r.ground_truth.is_none()) {
         eprintln!(
             "error: {}: no ground truth (columns gt.fx, gt.fy, gt.fz): it cannot be evaluated (use `bumper run`)",
@@ -805,7 +868,7 @@ fn warn_fixed_base(model: &bumper_dynamics::Model, logs: &[String], read: &bumpe
     }
     let with_base: Vec<&str> = logs
         .iter()
-        .filter(|l| bumper_io::LogReader::open(l, model, read.clone()).is_ok_and(|r| r.has_base_columns()))
+        .filter(|l| *l != "-" && bumper_io::LogReader::open(l, model, read.clone()).is_ok_and(|r| r.has_base_columns()))
         .map(|l| l.as_str())
         .collect();
     if !with_base.is_empty() {
@@ -837,10 +900,19 @@ fn bad_margin(margin: f64) -> Option<ExitCode> {
     Some(ExitCode::from(2))
 }
 
+/// `tune` and `compare` read every log more than once: standard input cannot be one of them.
+fn no_stdin(cmd: &str, logs: &[String]) -> Result<()> {
+    if logs.iter().any(|l| l == "-") {
+        bail!("{cmd} reads each log more than once, so '-' (standard input) cannot be one: save it to a file first");
+    }
+    Ok(())
+}
+
 fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
     if let Some(code) = bad_margin(args.margin) {
         return Ok(code);
     }
+    no_stdin("tune", &args.logs)?;
     let (model, _) = load_robot(&args.robot.urdf, args.robot.floating_base)?;
     let base = load_config_file(args.robot.config.as_deref(), &model)?;
     let cfg = base.to_pipeline(&model, args.robot.config.as_deref().unwrap_or("(default configuration)"))?;
@@ -964,6 +1036,7 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
     if let Some(code) = bad_margin(args.margin) {
         return Ok(code);
     }
+    no_stdin("compare", &args.logs)?;
     let (model, _) = load_robot(&args.robot.urdf, args.robot.floating_base)?;
     let base = load_config_file(args.robot.config.as_deref(), &model)?;
     let name = args.robot.config.as_deref().unwrap_or("(default configuration)");

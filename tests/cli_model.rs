@@ -602,3 +602,60 @@ fn a_foreign_log_gives_the_same_events_through_a_log_section() {
     fails(&["log", "info", "--config", &s(&bad), &s(&other)], 1, &["foreign_bad.toml", "time_scale"]);
     fails(&["config", "check", &s(&bad)], 1, &["foreign_bad.toml", "time_scale"]);
 }
+
+#[test]
+fn run_reads_standard_input_and_reports_collisions_live() {
+    // The demo log piped in, gzip as it is: one JSON line per detection and per end on stdout
+    // (the summary on stderr), the same events as events.json and as the file read by path.
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/bumper-io/data/demo/stance_noload__r00.csv.gz");
+    let dir = |x: &str| std::env::temp_dir().join(format!("bumper-live-{x}-{}", std::process::id()));
+    let (a, b) = (dir("a"), dir("b"));
+    let s = |p: &Path| p.to_str().expect("utf8").to_string();
+    let out = Command::new(env!("CARGO_BIN_EXE_bumper"))
+        .args(["run", "--live", "--out", &s(&a), "-"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdin(std::fs::File::open(&demo).expect("demo"))
+        .output()
+        .expect("run bumper");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("stdin: 8266 ticks, 3 collisions detected"), "{stderr}");
+    let lines: Vec<Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{l}: {e}")))
+        .collect();
+    let types: Vec<&str> = lines.iter().map(|l| l["type"].as_str().expect("type")).collect();
+    assert_eq!(types, ["start", "event", "start", "event", "start", "event"]);
+    for pair in lines.chunks(2) {
+        assert_eq!(pair[0]["t"], pair[1]["start"]);
+        assert!(pair[1]["end"].as_f64() > pair[1]["start"].as_f64());
+    }
+    let events = |d: &Path| -> Vec<Value> {
+        serde_json::from_str::<Value>(&std::fs::read_to_string(d.join("events.json")).expect("events"))
+            .expect("json")
+            .as_array()
+            .expect("list")
+            .clone()
+    };
+    let mut live: Vec<Value> = lines.into_iter().filter(|l| l["type"] == "event").collect();
+    for l in &mut live {
+        l.as_object_mut().expect("object").remove("type");
+    }
+    assert_eq!(live, events(&a));
+    assert!(a.join("timeseries.csv").exists());
+    let out = bumper(&["run", "--quiet", "--out", &s(&b), &s(&demo)]);
+    assert!(out.status.success());
+    let by_path: Vec<Value> = events(&b)
+        .into_iter()
+        .map(|mut e| {
+            e["file"] = "stdin".into();
+            e
+        })
+        .collect();
+    assert_eq!(by_path, live);
+    // Standard input is read once.
+    fails(&["run", "--out", &s(&b), "-", "-"], 1, &["more than once"]);
+    for cmd in ["tune", "compare"] {
+        fails(&[cmd, "--out", &s(&b), "-"], 1, &[cmd, "standard input", "save it to a file"]);
+    }
+}

@@ -18,6 +18,8 @@ pub enum LogSource<'a> {
     File(&'a str),
     /// An embedded demo log.
     Demo(&'a DemoLog),
+    /// Standard input (`-` on the command line): a log streamed by another program, read once.
+    Stdin,
 }
 
 impl LogSource<'_> {
@@ -26,6 +28,7 @@ impl LogSource<'_> {
         match self {
             LogSource::File(p) => p,
             LogSource::Demo(d) => d.name,
+            LogSource::Stdin => STDIN_NAME,
         }
     }
 
@@ -34,6 +37,7 @@ impl LogSource<'_> {
         Ok(match self {
             LogSource::File(p) => LogReader::open(p, model, opts.clone())?,
             LogSource::Demo(d) => d.reader(model)?,
+            LogSource::Stdin => LogReader::from_stream(Box::new(std::io::stdin()), STDIN_NAME, model, opts.clone())?,
         })
     }
 
@@ -41,6 +45,19 @@ impl LogSource<'_> {
     pub fn stem(&self) -> String {
         let name = Path::new(self.name()).file_name().map_or("log".into(), |s| s.to_string_lossy().to_string());
         name.trim_end_matches(".gz").trim_end_matches(".csv").to_string()
+    }
+}
+
+/// The name of standard input in messages and outputs (its per-tick file: `stdin.timeseries.csv`).
+pub const STDIN_NAME: &str = "stdin";
+
+/// A consumer of collisions as they are detected ([`run_log`]'s `live`), shared by the workers.
+#[derive(Clone)]
+pub struct LiveOut(pub std::sync::Arc<crate::runner::LiveSink>);
+
+impl std::fmt::Debug for LiveOut {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("LiveOut")
     }
 }
 
@@ -59,6 +76,8 @@ pub struct BatchOptions {
     pub progress: bool,
     /// Keep the plot trace (`run.trace_ticks`) for the first this-many logs only (memory).
     pub trace_logs: usize,
+    /// Collisions as they are detected, as well as in the results (`bumper run --live`).
+    pub live: Option<LiveOut>,
 }
 
 /// Runs the pipeline over every log; results in the order of `logs`.
@@ -77,6 +96,7 @@ pub fn run_all(
     let rows = AtomicU64::new(0);
     let done = AtomicUsize::new(0);
     let single = logs.len() == 1;
+    let live = opts.live.as_ref().map(|l| &*l.0);
     let one = |i: usize, src: &LogSource| -> Result<LogResult, RunError> {
         let reader = src.open(model, &read)?;
         let mut run = opts.run.clone();
@@ -98,11 +118,11 @@ pub fn run_all(
                 let name = path.display().to_string();
                 let f = std::fs::File::create(&path).map_err(|e| RunError::Write { file: name.clone(), source: e })?;
                 let mut w = std::io::BufWriter::with_capacity(1 << 16, f);
-                let r = run_log(reader, model, cfg, &run, Some((&mut w, &name)), &mut progress)?;
+                let r = run_log(reader, model, cfg, &run, Some((&mut w, &name)), &mut progress, live)?;
                 w.flush().map_err(|e| RunError::Write { file: name, source: e })?;
                 r
             }
-            None => run_log(reader, model, cfg, &run, None, &mut progress)?,
+            None => run_log(reader, model, cfg, &run, None, &mut progress, live)?,
         };
         rows.fetch_add(r.ticks.saturating_sub(last), Ordering::Relaxed);
         Ok(r)

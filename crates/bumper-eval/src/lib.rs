@@ -25,4 +25,4 @@ pub mod stats;
 pub mod tune;
 
 pub use metrics::{BodyMap, Evaluation, Metrics, evaluate};
-pub use runner::{DetectedEvent, LogResult, RunError, RunOptions, Trace, run_log};
+pub use runner::{DetectedEvent, Live, LiveSink, LogResult, RunError, RunOptions, Trace, run_log};

@@ -304,8 +304,21 @@ pub(crate) fn norm(f: &[f64; 3]) -> f64 {
     (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt()
 }
 
+/// A collision as [`run_log`] sees it happen.
+#[derive(Clone, Copy, Debug)]
+pub enum Live<'a> {
+    /// Detected at this tick: its start, and the body isolated so far (`end` is the start).
+    Start(&'a DetectedEvent),
+    /// Ended (or the log ended during it): the event as in [`LogResult::events`].
+    End(&'a DetectedEvent),
+}
+
+/// A consumer of [`Live`] reports: the log's name and the report.
+pub type LiveSink = dyn Fn(&str, Live<'_>) + Send + Sync;
+
 /// Runs the pipeline over one log; with `timeseries`, writes one CSV row per tick; `progress`
-/// is called every 8192 ticks with the log time and the rows read.
+/// is called every 8192 ticks with the log time and the rows read; `live` hears of every
+/// collision when it is detected and when it ends (after the tick's timeseries row is buffered).
 pub fn run_log(
     mut reader: LogReader,
     model: &Model,
@@ -313,6 +326,7 @@ pub fn run_log(
     opts: &RunOptions,
     mut timeseries: Option<(&mut dyn Write, &str)>,
     progress: &mut dyn FnMut(f64, u64),
+    live: Option<&LiveSink>,
 ) -> Result<LogResult, RunError> {
     let has_mode = reader.has_mode();
     // Only the columns this configuration reads are parsed (the others are extra columns).
@@ -435,8 +449,12 @@ pub fn run_log(
             }
             row.push(b'\n');
         }
-        if pipe.take_start().is_some() {
+        if let Some(e) = pipe.take_start() {
             pending_start = Some(gt_mag);
+            if let Some(l) = live {
+                let d = DetectedEvent { body: pipe.body_names()[e.body].clone(), event: e, gt_force_at_start: gt_mag };
+                l(reader.file(), Live::Start(&d));
+            }
         }
         if let Some(e) = pipe.take_event() {
             events.push(DetectedEvent {
@@ -444,6 +462,9 @@ pub fn run_log(
                 event: e,
                 gt_force_at_start: pending_start.take().unwrap_or(f64::NAN),
             });
+            if let (Some(l), Some(d)) = (live, events.last()) {
+                l(reader.file(), Live::End(d));
+            }
         }
         if let Some(g) = &s.gt {
             gt.push(s.t, g);
@@ -458,6 +479,9 @@ pub fn run_log(
             event: e,
             gt_force_at_start: pending_start.take().unwrap_or(f64::NAN),
         });
+        if let (Some(l), Some(d)) = (live, events.last()) {
+            l(reader.file(), Live::End(d));
+        }
     }
     let st = pipe.stats();
     Ok(LogResult {
@@ -479,22 +503,23 @@ pub fn run_log(
     })
 }
 
-/// `events.json` entries of a log: `{"file", "start", "end", "body", "peak_force", "direction"}`.
+/// `events.json` entries of a log: `{"file", "start", "end", "body", "peak_force", "direction",
+/// "peak_force_raw"}`.
 pub fn events_json(r: &LogResult) -> Vec<serde_json::Value> {
-    r.events
-        .iter()
-        .map(|e| {
-            serde_json::json!({
-                "file": r.file,
-                "start": e.event.start,
-                "end": e.event.end,
-                "body": e.body,
-                "peak_force": e.event.peak_force,
-                "direction": e.event.direction,
-                "peak_force_raw": e.event.peak_raw,
-            })
-        })
-        .collect()
+    r.events.iter().map(|e| event_json(&r.file, e)).collect()
+}
+
+/// One `events.json` entry.
+pub fn event_json(file: &str, e: &DetectedEvent) -> serde_json::Value {
+    serde_json::json!({
+        "file": file,
+        "start": e.event.start,
+        "end": e.event.end,
+        "body": e.body,
+        "peak_force": e.event.peak_force,
+        "direction": e.event.direction,
+        "peak_force_raw": e.event.peak_raw,
+    })
 }
 
 #[cfg(test)]

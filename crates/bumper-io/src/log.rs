@@ -13,7 +13,7 @@ use crate::rows::Rows;
 use bumper_dynamics::{Model, RootJoint};
 use flate2::read::MultiGzDecoder;
 use std::fs::File;
-use std::io::{BufReader, Read};
+use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
 use std::sync::Arc;
 use thiserror::Error;
@@ -606,18 +606,27 @@ impl LogReader {
     pub fn open(path: impl AsRef<Path>, model: &Model, opts: ReadOptions) -> Result<LogReader, LogError> {
         let path = path.as_ref();
         let file = path.display().to_string();
-        let io = |e: std::io::Error| LogError::Io { file: file.clone(), message: e.to_string() };
-        let mut f = BufReader::new(File::open(path).map_err(io)?);
-        let mut magic = [0u8; 2];
-        let n = f.read(&mut magic).map_err(io)?;
-        let f = File::open(path).map_err(io)?;
-        let inner: Box<dyn Read + Send> = if n == 2 && magic == [0x1f, 0x8b] {
-            let gz = Box::new(MultiGzDecoder::new(BufReader::with_capacity(1 << 16, f)));
+        let f = File::open(path).map_err(|e| LogError::Io { file: file.clone(), message: e.to_string() })?;
+        Self::from_stream(Box::new(f), &file, model, opts)
+    }
+
+    /// Reads a log from a byte stream that may be gzip-compressed (by its magic bytes): a file,
+    /// or standard input (`file` names it in messages).
+    pub fn from_stream(
+        inner: Box<dyn Read + Send>,
+        file: &str,
+        model: &Model,
+        opts: ReadOptions,
+    ) -> Result<LogReader, LogError> {
+        let io = |e: std::io::Error| LogError::Io { file: file.into(), message: e.to_string() };
+        let mut b = BufReader::with_capacity(1 << 16, inner);
+        let inner: Box<dyn Read + Send> = if b.fill_buf().map_err(io)?.starts_with(&[0x1f, 0x8b]) {
+            let gz = Box::new(MultiGzDecoder::new(b));
             if opts.read_ahead { Box::new(crate::prefetch::Prefetch::new(gz).map_err(io)?) } else { gz }
         } else {
-            Box::new(BufReader::with_capacity(1 << 16, f))
+            Box::new(b)
         };
-        Self::from_reader(inner, &file, model, opts)
+        Self::from_reader(inner, file, model, opts)
     }
 
     /// Reads a log from any byte stream (`file` names it in messages).
