@@ -270,7 +270,7 @@ enum ConfigCommand {
 
 #[derive(clap::Args)]
 struct LogInfoArgs {
-    /// Log files (.csv or .csv.gz).
+    /// Log files (.csv or .csv.gz); `-`: standard input.
     #[arg(required = true, value_name = "LOG")]
     logs: Vec<String>,
     /// URDF file, or builtin:NAME (default builtin:anymal-kinova).

@@ -653,6 +653,14 @@ fn run_reads_standard_input_and_reports_collisions_live() {
         })
         .collect();
     assert_eq!(by_path, live);
+    let info = Command::new(env!("CARGO_BIN_EXE_bumper"))
+        .args(["log", "info", "--json", "-"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdin(std::fs::File::open(&demo).expect("demo"))
+        .output()
+        .expect("log info");
+    let info: Value = serde_json::from_slice(&info.stdout).expect("json");
+    assert_eq!((info[0]["file"].as_str(), info[0]["ticks"].as_u64()), (Some("stdin"), Some(8266)));
     // Standard input is read once.
     fails(&["run", "--out", &s(&b), "-", "-"], 1, &["more than once"]);
     for cmd in ["tune", "compare"] {

@@ -46,8 +46,14 @@ pub struct LogInfo {
 }
 
 /// Reads a whole log (streaming) and summarises it.
+/// `-` is standard input (named `stdin`).
 pub fn log_info(path: &str, model: &Model, opts: ReadOptions) -> Result<LogInfo, LogError> {
-    summarize(LogReader::open(path, model, opts)?, model)
+    let r = if path == "-" {
+        LogReader::from_stream(Box::new(std::io::stdin()), "stdin", model, opts)?
+    } else {
+        LogReader::open(path, model, opts)?
+    };
+    summarize(r, model)
 }
 
 /// Summarises an opened log (reads it to the end).
