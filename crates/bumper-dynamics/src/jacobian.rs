@@ -82,8 +82,7 @@ pub fn jacobian_at(
 ) -> Result<(), DynamicsError> {
     check_jacobian(model, data, joint, out)?;
     out.as_mut_slice().fill(0.0);
-    supporting_columns(model, data, joint, placement, rf, out.as_mut_slice());
-    Ok(())
+    jacobian_columns_at(model, data, joint, placement, rf, out)
 }
 
 /// As [`jacobian_at`], but only the columns of the velocity entries that move joint `joint`'s

@@ -1,28 +1,15 @@
 //! The log reader: parsing, conventions against MuJoCo, and every kind of bad input.
 
 use bumper_dynamics::{Data, Matrix6xX, Model, ReferenceFrame, RootJoint, compute_joint_jacobians, frame_jacobian};
-use bumper_io::{GtIntervals, LogError, LogReader, Mode, ReadOptions, Wanted};
+use bumper_io::{GtIntervals, LogReader, Mode, ReadOptions, Wanted};
+mod common;
+
+use common::{anymal, read_all, root, tmp};
 use std::io::Write;
-use std::path::{Path, PathBuf};
-
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().and_then(Path::parent).expect("root")
-}
-
-fn anymal() -> Model {
-    Model::from_urdf_file(root().join("robots/anymal_kinova/anymal-kinova.urdf"), RootJoint::Floating).expect("anymal")
-}
+use std::path::Path;
 
 fn panda() -> Model {
     Model::from_urdf_file(root().join("robots/panda/panda.urdf"), RootJoint::Fixed).expect("panda")
-}
-
-fn tmp(name: &str, bytes: &[u8]) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("bumper-log-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("dir");
-    let p = dir.join(name);
-    std::fs::write(&p, bytes).expect("write");
-    p
 }
 
 /// A small fixed-base log for the Panda: header + rows built from closures.
@@ -42,16 +29,6 @@ fn panda_log(rows: &[(f64, f64)], extra_header: &str, extra: &[&str]) -> String 
         s += &(r.join(",") + extra.get(k).copied().unwrap_or("") + "\n");
     }
     s
-}
-
-fn read_all(path: &Path, model: &Model, opts: ReadOptions) -> Result<Vec<bumper_io::Sample>, LogError> {
-    let mut r = LogReader::open(path, model, opts)?;
-    let mut s = r.new_sample(model);
-    let mut out = Vec::new();
-    while r.next_into(&mut s)? {
-        out.push(s.clone());
-    }
-    Ok(out)
 }
 
 #[test]

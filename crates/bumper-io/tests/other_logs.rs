@@ -3,30 +3,21 @@
 //! world-frame base velocities rotated by nalgebra, columns reversed) reads back as the same
 //! samples; every bad `[log]` value and mapped column is refused with its name.
 
+mod common;
 #[path = "../../../tests/support/foreign_log.rs"]
 mod foreign_log;
 
-use bumper_dynamics::{Model, RootJoint};
+use common::{anymal, read_all, root};
+
+use bumper_dynamics::Model;
 use bumper_io::config::{ConfigFile, ConfigFileError};
-use bumper_io::{LogColumns, LogError, LogReader, ReadOptions, Sample, VelocityFrame};
+use bumper_io::{LogColumns, LogReader, ReadOptions, VelocityFrame};
 use std::io::Read;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().and_then(Path::parent).expect("root")
-}
-
-fn anymal() -> Model {
-    Model::from_urdf_file(root().join("robots/anymal_kinova/anymal-kinova.urdf"), RootJoint::Floating).expect("anymal")
-}
-
 fn tmp(name: &str, text: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("bumper-other-logs-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("dir");
-    let p = dir.join(name);
-    std::fs::write(&p, text).expect("write");
-    p
+    common::tmp(name, text.as_bytes())
 }
 
 /// The committed arm-motion log, with F/T columns added (values from the row number).
@@ -48,16 +39,6 @@ fn bumper_log() -> String {
         out += "\n";
     }
     out
-}
-
-fn read_all(path: &Path, model: &Model, opts: ReadOptions) -> Result<Vec<Sample>, LogError> {
-    let mut r = LogReader::open(path, model, opts)?;
-    let mut s = r.new_sample(model);
-    let mut out = Vec::new();
-    while r.next_into(&mut s)? {
-        out.push(s.clone());
-    }
-    Ok(out)
 }
 
 fn foreign_config(m: &Model) -> ConfigFile {
