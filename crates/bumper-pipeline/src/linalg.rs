@@ -67,7 +67,7 @@ fn cholesky_n<const N: usize>(a: &mut [f64]) -> bool {
     }
 }
 
-/// [`cholesky`], fused multiply-adds when `FMA` (for [`crate::simd::dispatch`]).
+/// [`cholesky`], fused multiply-adds when `FMA` (for [`crate::simd::LevelChooser`]).
 ///
 /// Row by row (left-looking, [`combine_rows`]): row i's entries i..m are `a_i - Σ_{k<i} U_ki U_k`
 /// (k ascending), then scaled by the reciprocal of the square root of the pivot — the same
@@ -167,7 +167,7 @@ fn chol_solve_rows_n<const N: usize, const W: usize>(u: &[f64], x: &mut [f64]) {
     }
 }
 
-/// [`chol_solve_rows`], fused multiply-adds when `FMA` (for [`crate::simd::dispatch`]).
+/// [`chol_solve_rows`], fused multiply-adds when `FMA` (for [`crate::simd::LevelChooser`]).
 #[inline(always)]
 pub(crate) fn chol_solve_rows_k<const FMA: bool>(u: &[f64], n: usize, x: &mut [f64], w: usize) {
     chol_forward_rows_k::<FMA>(u, n, x, w);

@@ -588,6 +588,8 @@ fn mbko_covariance_equals_the_dense_textbook_kalman_filter() {
         bumper_dynamics::RootJoint::Fixed,
     )
     .expect("fixed anymal");
+    // Each level as it is (no LevelChooser picking AVX2 for AVX-512).
+    simd::set_adaptive(false);
     for level in [SimdLevel::Avx512, SimdLevel::Avx2, SimdLevel::Baseline] {
         simd::limit_level(level);
         for update in [CovarianceUpdate::Joseph, CovarianceUpdate::Downdate] {
@@ -597,6 +599,7 @@ fn mbko_covariance_equals_the_dense_textbook_kalman_filter() {
         }
     }
     simd::force_baseline(false);
+    simd::set_adaptive(true);
 }
 
 /// Held by the tests that set the (process-wide) kernel level.
@@ -605,6 +608,8 @@ static LEVEL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 /// The AVX-512 and AVX2 kernels add the same products in the same order (tiles of different
 /// sizes, each entry summed over the same index in the same order, fused alike), so the
 /// estimates and covariances agree to the bit. On a CPU without AVX-512 both runs use AVX2.
+/// That is what lets the MBKO's `LevelChooser` take the faster of the two: a third run, with
+/// the chooser on (it switches paths on the first ticks), gives the same bits.
 #[test]
 fn mbko_is_bit_identical_with_avx2_and_avx512() {
     let _level = LEVEL.lock().unwrap_or_else(|e| e.into_inner());
@@ -614,8 +619,9 @@ fn mbko_is_bit_identical_with_avx2_and_avx512() {
     for update in [CovarianceUpdate::Joseph, CovarianceUpdate::Downdate] {
         let cfg = MbkoConfig { covariance_update: update, ..bumper_pipeline::defaults::mbko(&roles, 0.0025) };
         let mut runs = Vec::new();
-        for level in [SimdLevel::Avx512, SimdLevel::Avx2] {
+        for (level, adaptive) in [(SimdLevel::Avx512, false), (SimdLevel::Avx2, false), (SimdLevel::Avx512, true)] {
             simd::limit_level(level);
+            simd::set_adaptive(adaptive);
             let mut k = Mbko::new(&cfg, n).expect("mbko");
             let mut terms = Terms::new(&model);
             let mut q = model.neutral();
@@ -635,6 +641,7 @@ fn mbko_is_bit_identical_with_avx2_and_avx512() {
         }
         simd::force_baseline(false);
         assert!(runs[0] == runs[1], "{update:?}: AVX-512 and AVX2 differ");
+        assert!(runs[0] == runs[2], "{update:?}: the chooser's run differs");
     }
 }
 

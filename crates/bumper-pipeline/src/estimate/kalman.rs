@@ -93,6 +93,9 @@ pub struct Mbko {
     kr: DMatrix<f64>,
     started: bool,
     stats: EstimatorStats,
+    /// AVX-512 or AVX2 for the dense kernels, whichever times faster on the first ticks (the
+    /// two give the same bits).
+    chooser: crate::simd::LevelChooser,
 }
 
 fn check_diag(what: &str, v: &[f64], n: usize, allow_neg: bool) -> Result<(), ConfigError> {
@@ -204,6 +207,7 @@ impl Mbko {
             kr: DMatrix::zeros(n, n),
             started: false,
             stats: EstimatorStats::default(),
+            chooser: crate::simd::LevelChooser::default(),
         })
     }
 
@@ -412,8 +416,11 @@ impl TorqueEstimator for Mbko {
             self.started = true;
             return &self.xt;
         }
+        let mut chooser = self.chooser;
         let tick = MbkoTick { k: self, tau: input.tau, nn: t.n.as_slice(), m: t.m.as_slice(), p: t.p.as_slice() };
-        if !crate::simd::dispatch(tick) {
+        let ok = chooser.dispatch(tick);
+        self.chooser = chooser;
+        if !ok {
             // Not positive definite (cannot happen with exact arithmetic): skip the correction.
             self.stats.regularised += 1;
         }
