@@ -3,7 +3,7 @@
 //! What enters and leaves bumper: the robots bundled in the binary ([`robots`]), robot state files
 //! ([`state`], the `STATE.json` of `bumper model --state`), and machine-readable model reports
 //! ([`report`], the JSON that `bumper model` prints), and the CSV logs of docs/log-format.md
-//! ([`log`]).
+//! ([`log`]), also in other recorders' layouts ([`columns`], the configuration's `[log]`).
 
 #![forbid(unsafe_code)]
 // Load-time errors carry file, line and value; never on a per-tick path.
