@@ -26,6 +26,17 @@ pub enum VelocityFrame {
     World,
 }
 
+/// The unit of a log's angles.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AngleUnit {
+    /// Radians (rad, rad/s): bumper's format.
+    #[default]
+    Rad,
+    /// Degrees (deg, deg/s; industrial arms' controllers, some IMUs): converted to radians.
+    Deg,
+}
+
 /// The placeholder of a joint's name in the joint column templates.
 pub const JOINT: &str = "{joint}";
 /// The placeholder of a contact frame's name in the contact column template.
@@ -65,6 +76,9 @@ pub struct LogColumns {
     pub base_angular_velocity: [String; 3],
     /// The frame of both base velocities.
     pub base_velocity_frame: VelocityFrame,
+    /// The unit of revolute joints' positions, velocities and desired velocities and of the
+    /// base's angular velocity (prismatic joints stay in m, m/s; the quaternion has none).
+    pub angle_unit: AngleUnit,
     /// F/T sensor force x y z (N, sensor frame).
     pub ft_force: [String; 3],
     /// F/T sensor moment x y z (N m, sensor frame).
@@ -92,6 +106,7 @@ impl Default for LogColumns {
             base_linear_velocity: names("base.v", ["x", "y", "z"]),
             base_angular_velocity: names("base.w", ["x", "y", "z"]),
             base_velocity_frame: VelocityFrame::Base,
+            angle_unit: AngleUnit::Rad,
             ft_force: names("ft.f", ["x", "y", "z"]),
             ft_moment: names("ft.m", ["x", "y", "z"]),
         }
@@ -162,6 +177,8 @@ pub struct ColumnMap {
     /// Position, quaternion x y z w, linear and angular velocity.
     pub(crate) base: [String; 13],
     pub(crate) base_velocity_frame: VelocityFrame,
+    /// Radians per unit of the log's angles (1, or π/180 for degrees).
+    pub(crate) angle_scale: f64,
     pub(crate) ft: [String; 6],
 }
 
@@ -268,6 +285,10 @@ impl LogColumns {
             mode,
             base,
             base_velocity_frame: self.base_velocity_frame,
+            angle_scale: match self.angle_unit {
+                AngleUnit::Rad => 1.0,
+                AngleUnit::Deg => std::f64::consts::PI / 180.0,
+            },
             ft,
         })
     }

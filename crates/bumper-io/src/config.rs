@@ -547,7 +547,8 @@ pub struct IdentificationSection {
 /// The comment over `[log]` in [`ConfigFile::to_commented_toml`].
 const LOG_NOTE: &str = "# Logs (docs/log-format.md, *Other logs*): column names, {joint} / {frame} standing for a URDF joint's (log)\n\
      # name / a contact frame; time_scale = seconds per unit of the time column (1e-9: nanosecond stamps);\n\
-     # base_orientation = the quaternion's x y z w columns; base_velocity_frame = base | world (both base velocities).";
+     # base_orientation = the quaternion's x y z w columns; base_velocity_frame = base | world (both base velocities);\n\
+     # angle_unit = rad | deg (revolute joints' q, v, vdes and the base's angular velocity).";
 
 /// The whole file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

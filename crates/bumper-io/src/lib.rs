@@ -22,7 +22,7 @@ pub mod robots;
 mod rows;
 pub mod state;
 
-pub use columns::{ColumnMap, ColumnsError, LogColumns, VelocityFrame};
+pub use columns::{AngleUnit, ColumnMap, ColumnsError, LogColumns, VelocityFrame};
 pub use log::{
     GroundTruth, GtCollision, GtIntervals, LogError, LogReader, Mode, ReadOptions, ReadStats, Sample, Wanted,
     parse_number,

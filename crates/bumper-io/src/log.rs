@@ -10,7 +10,7 @@
 
 use crate::columns::{ColumnMap, VelocityFrame};
 use crate::rows::Rows;
-use bumper_dynamics::{Model, RootJoint};
+use bumper_dynamics::{JointKind, Model, RootJoint};
 use flate2::read::MultiGzDecoder;
 use std::fs::File;
 use std::io::{BufRead, BufReader, Read};
@@ -261,6 +261,8 @@ struct JointCols {
     vdes: Option<usize>,
     idx_q: usize,
     idx_v: usize,
+    /// Model units per log unit of q, v and vdes (π/180 for a revolute joint logged in degrees).
+    scale: f64,
 }
 
 fn map_columns(headers: &csv::StringRecord, model: &Model, map: &ColumnMap, file: &str) -> Result<Columns, LogError> {
@@ -310,6 +312,7 @@ fn map_columns(headers: &csv::StringRecord, model: &Model, map: &ColumnMap, file
             vdes: find(&name(3)),
             idx_q: j.idx_q,
             idx_v: j.idx_v,
+            scale: if matches!(j.kind, JointKind::Revolute { .. }) { map.angle_scale } else { 1.0 },
         });
     }
     let mut contact = Vec::new();
@@ -886,6 +889,9 @@ impl LogReader {
             s.q[0..3].copy_from_slice(&x[0..3]);
             s.q[3..7].copy_from_slice(&quat);
             s.v[0..6].copy_from_slice(&x[7..13]);
+            for w in &mut s.v[3..6] {
+                *w *= self.map.angle_scale;
+            }
             if self.map.base_velocity_frame == VelocityFrame::World {
                 // v_B = Rᵀ v_W for both velocities.
                 let conj = [-quat[0], -quat[1], -quat[2], quat[3]];
@@ -896,11 +902,11 @@ impl LogReader {
             }
         }
         for j in &self.cols.joints {
-            s.q[j.idx_q] = self.vals[j.q];
-            s.v[j.idx_v] = self.vals[j.v];
+            s.q[j.idx_q] = self.vals[j.q] * j.scale;
+            s.v[j.idx_v] = self.vals[j.v] * j.scale;
             s.tau[j.idx_v] = self.vals[j.tau];
             if let Some(c) = j.vdes {
-                s.vdes[j.idx_v] = self.vals[c];
+                s.vdes[j.idx_v] = self.vals[c] * j.scale;
             }
         }
         for (k, (c, _)) in self.cols.contact.iter().enumerate() {

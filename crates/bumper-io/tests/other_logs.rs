@@ -234,3 +234,72 @@ fn mapped_columns_are_named_in_the_readers_errors() {
     };
     assert!(e.contains("line 4") && e.contains("controller_mode") && e.contains("walking"), "{e}");
 }
+
+/// `text` with the columns `scaled(name)` multiplied by 180/π (written in full precision).
+fn in_degrees(text: &str, scaled: impl Fn(&str) -> bool) -> String {
+    let mut lines = text.lines();
+    let header = lines.next().expect("header");
+    let cols: Vec<bool> = header.split(',').map(&scaled).collect();
+    assert!(cols.iter().any(|&c| c), "no column to scale");
+    let mut out = String::from(header) + "\n";
+    for l in lines {
+        let f: Vec<String> = l
+            .split(',')
+            .zip(&cols)
+            .map(|(x, &c)| if c { format!("{:e}", x.parse::<f64>().expect("number").to_degrees()) } else { x.into() })
+            .collect();
+        out += &(f.join(",") + "\n");
+    }
+    out
+}
+
+fn assert_close(a: &[f64], b: &[f64], what: &str) {
+    for (k, (x, y)) in a.iter().zip(b).enumerate() {
+        assert!((x - y).abs() <= 1e-12 * (1.0 + x.abs()), "{what}[{k}]: {x} vs {y}");
+    }
+}
+
+#[test]
+fn angles_in_degrees_read_as_radians_and_prismatic_joints_stay_in_metres() {
+    let deg = |m: &Model| {
+        let l = LogColumns { angle_unit: bumper_io::AngleUnit::Deg, ..Default::default() };
+        ReadOptions { columns: Some(Arc::new(l.map_for(m).expect("map"))), ..Default::default() }
+    };
+    // Floating base: the revolute joints' q, v, vdes and the base's angular velocity.
+    let m = anymal();
+    let text = bumper_log();
+    let angular = |c: &str| ["q.", "v.", "vdes.", "base.w"].iter().any(|p| c.starts_with(p));
+    let want = read_all(&tmp("rad.csv", &text), &m, ReadOptions::default()).expect("rad");
+    let got = read_all(&tmp("deg.csv", &in_degrees(&text, angular)), &m, deg(&m)).expect("deg");
+    assert_eq!(want.len(), got.len());
+    for (a, b) in want.iter().zip(&got) {
+        assert_close(&a.q, &b.q, "q");
+        assert_close(&a.v, &b.v, "v");
+        assert_close(&a.vdes, &b.vdes, "vdes");
+        assert_eq!(a.tau, b.tau);
+    }
+    // Panda: seven revolute joints in degrees, the two prismatic fingers in metres as logged.
+    let p = Model::from_urdf_file(root().join("robots/panda/panda.urdf"), bumper_dynamics::RootJoint::Fixed)
+        .expect("panda");
+    let joints: Vec<&str> = p.actuated_joint_names().collect();
+    let mut text = String::from("t");
+    for j in &joints {
+        text += &format!(",q.{j},v.{j},tau.{j}");
+    }
+    text += "\n";
+    for k in 0..5 {
+        text += &format!("{}", 0.0025 * k as f64);
+        for (i, _) in joints.iter().enumerate() {
+            text += &format!(",{},{},{}", 0.01 * (i + k) as f64, 0.3 - 0.05 * i as f64, 1.5);
+        }
+        text += "\n";
+    }
+    let revolute = |c: &str| (c.starts_with("q.") || c.starts_with("v.")) && !c.contains("finger");
+    let want = read_all(&tmp("panda_rad.csv", &text), &p, ReadOptions::default()).expect("rad");
+    let got = read_all(&tmp("panda_deg.csv", &in_degrees(&text, revolute)), &p, deg(&p)).expect("deg");
+    assert!(joints.iter().filter(|j| j.contains("finger")).count() == 2);
+    for (a, b) in want.iter().zip(&got) {
+        assert_close(&a.q, &b.q, "q");
+        assert_close(&a.v, &b.v, "v");
+    }
+}
