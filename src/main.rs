@@ -137,7 +137,8 @@ struct RunCmd {
     #[command(flatten)]
     run: RunArgs,
     /// Print each collision as a JSON line on stdout when it is detected and when it ends (for
-    /// a log streamed on standard input, `-`); per-log summaries go to stderr.
+    /// a log streamed on standard input, `-`); per-log summaries go to stderr. The run ends, and
+    /// writes events.json, when its input ends; an interrupted run keeps the lines printed.
     #[arg(long)]
     live: bool,
 }

@@ -37,7 +37,12 @@ impl LogSource<'_> {
         Ok(match self {
             LogSource::File(p) => LogReader::open(p, model, opts.clone())?,
             LogSource::Demo(d) => d.reader(model)?,
-            LogSource::Stdin => LogReader::from_stream(Box::new(std::io::stdin()), STDIN_NAME, model, opts.clone())?,
+            // No read-ahead thread: it hands rows over 256 KiB at a time, which a live stream
+            // would wait for.
+            LogSource::Stdin => {
+                let opts = ReadOptions { read_ahead: false, ..opts.clone() };
+                LogReader::from_stream(Box::new(std::io::stdin()), STDIN_NAME, model, opts)?
+            }
         })
     }
 
