@@ -378,6 +378,8 @@ fn bench_prints_every_stage_as_json() {
     assert!(m["seconds"].as_f64().expect("seconds") >= 1.0, "{m}");
     let (r5, r15) = (m["over_5us_per_s"].as_f64().expect("5 us"), m["over_15us_per_s"].as_f64().expect("15 us"));
     assert!(r5 >= r15 && r15 >= 0.0 && m["max_us"].as_f64().expect("max") >= 0.0, "{m}");
+    // The MBKO's kernels: the level its chooser kept, or the widest the CPU has.
+    assert!(["Avx512", "Avx2", "Baseline"].contains(&v["mbko_kernels"].as_str().expect("mbko_kernels")), "{v}");
     assert!(String::from_utf8_lossy(&bumper(&["bench", "--help"]).stdout).contains("Example"));
 }
 

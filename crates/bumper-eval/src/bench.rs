@@ -92,6 +92,9 @@ pub struct BenchReport {
     pub stages: BTreeMap<String, Timing>,
     /// The machine's own interruptions of a running thread (the floor under every tail above).
     pub machine: Stalls,
+    /// The instruction set the MBKO's dense kernels run with on this CPU (`Avx512`, `Avx2`,
+    /// `Baseline`): the faster of AVX-512 and AVX2, timed on its first ticks.
+    pub mbko_kernels: String,
 }
 
 impl BenchReport {
@@ -104,6 +107,10 @@ impl BenchReport {
         for (k, t) in &self.stages {
             s.push_str(&format!("{k:<52} {:>10.0} {:>10.0} {:>10.0}\n", t.median_ns, t.p99_ns, t.p999_ns));
         }
+        s.push_str(&format!(
+            "\nMBKO kernels: {} (of AVX-512 and AVX2, the faster on this CPU, timed on the first ticks)",
+            self.mbko_kernels
+        ));
         if let Some(p) = self.stages.get("pipeline") {
             s.push_str(&format!(
                 "\nwhole pipeline tick: median {:.1} us, p99 {:.1} us, p99.9 {:.1} us -> at most {:.0} Hz on one core\n",
@@ -312,6 +319,7 @@ pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchR
             Estimator::Direct(DirectEstimator::new(&DirectConfig { ts, ..Default::default() }, model.nv)?),
         ),
     ];
+    let mut mbko_kernels = String::new();
     for (name, e) in ests.iter_mut() {
         let kalman = name.contains("mbko");
         let batch = if kalman { 1 } else { 32 };
@@ -322,6 +330,9 @@ pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchR
                 black_box(e.step(&EstimatorInput { terms: &terms, tau: &st.tau[k % n], gap: false })[0]);
             }),
         );
+        if let (Estimator::Mbko(k), "estimator.mbko") = (&*e, *name) {
+            mbko_kernels = format!("{:?}", k.kernel_level());
+        }
     }
     // Wrench.
     let mut wrench = WrenchEstimator::new(&cfg.wrench, model)?;
@@ -493,5 +504,5 @@ pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchR
         stages.insert(format!("pipeline (one tick per T_s = {:.1} ms, {name} between)", ts * 1e3), timing);
         k0 += apart;
     }
-    Ok(BenchReport { robot: model.name.clone(), nv: model.nv, stages, machine })
+    Ok(BenchReport { robot: model.name.clone(), nv: model.nv, stages, machine, mbko_kernels })
 }

@@ -211,6 +211,12 @@ impl Mbko {
         })
     }
 
+    /// The instruction set of the dense kernels: the one the [`crate::simd::LevelChooser`]
+    /// kept (AVX-512 or AVX2, after the first 32 ticks), else the widest the CPU has.
+    pub fn kernel_level(&self) -> crate::simd::SimdLevel {
+        self.chooser.chosen().unwrap_or_else(crate::simd::level)
+    }
+
     /// The covariance blocks `(P11, P12, P22)` (N x N each).
     pub fn covariance(&self) -> (&DMatrix<f64>, &DMatrix<f64>, &DMatrix<f64>) {
         (&self.p11, &self.p12, &self.p22)
