@@ -592,8 +592,8 @@ fn a_foreign_log_gives_the_same_events_through_a_log_section() {
     );
     assert_eq!(ia["ticks"], ib["ticks"]);
     assert_eq!(ia["collisions"], ib["collisions"]);
-    // Without the section the foreign log is refused, naming the first missing column.
-    fails(&["run", "--quiet", "--out", &s(&b), &s(&other)], 1, &["foreign_other.csv", "missing column 't'"]);
+    // Without the section the foreign log is refused, naming the first missing column and [log].
+    fails(&["run", "--quiet", "--out", &s(&b), &s(&other)], 1, &["foreign_other.csv", "missing column 't'", "[log]"]);
     // A bad [log] value: the file and the key.
     let bad = tmp("foreign_bad.toml", &(default + "\n[log]\ntime_scale = 0.0\n"));
     fails(
