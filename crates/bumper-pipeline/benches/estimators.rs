@@ -1,5 +1,7 @@
 //! Step-1 benchmarks on the 24-DoF anymal-kinova, dynamics terms computed outside the timed
 //! loop (they are timed separately as `terms_update`): `cargo bench -p bumper-pipeline`.
+//! `BUMPER_BENCH_SIMD=avx512|avx2` pins the MBKO's dense kernels to that level (default: the
+//! MBKO's own choice, the faster of the two on its first ticks).
 
 use bumper_dynamics::{Model, RootJoint};
 use bumper_pipeline::detect::{BandPass, BandPassConfig, SpectralConfig, SpectralFilter};
@@ -60,6 +62,11 @@ fn bench(c: &mut Criterion) {
     g.bench_function("third_order_mbo", |b| b.iter(|| black_box(h3.step(black_box(&input)))[0]));
     let mut de = DirectEstimator::new(&DirectConfig::default(), nv).expect("de");
     g.bench_function("direct", |b| b.iter(|| black_box(de.step(black_box(&input)))[0]));
+    match std::env::var("BUMPER_BENCH_SIMD").as_deref() {
+        Ok("avx512") => bumper_pipeline::simd::set_adaptive(false),
+        Ok("avx2") => bumper_pipeline::simd::limit_level(bumper_pipeline::simd::SimdLevel::Avx2),
+        _ => {}
+    }
     let mut k = Mbko::new(&defaults::mbko(&roles, ts), nv).expect("k");
     g.bench_function("mbko", |b| b.iter(|| black_box(k.step(black_box(&input)))[0]));
     let downdate = MbkoConfig { covariance_update: CovarianceUpdate::Downdate, ..defaults::mbko(&roles, ts) };
