@@ -10,8 +10,10 @@
 
 use crate::columns::{ColumnMap, VelocityFrame};
 use crate::rows::Rows;
+use bumper_dynamics::spatial::rotation_from_xyzw;
 use bumper_dynamics::{JointKind, Model, RootJoint};
 use flate2::read::MultiGzDecoder;
+use nalgebra::Vector3;
 use std::fs::File;
 use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
@@ -903,11 +905,11 @@ impl LogReader {
                 *w *= self.map.angle_scale;
             }
             if self.map.base_velocity_frame == VelocityFrame::World {
-                // v_B = Rᵀ v_W for both velocities.
-                let conj = [-quat[0], -quat[1], -quat[2], quat[3]];
+                // v_B = Rᵀ v_W for both velocities, R from the dynamics' own quaternion convention.
+                let rt = rotation_from_xyzw(quat[0], quat[1], quat[2], quat[3]).transpose();
                 for k in [0, 3] {
-                    let v: [f64; 3] = std::array::from_fn(|a| s.v[k + a]);
-                    s.v[k..k + 3].copy_from_slice(&rotate(conj, v));
+                    let v = rt * Vector3::new(s.v[k], s.v[k + 1], s.v[k + 2]);
+                    s.v[k..k + 3].copy_from_slice(v.as_slice());
                 }
             }
         }
@@ -968,16 +970,6 @@ impl LogReader {
         self.stats.gaps += u64::from(s.flags.gap);
         Ok(true)
     }
-}
-
-/// `v` rotated by the unit quaternion `q` (x, y, z, w): `v + 2w (u × v) + 2 u × (u × v)`.
-fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
-    let cross =
-        |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
-    let u = [q[0], q[1], q[2]];
-    let c = cross(u, v);
-    let cc = cross(u, c);
-    std::array::from_fn(|a| v[a] + 2.0 * (q[3] * c[a] + cc[a]))
 }
 
 /// Ground-truth collisions: maximal intervals where |gt.f| >= `threshold` N, merged when closer
