@@ -479,14 +479,13 @@ fn run_batch(
 ) -> Result<(Vec<bumper_eval::LogResult>, usize)> {
     let Outputs { timeseries, trace_logs, live } = what;
     let out = std::path::Path::new(&args.out);
-    if args.logs.iter().filter(|l| *l == "-").count() > 1 {
+    if args.logs.iter().filter(|l| *l == bumper_io::STDIN_ARG).count() > 1 {
         bail!("'-' (standard input) is given more than once: it can be read once");
     }
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the output directory", args.out))?;
     let read = bumper_io::ReadOptions { strict: args.strict, columns, ..Default::default() };
     warn_fixed_base(model, &args.logs, &read);
-    let sources: Vec<LogSource> =
-        args.logs.iter().map(|p| if p == "-" { LogSource::Stdin } else { LogSource::File(p) }).collect();
+    let sources: Vec<LogSource> = args.logs.iter().map(|p| LogSource::from_arg(p)).collect();
     let sink = live.then(|| {
         bumper_eval::batch::LiveOut(std::sync::Arc::new(|file: &str, l: bumper_eval::Live<'_>| {
             let line = match l {
@@ -869,7 +868,10 @@ fn warn_fixed_base(model: &bumper_dynamics::Model, logs: &[String], read: &bumpe
     }
     let with_base: Vec<&str> = logs
         .iter()
-        .filter(|l| *l != "-" && bumper_io::LogReader::open(l, model, read.clone()).is_ok_and(|r| r.has_base_columns()))
+        .filter(|l| {
+            *l != bumper_io::STDIN_ARG
+                && bumper_io::LogReader::open(l, model, read.clone()).is_ok_and(|r| r.has_base_columns())
+        })
         .map(|l| l.as_str())
         .collect();
     if !with_base.is_empty() {
@@ -903,7 +905,7 @@ fn bad_margin(margin: f64) -> Option<ExitCode> {
 
 /// `tune` and `compare` read every log more than once: standard input cannot be one of them.
 fn no_stdin(cmd: &str, logs: &[String]) -> Result<()> {
-    if logs.iter().any(|l| l == "-") {
+    if logs.iter().any(|l| l == bumper_io::STDIN_ARG) {
         bail!("{cmd} reads each log more than once, so '-' (standard input) cannot be one: save it to a file first");
     }
     Ok(())

@@ -22,13 +22,18 @@ pub enum LogSource<'a> {
     Stdin,
 }
 
-impl LogSource<'_> {
+impl<'a> LogSource<'a> {
+    /// A log named on the command line: [`bumper_io::STDIN_ARG`] is standard input.
+    pub fn from_arg(arg: &'a str) -> LogSource<'a> {
+        if arg == bumper_io::STDIN_ARG { LogSource::Stdin } else { LogSource::File(arg) }
+    }
+
     /// Its name in messages and outputs.
     pub fn name(&self) -> &str {
         match self {
             LogSource::File(p) => p,
             LogSource::Demo(d) => d.name,
-            LogSource::Stdin => STDIN_NAME,
+            LogSource::Stdin => bumper_io::STDIN_NAME,
         }
     }
 
@@ -37,12 +42,7 @@ impl LogSource<'_> {
         Ok(match self {
             LogSource::File(p) => LogReader::open(p, model, opts.clone())?,
             LogSource::Demo(d) => d.reader(model)?,
-            // No read-ahead thread: it hands rows over 256 KiB at a time, which a live stream
-            // would wait for.
-            LogSource::Stdin => {
-                let opts = ReadOptions { read_ahead: false, ..opts.clone() };
-                LogReader::from_stream(Box::new(std::io::stdin()), STDIN_NAME, model, opts)?
-            }
+            LogSource::Stdin => LogReader::stdin(model, opts.clone())?,
         })
     }
 
@@ -52,9 +52,6 @@ impl LogSource<'_> {
         name.trim_end_matches(".gz").trim_end_matches(".csv").to_string()
     }
 }
-
-/// The name of standard input in messages and outputs (its per-tick file: `stdin.timeseries.csv`).
-pub const STDIN_NAME: &str = "stdin";
 
 /// A consumer of collisions as they are detected ([`run_log`]'s `live`), shared by the workers.
 #[derive(Clone)]

@@ -46,13 +46,9 @@ pub struct LogInfo {
 }
 
 /// Reads a whole log (streaming) and summarises it.
-/// `-` is standard input (named `stdin`).
+/// [`crate::STDIN_ARG`] is standard input.
 pub fn log_info(path: &str, model: &Model, opts: ReadOptions) -> Result<LogInfo, LogError> {
-    let r = if path == "-" {
-        LogReader::from_stream(Box::new(std::io::stdin()), "stdin", model, opts)?
-    } else {
-        LogReader::open(path, model, opts)?
-    };
+    let r = if path == crate::STDIN_ARG { LogReader::stdin(model, opts)? } else { LogReader::open(path, model, opts)? };
     summarize(r, model)
 }
 

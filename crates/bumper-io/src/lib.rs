@@ -24,8 +24,8 @@ pub mod state;
 
 pub use columns::{AngleUnit, ColumnMap, ColumnsError, LogColumns, VelocityFrame};
 pub use log::{
-    GroundTruth, GtCollision, GtIntervals, LogError, LogReader, Mode, ReadOptions, ReadStats, Sample, Wanted,
-    parse_number,
+    GroundTruth, GtCollision, GtIntervals, LogError, LogReader, Mode, ReadOptions, ReadStats, STDIN_ARG, STDIN_NAME,
+    Sample, Wanted, parse_number,
 };
 pub use report::{ModelReport, ModelSummary, model_report, model_summary};
 pub use robots::{BUNDLED, BundledRobot, RobotSource, load_robot};

@@ -129,6 +129,12 @@ pub enum LogError {
     },
 }
 
+/// The command-line spelling of standard input as a log (`bumper run -`).
+pub const STDIN_ARG: &str = "-";
+/// Standard input's name as a log, in messages and outputs (its per-tick file:
+/// `stdin.timeseries.csv`).
+pub const STDIN_NAME: &str = "stdin";
+
 /// Options of the reader.
 #[derive(Clone, Debug, Default)]
 pub struct ReadOptions {
@@ -623,6 +629,14 @@ impl LogReader {
         let file = path.display().to_string();
         let f = File::open(path).map_err(|e| LogError::Io { file: file.clone(), message: e.to_string() })?;
         Self::from_stream(Box::new(f), &file, model, opts)
+    }
+
+    /// Reads a log streamed on standard input, plain or gzip, named [`STDIN_NAME`]; without the
+    /// read-ahead thread, which hands rows over 256 KiB at a time (a live stream would wait for
+    /// them).
+    pub fn stdin(model: &Model, opts: ReadOptions) -> Result<LogReader, LogError> {
+        let opts = ReadOptions { read_ahead: false, ..opts };
+        Self::from_stream(Box::new(std::io::stdin()), STDIN_NAME, model, opts)
     }
 
     /// Reads a log from a byte stream that may be gzip-compressed (by its magic bytes): a file,
