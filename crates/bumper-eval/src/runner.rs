@@ -457,14 +457,7 @@ pub fn run_log(
             }
         }
         if let Some(e) = pipe.take_event() {
-            events.push(DetectedEvent {
-                body: pipe.body_names()[e.body].clone(),
-                event: e,
-                gt_force_at_start: pending_start.take().unwrap_or(f64::NAN),
-            });
-            if let (Some(l), Some(d)) = (live, events.last()) {
-                l(reader.file(), Live::End(d));
-            }
+            record_end(&mut events, &pipe, e, pending_start.take(), live, reader.file());
         }
         if let Some(g) = &s.gt {
             gt.push(s.t, g);
@@ -474,14 +467,7 @@ pub fn run_log(
         w.write_all(&row).map_err(|e| write_err(file, e))?;
     }
     if let Some(e) = pipe.ongoing() {
-        events.push(DetectedEvent {
-            body: pipe.body_names()[e.body].clone(),
-            event: e,
-            gt_force_at_start: pending_start.take().unwrap_or(f64::NAN),
-        });
-        if let (Some(l), Some(d)) = (live, events.last()) {
-            l(reader.file(), Live::End(d));
-        }
+        record_end(&mut events, &pipe, e, pending_start.take(), live, reader.file());
     }
     let st = pipe.stats();
     Ok(LogResult {
@@ -501,6 +487,27 @@ pub fn run_log(
         trace,
         feet_without_contact,
     })
+}
+
+/// Appends the collision `e` that ended (or was under way when the log ended), with |gt.f| at
+/// its detection tick (`gt_at_start`, NaN if unknown), and tells `live` of it.
+fn record_end(
+    events: &mut Vec<DetectedEvent>,
+    pipe: &Pipeline,
+    e: CollisionEvent,
+    gt_at_start: Option<f64>,
+    live: Option<&LiveSink>,
+    file: &str,
+) {
+    let d = DetectedEvent {
+        body: pipe.body_names()[e.body].clone(),
+        event: e,
+        gt_force_at_start: gt_at_start.unwrap_or(f64::NAN),
+    };
+    if let Some(l) = live {
+        l(file, Live::End(&d));
+    }
+    events.push(d);
 }
 
 /// `events.json` entries of a log: `{"file", "start", "end", "body", "peak_force", "direction",
