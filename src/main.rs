@@ -918,11 +918,12 @@ fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
     no_stdin("tune", &args.logs)?;
     let (model, _) = load_robot(&args.robot.urdf, args.robot.floating_base)?;
     let base = load_config_file(args.robot.config.as_deref(), &model)?;
-    let cfg = base.to_pipeline(&model, args.robot.config.as_deref().unwrap_or("(default configuration)"))?;
+    let name = args.robot.config.as_deref().unwrap_or("(default configuration)");
+    let cfg = base.to_pipeline(&model, name)?;
     if base.thresholds.kind != bumper_io::config::ThresholdKind::Constant {
         bail!("tune: thresholds.kind must be \"constant\" (the dynamic thresholds' parameters are not tuned)");
     }
-    let columns = base.column_map(&model, args.robot.config.as_deref().unwrap_or("(default configuration)"))?;
+    let columns = base.column_map(&model, name)?;
     let read = bumper_io::ReadOptions { strict: args.strict, columns, ..Default::default() };
     warn_fixed_base(&model, &args.logs, &read);
     let (tuning, validation) = split_logs(&args.logs, args.validation_every);

@@ -242,10 +242,10 @@ impl LogColumns {
             }
             joint_names.insert(urdf.clone(), plain(&key, log)?);
         }
-        let mut seen: BTreeMap<&str, &str> = BTreeMap::new();
         for j in model.joints.iter().filter(|j| j.nv == 1) {
             joint_names.entry(j.name.clone()).or_insert_with(|| j.name.clone());
         }
+        let mut seen: BTreeMap<&str, &str> = BTreeMap::new();
         for (urdf, log) in &joint_names {
             if let Some(other) = seen.insert(log.as_str(), urdf.as_str()) {
                 return Err(err(

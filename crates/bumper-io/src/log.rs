@@ -273,25 +273,22 @@ struct JointCols {
     scale: f64,
 }
 
+/// `why` of a missing required column, with where a log's other column names are described.
+macro_rules! required {
+    ($why:literal) => {
+        concat!($why, "; a log with other column names needs [log] in the configuration (docs/log-format.md)")
+    };
+}
+
 fn map_columns(headers: &csv::StringRecord, model: &Model, map: &ColumnMap, file: &str) -> Result<Columns, LogError> {
     let names: Vec<String> = headers.iter().map(|h| h.trim().to_string()).collect();
     let find = |n: &str| names.iter().position(|h| h == n);
     let missing = |c: &str, why: &'static str| LogError::MissingColumn { file: file.into(), column: c.into(), why };
-    let t = find(&map.time).ok_or_else(|| {
-        missing(
-            &map.time,
-            "time is required; a log with other column names needs [log] in the configuration, docs/log-format.md",
-        )
-    })?;
+    let t = find(&map.time).ok_or_else(|| missing(&map.time, required!("time is required")))?;
     let base = if model.root == RootJoint::Floating {
         let mut idx = [0; 13];
         for (k, n) in map.base.iter().enumerate() {
-            idx[k] = find(n).ok_or_else(|| {
-                missing(
-                    n,
-                    "the model has a floating base; other column names: [log] in the configuration, docs/log-format.md",
-                )
-            })?;
+            idx[k] = find(n).ok_or_else(|| missing(n, required!("the model has a floating base")))?;
         }
         Some(idx)
     } else {
@@ -321,7 +318,7 @@ fn map_columns(headers: &csv::StringRecord, model: &Model, map: &ColumnMap, file
         let name = |which: usize| map.joint_column(which, &j.name);
         let req = |which: usize| {
             let c = name(which);
-            find(&c).ok_or_else(|| missing(&c, "every URDF joint needs its position, velocity and torque; other column names: [log] in the configuration, docs/log-format.md"))
+            find(&c).ok_or_else(|| missing(&c, required!("every URDF joint needs its position, velocity and torque")))
         };
         joints.push(JointCols {
             q: req(0)?,

@@ -4,9 +4,10 @@
 //! the baseline. Results are identical on one machine from run to run; the paths differ by
 //! rounding only (FMA rounds once; the AVX-512 tiles sum in the same order as the AVX2 ones).
 //!
-//! AVX-512 is not faster everywhere: on the Intel Xeon VM of session 12 the MBKO took 19 us per
-//! tick with it and 10.5 us with AVX2 (`cargo run --release -p bumper-pipeline --example
-//! mbko_loop -- 40000 avx512|avx2`), on earlier VMs AVX-512 was the faster. Since the two paths
+//! AVX-512 is not faster everywhere: on the Intel Xeon VM of session 12 the MBKO took 17–23 us
+//! per tick with it and 10.2–10.7 us with AVX2 in `cargo run --release -p bumper-pipeline
+//! --example mbko_loop -- 40000 avx512|avx2` (and in `bumper bench`), though about the same in
+//! criterion's bench (`BUMPER_BENCH_SIMD`); on earlier VMs AVX-512 was the faster. Since the two paths
 //! give bit-identical results (test `mbko_is_bit_identical_with_avx2_and_avx512`), a
 //! [`LevelChooser`] times both on a kernel's first ticks and keeps the faster: the choice
 //! changes the speed, never the numbers.
