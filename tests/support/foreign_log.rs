@@ -41,7 +41,6 @@ pub fn joint_names_section(joints: &[&str]) -> String {
 }
 
 fn rename(c: &str) -> String {
-    let axes = |prefix: &str, rest: &str| format!("{prefix}{rest}");
     for (from, to) in [("q.", "/position"), ("v.", "/velocity"), ("tau.", "/effort"), ("vdes.", "/velocity_cmd")] {
         if let Some(j) = c.strip_prefix(from) {
             return format!("{}{to}", j.to_lowercase());
@@ -64,7 +63,7 @@ fn rename(c: &str) -> String {
             ];
             for (from, to) in map {
                 if let Some(a) = c.strip_prefix(from) {
-                    return axes(to, a);
+                    return format!("{to}{a}");
                 }
             }
             c.into()
