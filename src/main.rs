@@ -49,7 +49,7 @@ enum Command {
         LOG '-' is standard input (plain or gzip CSV, read once). --live: one JSON line on stdout per\n\
         collision when detected, {\"type\":\"start\",\"file\",\"t\",\"body\"}, and when it ends,\n\
         {\"type\":\"event\", and the events.json fields}; the per-log summaries then go to stderr.\n\
-        events.json: [{\"file\",\"start\",\"end\",\"body\",\"peak_force\",\"direction\",\"peak_force_raw\"}] (s, N, world);\n\
+        events.json: [{\"file\",\"start\",\"end\",\"body\",\"peak_force\",\"direction\",\"peak_force_raw\",\"peak_force_observer\"}] (s, N, world);\n\
         timeseries.csv (one log) or FILE.timeseries.csv (several): per tick t, mode, collision, body,\n\
         tau_ext.<dof>, and per hypothesis F_ext, filtered F', threshold, F_dis, F_c (x/y/z), detector\n\
         phase, epsilon, |F_c|, rank flag. Fault counters (gaps, duplicates, non-finite ticks, ...) per log.")]
@@ -629,6 +629,13 @@ fn write_evaluation(
         )?;
         let mut id = by_scenario(|c| c.force_error_pct, "identification (F_c)");
         push_by_scenario(&mut id, &ev.collisions, "raw observer (F_ext)", |c| c.raw_force_error_pct);
+        // With identification's force low-pass the raw box is low-passed too; the thesis's
+        // baseline (F_ext unfiltered but while trotting) then gets a box of its own.
+        if ev.collisions.iter().any(|c| c.observer_force_error_pct != c.raw_force_error_pct) {
+            push_by_scenario(&mut id, &ev.collisions, "thesis's baseline (F_ext unfiltered)", |c| {
+                c.observer_force_error_pct
+            });
+        }
         boxplot_figure(&pdir.join("force_error"), "Collision-force peak error per scenario", "peak error (%)", &id)?;
         boxplot_figure(
             &pdir.join("time_span_error"),

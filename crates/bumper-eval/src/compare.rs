@@ -146,7 +146,14 @@ pub fn torque_detection(
         match (&mut current, hit) {
             (None, true) => {
                 current = Some((
-                    CollisionEvent { start: s.t, end: s.t, peak_force: fc, peak_raw: fc, ..Default::default() },
+                    CollisionEvent {
+                        start: s.t,
+                        end: s.t,
+                        peak_force: fc,
+                        peak_raw: fc,
+                        peak_observer: fc,
+                        ..Default::default()
+                    },
                     gt_mag,
                 ))
             }
@@ -154,6 +161,7 @@ pub fn torque_detection(
                 e.end = s.t;
                 e.peak_force = e.peak_force.max(fc);
                 e.peak_raw = e.peak_force;
+                e.peak_observer = e.peak_force;
             }
             (Some(_), false) => {
                 if let Some((e, g)) = current.take() {

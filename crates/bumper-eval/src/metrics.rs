@@ -92,8 +92,12 @@ pub struct CollisionRecord {
     pub delay_ms: Option<f64>,
     /// Identified peak error (%).
     pub force_error_pct: Option<f64>,
-    /// Raw observer peak error (%).
+    /// Raw observer peak error (%): `peak_raw`, through identification's force low-pass when
+    /// that is set (like for like with identification).
     pub raw_force_error_pct: Option<f64>,
+    /// The thesis's baseline's peak error (%): `peak_observer`, the observer force unfiltered
+    /// but while trotting (Paper 2 Sec. IV-B-3).
+    pub observer_force_error_pct: Option<f64>,
     /// Time-span error (%).
     pub time_span_error_pct: Option<f64>,
     /// Force rise at detection (%).
@@ -164,8 +168,13 @@ pub struct Metrics {
     /// The same, with only the default group (the base) told from the others (the arm), as in
     /// Paper 2, however finely the configuration splits the arm.
     pub isolation_accuracy_default: Option<f64>,
-    /// Raw observer peak error (%), for comparison with identification.
+    /// Raw observer peak error (%), for comparison with identification: through its force
+    /// low-pass when that is set, so that the two differ by `F_dis` only.
     pub raw_force_error_pct: Summary,
+    /// The thesis's baseline's peak error (%): the conventional observer's force through
+    /// Eq. (3), unfiltered but for the trotting low-pass (Paper 2 Sec. IV-B-3). Equal to
+    /// `raw_force_error_pct` when identification's force low-pass is off.
+    pub observer_force_error_pct: Summary,
     /// Ticks processed.
     pub ticks: u64,
     /// Mean wall time of one pipeline tick (µs).
@@ -239,6 +248,7 @@ impl Acc {
             isolation_accuracy: ratio(iso.iter().filter(|x| **x).count(), iso.len()),
             isolation_accuracy_default: ratio(iso_default.iter().filter(|x| **x).count(), iso_default.len()),
             raw_force_error_pct: col(|r| r.raw_force_error_pct),
+            observer_force_error_pct: col(|r| r.observer_force_error_pct),
             ticks: self.ticks,
             cpu_us_per_tick: (self.ticks > 0).then(|| self.step_ns as f64 / self.ticks as f64 / 1e3),
         }
@@ -269,6 +279,7 @@ pub fn evaluate(results: &[LogResult], bodies: &BodyMap) -> Evaluation {
             let last = hits.last().map(|&i| &r.events[i]);
             let peak = hits.iter().map(|&i| r.events[i].event.peak_force).fold(f64::NAN, f64::max);
             let raw = hits.iter().map(|&i| r.events[i].event.peak_raw).fold(f64::NAN, f64::max);
+            let observer = hits.iter().map(|&i| r.events[i].event.peak_observer).fold(f64::NAN, f64::max);
             let span = g.end - g.start;
             let pct = |x: f64| (g.peak > 0.0 && x.is_finite()).then(|| 100.0 * (x - g.peak).abs() / g.peak);
             let rec = CollisionRecord {
@@ -283,6 +294,7 @@ pub fn evaluate(results: &[LogResult], bodies: &BodyMap) -> Evaluation {
                 delay_ms: first.map(|e| 1e3 * (e.event.start - g.start)),
                 force_error_pct: first.and(pct(peak)),
                 raw_force_error_pct: first.and(pct(raw)),
+                observer_force_error_pct: first.and(pct(observer)),
                 time_span_error_pct: match (first, last) {
                     (Some(a), Some(b)) if span > 0.0 => {
                         Some(100.0 * ((b.event.end - a.event.start) / span - 1.0).abs())

@@ -17,8 +17,9 @@ fn med(s: &Summary, unit: &str) -> String {
 }
 
 /// The cells both tables share: N, FP, success, precision, and the medians of delay,
-/// time-span error, identification error and raw observer error.
-fn cells(m: &Metrics) -> [String; 8] {
+/// time-span error, identification error, raw observer error (like for like) and the thesis's
+/// baseline's error (the observer force unfiltered but while trotting).
+fn cells(m: &Metrics) -> [String; 9] {
     [
         m.collisions.to_string(),
         m.false_positives.to_string(),
@@ -28,6 +29,7 @@ fn cells(m: &Metrics) -> [String; 8] {
         med(&m.time_span_error_pct, " %"),
         med(&m.force_error_pct, " %"),
         med(&m.raw_force_error_pct, " %"),
+        med(&m.observer_force_error_pct, " %"),
     ]
 }
 
@@ -44,8 +46,8 @@ fn row(name: &str, m: &Metrics) -> String {
     )
 }
 
-const HEADER: &str = "| scenario | N | FP | success | precision | delay (median) | time-span error | identification error | raw observer error | force rise at detection | isolation | false-alarm time | noise x/y/z (N) | static offset (N) |\n\
-|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|";
+const HEADER: &str = "| scenario | N | FP | success | precision | delay (median) | time-span error | identification error | raw observer error | thesis's baseline error | force rise at detection | isolation | false-alarm time | noise x/y/z (N) | static offset (N) |\n\
+|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|";
 
 /// `report.md` of an evaluation: what was run, the metrics per scenario, every missed collision
 /// and every false positive.
@@ -112,13 +114,24 @@ pub fn text_table(ev: &Evaluation) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{:<20} {:>4} {:>4} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
-        "scenario", "N", "FP", "success", "precision", "delay", "span err", "id. err", "raw err", "isolation", "alarm"
+        "{:<20} {:>4} {:>4} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "scenario",
+        "N",
+        "FP",
+        "success",
+        "precision",
+        "delay",
+        "span err",
+        "id. err",
+        "raw err",
+        "base err",
+        "isolation",
+        "alarm"
     );
     let line = |name: &str, m: &Metrics| {
         let c = cells(m);
         format!(
-            "{:<20} {:>4} {:>4} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+            "{:<20} {:>4} {:>4} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
             name,
             c[0],
             c[1],
@@ -128,6 +141,7 @@ pub fn text_table(ev: &Evaluation) -> String {
             c[5],
             c[6],
             c[7],
+            c[8],
             pct(m.isolation_accuracy),
             pct(m.false_alarm_time)
         )
@@ -157,20 +171,21 @@ pub fn compare_report(methods: &[MethodResult], context: &[String]) -> String {
     let _ = writeln!(s, "\n## All collisions (layout of Paper 1 Table II)\n");
     let _ = writeln!(
         s,
-        "| method | noise x/y/z (N) | delay median (ms) | delay p90 (ms) | identification error median | raw error median | time-span error median | success | precision | FP | CPU per tick |\n\
-         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+        "| method | noise x/y/z (N) | delay median (ms) | delay p90 (ms) | identification error median | raw error median | thesis's baseline error median | time-span error median | success | precision | FP | CPU per tick |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     );
     for m in methods {
         let o = &m.eval.overall;
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             m.name,
             o.noise_n.iter().map(|x| num(*x, "")).collect::<Vec<_>>().join(" / "),
             num(o.delay_ms.median, ""),
             num(o.delay_ms.p90, ""),
             med(&o.force_error_pct, " %"),
             med(&o.raw_force_error_pct, " %"),
+            med(&o.observer_force_error_pct, " %"),
             med(&o.time_span_error_pct, " %"),
             pct(o.success_rate),
             pct(o.precision),
@@ -201,7 +216,7 @@ pub fn collisions_csv(ev: &Evaluation) -> (String, String) {
     let opt = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v:.3}"));
     let mut c = String::from(
         "file,scenario,label,link,body_true,start_s,end_s,peak_n,detected,delay_ms,force_error_pct,\
-         raw_force_error_pct,time_span_error_pct,force_rise_pct,body\n",
+         raw_force_error_pct,time_span_error_pct,force_rise_pct,body,observer_force_error_pct\n",
     );
     for r in &ev.collisions {
         let fields = [
@@ -220,6 +235,7 @@ pub fn collisions_csv(ev: &Evaluation) -> (String, String) {
             opt(r.time_span_error_pct),
             opt(r.force_rise_pct),
             csv_field(r.body.as_deref().unwrap_or("")),
+            opt(r.observer_force_error_pct),
         ];
         c.push_str(&fields.join(","));
         c.push('\n');
@@ -259,6 +275,7 @@ mod csv_tests {
             delay_ms: Some(100.0),
             force_error_pct: Some(12.5),
             raw_force_error_pct: None,
+            observer_force_error_pct: Some(20.0),
             time_span_error_pct: Some(3.0),
             force_rise_pct: Some(40.0),
             body_true: Some("base".into()),
@@ -276,10 +293,10 @@ mod csv_tests {
         let (c, f) = collisions_csv(&ev);
         let lines: Vec<&str> = c.lines().collect();
         assert_eq!(lines.len(), 3);
-        assert_eq!(lines[0].split(',').count(), 15);
+        assert_eq!(lines[0].split(',').count(), 16);
         assert_eq!(
             lines[1],
-            "a.csv,stance,\"stance/push, \"\"hard\"\"\",base,base,1.0000,2.5000,30.000,1,100.000,12.500,,3.000,40.000,base"
+            "a.csv,stance,\"stance/push, \"\"hard\"\"\",base,base,1.0000,2.5000,30.000,1,100.000,12.500,,3.000,40.000,base,20.000"
         );
         assert_eq!(f.lines().nth(1), Some("a.csv,stance,5.0000,6.0000,arm,9.000"));
     }

@@ -511,7 +511,7 @@ fn record_end(
 }
 
 /// `events.json` entries of a log: `{"file", "start", "end", "body", "peak_force", "direction",
-/// "peak_force_raw"}`.
+/// "peak_force_raw", "peak_force_observer"}`.
 pub fn events_json(r: &LogResult) -> Vec<serde_json::Value> {
     r.events.iter().map(|e| event_json(&r.file, e)).collect()
 }
@@ -526,6 +526,7 @@ pub fn event_json(file: &str, e: &DetectedEvent) -> serde_json::Value {
         "peak_force": e.event.peak_force,
         "direction": e.event.direction,
         "peak_force_raw": e.event.peak_raw,
+        "peak_force_observer": e.event.peak_observer,
     })
 }
 

@@ -20,7 +20,16 @@ fn gt(start: f64, end: f64, peak: f64, link: &str, label: &str) -> GtCollision {
 
 fn ev(start: f64, end: f64, peak: f64, raw: f64, body: &str, gt_at_start: f64) -> DetectedEvent {
     DetectedEvent {
-        event: CollisionEvent { start, end, body: 0, peak_force: peak, direction: [1.0, 0.0, 0.0], peak_raw: raw },
+        // The thesis's baseline (unfiltered) peak 4 N above the raw (low-passed) one.
+        event: CollisionEvent {
+            start,
+            end,
+            body: 0,
+            peak_force: peak,
+            direction: [1.0, 0.0, 0.0],
+            peak_raw: raw,
+            peak_observer: raw + 4.0,
+        },
         body: body.into(),
         gt_force_at_start: gt_at_start,
     }
@@ -90,6 +99,8 @@ fn matching_and_metrics_by_hand() {
     close(s.delay_ms.p90, 190.0);
     close(s.force_error_pct.median, 10.0);
     close(s.raw_force_error_pct.mean, (25.0 + 20.0) / 2.0);
+    // Observer peaks 34 N (15 %) and max(64, 44) = 64 N (28 %).
+    close(s.observer_force_error_pct.mean, (15.0 + 28.0) / 2.0);
     close(s.time_span_error_pct.mean, (30.0 + 15.0) / 2.0);
     close(s.force_rise_pct.mean, (25.0 + 40.0) / 2.0);
     close(s.isolation_accuracy, 0.5);

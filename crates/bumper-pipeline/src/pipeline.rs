@@ -266,6 +266,11 @@ pub struct CollisionEvent {
     /// [`PipelineConfig::identification_force_lowpass_hz`] set, through the same low-pass as
     /// `F_c`, so that the two differ by `F_dis` only.
     pub peak_raw: f64,
+    /// Peak |F_ext| of the isolated body's hypothesis during the collision as the thesis's
+    /// baselines read it (Paper 2 Sec. IV-B-3, the conventional momentum observers through
+    /// Eq. (3)): unfiltered, but for the low-pass "for all the methods" while trotting (N).
+    /// Equal to [`CollisionEvent::peak_raw`] when the identification's force low-pass is off.
+    pub peak_observer: f64,
 }
 
 /// Counters.
@@ -453,7 +458,8 @@ pub struct EventStage {
     residual_sum: Vec<f64>,
     in_collision: bool,
     peaks: Vec<(f64, [f64; 3])>,
-    raw_peaks: Vec<f64>,
+    /// Per hypothesis: the peak of `raw_force` and of `id_force` in this collision (N).
+    raw_peaks: Vec<[f64; 2]>,
     current: CollisionEvent,
     body: Option<usize>,
     last_event: Option<CollisionEvent>,
@@ -534,7 +540,7 @@ impl EventStage {
             residual_sum: vec![0.0; hyps.len()],
             out: vec![HypothesisOutput::default(); hyps.len()],
             peaks: vec![(0.0, [0.0; 3]); hyps.len()],
-            raw_peaks: vec![0.0; hyps.len()],
+            raw_peaks: vec![[0.0; 2]; hyps.len()],
             hyps,
             thresholds: cfg.thresholds,
             velocity,
@@ -721,7 +727,7 @@ impl EventStage {
             for p in self.peaks.iter_mut() {
                 *p = (0.0, [0.0; 3]);
             }
-            self.raw_peaks.fill(0.0);
+            self.raw_peaks.fill([0.0; 2]);
             self.collisions += 1;
         }
         if collision {
@@ -730,8 +736,8 @@ impl EventStage {
                 if o.identification.magnitude > p.0 {
                     *p = (o.identification.magnitude, o.identification.direction);
                 }
-                let f = h.raw_force;
-                *r = r.max((f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt());
+                let norm = |f: [f64; 3]| (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
+                *r = [r[0].max(norm(h.raw_force)), r[1].max(norm(h.id_force))];
             }
             self.current.body = self.body.unwrap_or(0);
             self.current.end = t;
@@ -739,7 +745,7 @@ impl EventStage {
             let (peak, dir) = self.peaks[h];
             self.current.peak_force = peak;
             self.current.direction = dir;
-            self.current.peak_raw = self.raw_peaks[h];
+            [self.current.peak_raw, self.current.peak_observer] = self.raw_peaks[h];
             if !self.in_collision {
                 self.started = Some(self.current);
             }
@@ -754,6 +760,11 @@ impl EventStage {
     /// Per-hypothesis outputs of the last tick.
     pub fn outputs(&self) -> &[HypothesisOutput] {
         &self.out
+    }
+
+    /// The collision that ended most recently, once.
+    pub fn take_event(&mut self) -> Option<CollisionEvent> {
+        self.last_event.take()
     }
 }
 
@@ -978,7 +989,7 @@ impl Pipeline {
 
     /// The collision that ended most recently, once.
     pub fn take_event(&mut self) -> Option<CollisionEvent> {
-        self.events.last_event.take()
+        self.events.take_event()
     }
 
     /// The collision that started most recently (a start notification), once.

@@ -265,6 +265,40 @@ mod event_stage {
         }
     }
 
+    #[test]
+    fn the_raw_peak_is_low_passed_like_f_c_and_the_thesis_baseline_peak_is_not() {
+        // A 30 N push with a 3 N ripple at 150 Hz on it (the observer's velocity noise).
+        let model = common::anymal();
+        let force = |t: f64| push(t, 3.0, 30.0, 0.2, 0.6, 0.2) + 3.0 * (2.0 * PI * 150.0 * t).sin();
+        let mut peaks = Vec::new();
+        for lowpass_hz in [0.0, 10.0] {
+            let mut cfg = PipelineConfig::anymal_kinova(&model, TS).expect("cfg");
+            cfg.detector.warmup = 0.5;
+            cfg.identification_force_lowpass_hz = lowpass_hz;
+            let mut ev = EventStage::new(&cfg, &model).expect("stage");
+            let tau = vec![0.0; model.nv];
+            let (mut max_in, mut event) = (0.0f64, None);
+            for k in 0..4000 {
+                let t = k as f64 * TS;
+                let f = [0.0, force(t), 0.0];
+                // The same force on both hypotheses: whichever body is isolated reads it.
+                if ev.step(t, Mode::Stance, &[f, f], &tau, &[]) {
+                    max_in = max_in.max(f[1].abs());
+                }
+                event = event.or(ev.take_event());
+            }
+            let e = event.expect("the push is detected");
+            // The thesis's baseline: the largest |F_ext| over the collision's ticks, as given.
+            assert_eq!(e.peak_observer, max_in, "low-pass {lowpass_hz} Hz");
+            peaks.push(e);
+        }
+        // Off (the thesis): raw and baseline are one peak.
+        assert_eq!(peaks[0].peak_raw, peaks[0].peak_observer);
+        // At 10 Hz the ripple is cut to 3 N / |1 + j 150/10| ≈ 0.2 N in the raw peak only.
+        assert!(peaks[1].peak_observer > 32.5, "{}", peaks[1].peak_observer);
+        assert!((peaks[1].peak_raw - 30.0).abs() < 0.5, "{}", peaks[1].peak_raw);
+    }
+
     /// Starts and ends of the event stage (first hypothesis) and the releases it absorbed, for a
     /// force on y and a release window (s).
     fn starts_ends(force: impl Fn(f64) -> f64, window: f64, mode: Mode) -> (usize, usize, u64) {
