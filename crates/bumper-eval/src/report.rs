@@ -124,7 +124,7 @@ pub fn text_table(ev: &Evaluation) -> String {
         "span err",
         "id. err",
         "raw err",
-        "base err",
+        "MBO err",
         "isolation",
         "alarm"
     );

@@ -4,13 +4,15 @@
 //! the baseline. Results are identical on one machine from run to run; the paths differ by
 //! rounding only (FMA rounds once; the AVX-512 tiles sum in the same order as the AVX2 ones).
 //!
-//! AVX-512 is not faster everywhere: on the Intel Xeon VM of session 12 the MBKO took 17–23 us
-//! per tick with it and 10.2–10.7 us with AVX2 in `cargo run --release -p bumper-pipeline
-//! --example mbko_loop -- 40000 avx512|avx2` (and in `bumper bench`), though about the same in
-//! criterion's bench (`BUMPER_BENCH_SIMD`); on earlier VMs AVX-512 was the faster. Since the two paths
-//! give bit-identical results (test `mbko_is_bit_identical_with_avx2_and_avx512`), a
-//! [`LevelChooser`] times both on a kernel's first ticks and keeps the faster: the choice
-//! changes the speed, never the numbers.
+//! AVX-512 was up to 2x slower than AVX2 on the Intel Xeon VM of sessions 12–13 (the MBKO
+//! 17–23 us against 10.2–10.7 us in `cargo run --release -p bumper-pipeline --example mbko_loop
+//! -- 40000 avx512|avx2`, and in `bumper bench`), though not in criterion's bench: the product
+//! kernel's 16 x 12 AVX-512 tile was compiled with its loop over the 12 columns rolled in those
+//! binaries, so its accumulators lived on the stack (session 13 found it with `perf annotate`;
+//! the tiles are now 16 x 6, see `estimate::kalman`'s product kernel). Since the two paths give
+//! bit-identical results (test `mbko_is_bit_identical_with_avx2_and_avx512`), a
+//! [`LevelChooser`] still times both on a kernel's first ticks and keeps the faster: the choice
+//! changes the speed, never the numbers, and guards against such compiler-dependent slowdowns.
 //!
 //! This module holds the crate's only `unsafe`: calling a `#[target_feature]` function, after
 //! checking that the CPU has the features.

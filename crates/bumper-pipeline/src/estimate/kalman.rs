@@ -532,9 +532,14 @@ enum Addend<'a> {
 /// The product kernel: tiles of `c` held in registers over the whole inner dimension — with
 /// AVX2, 8 rows x 6 columns (two 4-wide loads of a column of A and six broadcast entries of a
 /// column of B per twelve multiply-adds: twelve accumulators, fifteen of the sixteen vector
-/// registers, so nothing is spilled to the stack); on the baseline (2-wide) 4 rows x 6
-/// columns, the same twelve registers — then blocks of 4 rows and single rows; columns left
-/// over one by one. With `LOWER`, only the tiles that meet the lower triangle are computed (a
+/// registers, so nothing is spilled to the stack); with AVX-512 16 x 6 then 8 x 6 (twelve and
+/// six 8-wide accumulators); on the baseline (2-wide) 4 rows x 6 columns, the same twelve
+/// registers — then blocks of 4 rows and single rows; columns left over one by one. Six
+/// columns, not more: LLVM unrolls the loop over a tile's columns at six, and where it does not
+/// (12 or 8 columns, tried for AVX-512's 32 registers) the accumulators live on the stack, a
+/// load and a store per column and step: in `mbko_loop` the MBKO took 17–23 us with 16 x 12
+/// tiles and 33 us with 16 x 8 against 10 us with 16 x 6. Which tile a product uses changes no
+/// bit: each entry sums over k in the same order. With `LOWER`, only the tiles that meet the lower triangle are computed (a
 /// tile may reach above the diagonal).
 #[inline(always)]
 fn gemm_kernel<const LOWER: bool, const FMA: bool, const WIDE: bool>(
@@ -548,11 +553,11 @@ fn gemm_kernel<const LOWER: bool, const FMA: bool, const WIDE: bool>(
     let mut r0 = 0;
     if WIDE {
         while r0 + 16 <= n {
-            gemm_rows::<16, 12, LOWER, FMA>(c, d, alpha, a, b, n, r0);
+            gemm_rows::<16, 6, LOWER, FMA>(c, d, alpha, a, b, n, r0);
             r0 += 16;
         }
         while r0 + 8 <= n {
-            gemm_rows::<8, 12, LOWER, FMA>(c, d, alpha, a, b, n, r0);
+            gemm_rows::<8, 6, LOWER, FMA>(c, d, alpha, a, b, n, r0);
             r0 += 8;
         }
     }
