@@ -138,7 +138,8 @@ struct RunCmd {
     run: RunArgs,
     /// Print each collision as a JSON line on stdout when it is detected and when it ends (for
     /// a log streamed on standard input, `-`); per-log summaries go to stderr. The run ends, and
-    /// writes events.json, when its input ends; an interrupted run keeps the lines printed.
+    /// writes events.json, when its input ends or at Ctrl-C / SIGTERM (after the next row read;
+    /// an ongoing collision ends at the last tick); a second Ctrl-C exits at once.
     #[arg(long)]
     live: bool,
 }
@@ -553,18 +554,31 @@ fn run_batch(
     Ok((ok, failures))
 }
 
+/// Set by `run --live`'s Ctrl-C handler; the runs stop before their next row.
+static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
 fn cmd_run(cmd: &RunCmd) -> Result<ExitCode> {
     let args = &cmd.run;
     let (model, cfg, columns) =
         load_robot_and_config(&args.robot.urdf, args.robot.floating_base, args.robot.config.as_deref())?;
-    let (_, failures) = run_batch(
-        args,
-        &model,
-        &cfg,
-        columns,
-        bumper_eval::RunOptions::default(),
-        Outputs { timeseries: true, trace_logs: 0, live: cmd.live },
-    )?;
+    let mut run = bumper_eval::RunOptions::default();
+    if cmd.live {
+        // Ctrl-C (SIGINT, or SIGTERM) ends a live run as the end of its input would: the
+        // ongoing collision is reported as ending at the last tick read and events.json is
+        // written. A second one exits at once.
+        ctrlc::set_handler(|| {
+            if INTERRUPTED.swap(true, std::sync::atomic::Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+        })
+        .context("cannot install the Ctrl-C handler")?;
+        run.stop = Some(&INTERRUPTED);
+    }
+    let (_, failures) =
+        run_batch(args, &model, &cfg, columns, run, Outputs { timeseries: true, trace_logs: 0, live: cmd.live })?;
+    if INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst) {
+        eprintln!("interrupted: {}/events.json holds the collisions up to the last tick read", args.out);
+    }
     if failures > 0 {
         eprintln!("{failures} of {} logs failed", args.logs.len());
         return Ok(ExitCode::from(1));

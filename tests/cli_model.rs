@@ -605,6 +605,84 @@ fn a_foreign_log_gives_the_same_events_through_a_log_section() {
     fails(&["config", "check", &s(&bad)], 1, &["foreign_bad.toml", "time_scale"]);
 }
 
+/// Ctrl-C during `run --live` on a stream that has not ended: the run stops after the next row,
+/// the collision under way is reported as ending there, and events.json is written.
+#[cfg(unix)]
+#[test]
+fn ctrl_c_ends_a_live_run_with_its_events_written() {
+    use std::io::{BufRead, Write};
+    use std::process::Stdio;
+    use std::time::{Duration, Instant};
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/bumper-io/data/demo/stance_noload__r00.csv.gz");
+    let mut text = String::new();
+    flate2::read::GzDecoder::new(std::fs::File::open(&demo).expect("demo")).read_to_string(&mut text).expect("gunzip");
+    let rows: Vec<&str> = text.lines().collect();
+    let dir = std::env::temp_dir().join(format!("bumper-live-interrupt-{}", std::process::id()));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_bumper"))
+        .args(["run", "--live", "--quiet", "--out", dir.to_str().expect("utf8"), "-"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run bumper");
+    let (tx, rx) = std::sync::mpsc::channel();
+    let stdout = child.stdout.take().expect("stdout");
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stdout).lines().map_while(Result::ok) {
+            let _ = tx.send(line);
+        }
+    });
+    let mut stdin = child.stdin.take().expect("stdin");
+    // Feed the log 50 rows at a time until the first collision is reported as started.
+    let (mut fed, mut lines) = (0, Vec::new());
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while lines.is_empty() {
+        assert!(fed < rows.len() && Instant::now() < deadline, "no collision started");
+        let end = (fed + 50).min(rows.len());
+        stdin.write_all((rows[fed..end].join("\n") + "\n").as_bytes()).expect("feed");
+        stdin.flush().expect("flush");
+        fed = end;
+        std::thread::sleep(Duration::from_millis(5));
+        lines.extend(rx.try_iter());
+    }
+    let kill = Command::new("kill").args(["-INT", &child.id().to_string()]).status().expect("kill");
+    assert!(kill.success());
+    // The run notices at its next row: a few more, and the input stays open.
+    std::thread::sleep(Duration::from_millis(200));
+    stdin.write_all((rows[fed..fed + 5].join("\n") + "\n").as_bytes()).expect("feed");
+    stdin.flush().expect("flush");
+    let status = loop {
+        if let Some(st) = child.try_wait().expect("wait") {
+            break st;
+        }
+        assert!(Instant::now() < deadline, "the run did not end at Ctrl-C");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut stderr = String::new();
+    child.stderr.take().expect("stderr").read_to_string(&mut stderr).expect("stderr");
+    assert!(status.success(), "{stderr}");
+    assert!(stderr.contains("interrupted"), "{stderr}");
+    drop(stdin);
+    std::thread::sleep(Duration::from_millis(50));
+    lines.extend(rx.try_iter());
+    let lines: Vec<Value> = lines.iter().map(|l| serde_json::from_str(l).expect("json line")).collect();
+    let types: Vec<&str> = lines.iter().map(|l| l["type"].as_str().expect("type")).collect();
+    assert_eq!(types, ["start", "event"], "{lines:?}");
+    let events: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("events.json")).expect("events.json")).expect("json");
+    let events = events.as_array().expect("list");
+    assert_eq!(events.len(), 1, "{events:?}");
+    // It ends at the last tick read: no later than the last row fed, after its start.
+    let last_t: f64 = rows[fed + 4].split(',').next().and_then(|t| t.parse().ok()).expect("t");
+    let (start, end) = (events[0]["start"].as_f64().expect("start"), events[0]["end"].as_f64().expect("end"));
+    assert_eq!(Some(start), lines[0]["t"].as_f64());
+    assert!(start < end && end <= last_t, "{start} {end} {last_t}");
+    let mut live = lines[1].clone();
+    live.as_object_mut().expect("object").remove("type");
+    assert_eq!(&live, &events[0]);
+}
+
 #[test]
 fn run_reads_standard_input_and_reports_collisions_live() {
     // The demo log piped in, gzip as it is: one JSON line per detection and per end on stdout

@@ -8,6 +8,7 @@ use bumper_io::{GtCollision, GtIntervals, LogError, LogReader};
 use bumper_pipeline::ConfigError;
 use bumper_pipeline::pipeline::{CollisionEvent, Mode as PMode, Pipeline, PipelineConfig, TickInput};
 use std::io::Write;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 use thiserror::Error;
 
@@ -47,6 +48,10 @@ pub struct RunOptions {
     /// The false-alarm time counts ticks more than this long after any ground-truth force (s;
     /// 2.5 = T_no2peaks: a detection may end that long after its collision).
     pub alarm_quiet: f64,
+    /// When set (by a signal handler, `run --live`'s Ctrl-C), the run stops before its next row
+    /// as if the log had ended there: an ongoing collision ends at the last tick read and the
+    /// results are complete up to it.
+    pub stop: Option<&'static AtomicBool>,
 }
 
 impl Default for RunOptions {
@@ -58,6 +63,7 @@ impl Default for RunOptions {
             noise_skip: 2.5,
             noise_quiet: 1.0,
             alarm_quiet: 2.5,
+            stop: None,
         }
     }
 }
@@ -366,6 +372,9 @@ pub fn run_log(
     let (mut quiet_ticks, mut quiet_alarm_ticks) = (0u64, 0u64);
     let mut n = 0u64;
     loop {
+        if opts.stop.is_some_and(|stop| stop.load(Ordering::Relaxed)) {
+            break;
+        }
         match reader.next_into(&mut s) {
             Ok(true) => {}
             Ok(false) => break,
