@@ -642,10 +642,12 @@ fn write_evaluation(
             &by_scenario(|c| c.delay_ms, "bumper"),
         )?;
         let mut id = by_scenario(|c| c.force_error_pct, "identification (F_c)");
-        push_by_scenario(&mut id, &ev.collisions, "raw observer (F_ext)", |c| c.raw_force_error_pct);
         // With identification's force low-pass the raw box is low-passed too; the thesis's
         // baseline (F_ext unfiltered but while trotting) then gets a box of its own.
-        if ev.collisions.iter().any(|c| c.observer_force_error_pct != c.raw_force_error_pct) {
+        let lowpassed = ev.collisions.iter().any(|c| c.observer_force_error_pct != c.raw_force_error_pct);
+        let raw = if lowpassed { "raw observer (F_ext low-passed like F_c)" } else { "raw observer (F_ext)" };
+        push_by_scenario(&mut id, &ev.collisions, raw, |c| c.raw_force_error_pct);
+        if lowpassed {
             push_by_scenario(&mut id, &ev.collisions, "thesis's baseline (F_ext unfiltered)", |c| {
                 c.observer_force_error_pct
             });
