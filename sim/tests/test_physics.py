@@ -1,4 +1,5 @@
 """Physics sanity of the world: equilibrium, force balance with an applied collision, conventions."""
+import os
 import mujoco
 import numpy as np
 
@@ -189,3 +190,25 @@ def test_torque_bias_shifts_each_logged_torque_by_a_constant_and_nothing_else(tm
     # One draw per joint from N(0, 1 N m): 18 joints, all different, spread like the std.
     assert len(shifts) == len(JOINTS) and len(set(np.round(shifts, 4))) == len(JOINTS)
     assert 0.4 < shifts.std() < 1.8
+
+
+def test_openblas_kernels_are_pinned_so_logs_do_not_depend_on_the_cpu():
+    # The kernels OpenBLAS runs, read from the library numpy loaded, in a fresh interpreter that
+    # imports bumper_sim first (as `python -m bumper_sim` does) and in this one (conftest).
+    import subprocess
+    import sys
+
+    probe = (
+        "import bumper_sim, ctypes, glob, os, numpy\n"
+        "lib = ctypes.CDLL(glob.glob(os.path.dirname(numpy.__file__) + '.libs/libscipy_openblas*.so')[0])\n"
+        "lib.scipy_openblas_get_corename64_.restype = ctypes.c_char_p\n"
+        "print(lib.scipy_openblas_get_corename64_().decode())\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_CORETYPE"}
+    with open("/proc/cpuinfo") as f:
+        flags = next((line.split() for line in f if line.startswith("flags")), [])
+    want = "Haswell" if {"avx2", "fma"} <= set(flags) else None
+    core = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, check=True)
+    if want:
+        assert core.stdout.strip() == want, core.stdout + core.stderr
+        assert os.environ.get("OPENBLAS_CORETYPE") == want
