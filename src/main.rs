@@ -434,15 +434,27 @@ fn cmd_log_info(args: &LogInfoArgs) -> Result<ExitCode> {
 /// The log reader's column map of a configuration (`[log]`; None: bumper's format).
 type Columns = Option<std::sync::Arc<bumper_io::ColumnMap>>;
 
+/// The configuration file `path`, or the built-in one for the bundled robot, with its pipeline
+/// configuration and its logs' column map (both checked against `model`).
+fn load_config_checked(
+    path: Option<&str>,
+    model: &bumper_dynamics::Model,
+) -> Result<(bumper_io::config::ConfigFile, bumper_pipeline::PipelineConfig, Columns)> {
+    let file = load_config_file(path, model)?;
+    let name = path.unwrap_or("(default configuration)");
+    let cfg = file.to_pipeline(model, name)?;
+    let columns = file.column_map(model, name)?;
+    Ok((file, cfg, columns))
+}
+
 /// The pipeline configuration of `path`, or the built-in one for the bundled robot, and its
 /// logs' column map.
 fn load_config(
     path: Option<&str>,
     model: &bumper_dynamics::Model,
 ) -> Result<(bumper_pipeline::PipelineConfig, Columns)> {
-    let file = load_config_file(path, model)?;
-    let name = path.unwrap_or("(default configuration)");
-    Ok((file.to_pipeline(model, name)?, file.column_map(model, name)?))
+    let (_, cfg, columns) = load_config_checked(path, model)?;
+    Ok((cfg, columns))
 }
 
 fn load_robot_and_config(
@@ -940,13 +952,10 @@ fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
     }
     no_stdin("tune", &args.logs)?;
     let (model, _) = load_robot(&args.robot.urdf, args.robot.floating_base)?;
-    let base = load_config_file(args.robot.config.as_deref(), &model)?;
-    let name = args.robot.config.as_deref().unwrap_or("(default configuration)");
-    let cfg = base.to_pipeline(&model, name)?;
+    let (base, cfg, columns) = load_config_checked(args.robot.config.as_deref(), &model)?;
     if base.thresholds.kind != bumper_io::config::ThresholdKind::Constant {
         bail!("tune: thresholds.kind must be \"constant\" (the dynamic thresholds' parameters are not tuned)");
     }
-    let columns = base.column_map(&model, name)?;
     let read = bumper_io::ReadOptions { strict: args.strict, columns, ..Default::default() };
     warn_fixed_base(&model, &args.logs, &read);
     let (tuning, validation) = split_logs(&args.logs, args.validation_every);
@@ -1065,10 +1074,8 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
     }
     no_stdin("compare", &args.logs)?;
     let (model, _) = load_robot(&args.robot.urdf, args.robot.floating_base)?;
-    let base = load_config_file(args.robot.config.as_deref(), &model)?;
-    let name = args.robot.config.as_deref().unwrap_or("(default configuration)");
-    base.to_pipeline(&model, name)?;
-    let read = bumper_io::ReadOptions { columns: base.column_map(&model, name)?, ..Default::default() };
+    let (base, _, columns) = load_config_checked(args.robot.config.as_deref(), &model)?;
+    let read = bumper_io::ReadOptions { columns, ..Default::default() };
     let out = std::path::Path::new(&args.out);
     let pdir = out.join("plots");
     std::fs::create_dir_all(&pdir).with_context(|| format!("{}: cannot create", pdir.display()))?;

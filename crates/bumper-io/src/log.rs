@@ -129,6 +129,13 @@ pub enum LogError {
     },
 }
 
+impl LogError {
+    /// [`LogError::Io`] of `file` for an I/O error while opening or reading it.
+    fn io(file: &str) -> impl Fn(std::io::Error) -> LogError + Copy + '_ {
+        move |e| LogError::Io { file: file.into(), message: e.to_string() }
+    }
+}
+
 /// The command-line spelling of standard input as a log (`bumper run -`).
 pub const STDIN_ARG: &str = "-";
 /// Standard input's name as a log, in messages and outputs (its per-tick file:
@@ -624,7 +631,7 @@ impl LogReader {
     pub fn open(path: impl AsRef<Path>, model: &Model, opts: ReadOptions) -> Result<LogReader, LogError> {
         let path = path.as_ref();
         let file = path.display().to_string();
-        let f = File::open(path).map_err(|e| LogError::Io { file: file.clone(), message: e.to_string() })?;
+        let f = File::open(path).map_err(LogError::io(&file))?;
         Self::from_stream(Box::new(f), &file, model, opts)
     }
 
@@ -644,7 +651,7 @@ impl LogReader {
         model: &Model,
         opts: ReadOptions,
     ) -> Result<LogReader, LogError> {
-        let io = |e: std::io::Error| LogError::Io { file: file.into(), message: e.to_string() };
+        let io = LogError::io(file);
         let mut b = BufReader::with_capacity(1 << 16, inner);
         let inner: Box<dyn Read + Send> = if b.fill_buf().map_err(io)?.starts_with(&[0x1f, 0x8b]) {
             let gz = Box::new(MultiGzDecoder::new(b));
@@ -663,7 +670,7 @@ impl LogReader {
         opts: ReadOptions,
     ) -> Result<LogReader, LogError> {
         let mut rows = Rows::new(inner);
-        let io = |e: std::io::Error| LogError::Io { file: file.into(), message: e.to_string() };
+        let io = LogError::io(file);
         let mut headers = csv::StringRecord::new();
         if rows.next_row().map_err(io)? {
             rows.split();
