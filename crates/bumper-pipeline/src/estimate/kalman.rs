@@ -537,10 +537,10 @@ enum Addend<'a> {
 /// registers — then blocks of 4 rows and single rows; columns left over one by one. Six
 /// columns, not more: LLVM unrolls the loop over a tile's columns at six, and where it does not
 /// (12 or 8 columns, tried for AVX-512's 32 registers) the accumulators live on the stack, a
-/// load and a store per column and step: in `mbko_loop` the MBKO took 17–23 us with 16 x 12
-/// tiles and 33 us with 16 x 8 against 10 us with 16 x 6. Which tile a product uses changes no
-/// bit: each entry sums over k in the same order. With `LOWER`, only the tiles that meet the lower triangle are computed (a
-/// tile may reach above the diagonal).
+/// load and a store per column and step: in `mbko_loop` the MBKO took 17–23 us with session
+/// 12's 16 x 12 tiles against ~10 us with 16 x 6 (16 x 8 was slower still). Which tile a product
+/// uses changes no bit: each entry sums over k in the same order. With `LOWER`, only the tiles
+/// that meet the lower triangle are computed (a tile may reach above the diagonal).
 #[inline(always)]
 fn gemm_kernel<const LOWER: bool, const FMA: bool, const WIDE: bool>(
     c: &mut [f64],
