@@ -19,24 +19,30 @@
 
 use crate::data::Data;
 use crate::error::DynamicsError;
-use crate::kinematics::{check, fk_velocity_joint};
+use crate::kinematics::{check, joint_placement};
 use crate::model::Model;
-use crate::spatial::{Force, Motion};
+use crate::spatial::{Force, Motion, mat3_tr_vec, mat3_vec};
 
 /// `p = M(q) v` into `data.momentum`, `C(q, v)ᵀ v` into `data.ctv` and `g(q)` into `data.g`
-/// (each nv; N·m·s or N·s, N·m or N), in O(n). Also fills `data.o_mi`, `data.li_mi`, `data.v`,
+/// (each nv; N·m·s or N·s, N·m or N), in O(n). Also fills `data.o_mi`, `data.li_mi`,
 /// `data.ov`, `data.s_world` and `data.ds_world` as [`crate::coriolis_matrix`] does; leaves
-/// `data.m` and `data.c` untouched.
+/// `data.v` (the twists in the joint frames: this pass needs none), `data.m` and `data.c`
+/// untouched.
+///
+/// The forward pass stays in world axes about the world origin, where twists add along the
+/// tree: `v_i = v_parent + Σ_k S_k v_k`, and body i's momentum is `(m v_c, c × m v_c + R I_c Rᵀ ω)`
+/// with `c` its centre of mass in the world, `v_c = v_lin + ω × c` its velocity and `I_c` its
+/// rotational inertia about `c` in its own axes: no twist is moved into a body frame and no
+/// momentum back to the world, as a body-frame pass would.
 pub fn momentum_terms(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> Result<(), DynamicsError> {
     check(model, data, Some(q), Some(v), None)?;
     for (i, j) in model.joints.iter().enumerate().skip(1) {
-        let (o, vi) = fk_velocity_joint(model, data, i, j, q, v);
-        let ov = o.act_motion(&vi);
-        data.ov[i] = ov;
-        // Body momentum, formed in the body frame and moved to the world origin.
-        data.o_hc[i] = o.act_force(&j.inertia.mul_motion(&vi));
-        data.mass_c[i] = j.inertia.mass;
-        data.first_moment_c[i] = o.act_point(&j.inertia.com) * j.inertia.mass;
+        let li = joint_placement(j, q);
+        let (o, mut ov) =
+            if j.parent == 0 { (li, Motion::zero()) } else { (data.o_mi[j.parent].mul(&li), data.ov[j.parent]) };
+        data.li_mi[i] = li;
+        data.o_mi[i] = o;
+        let dofs = j.idx_v..j.idx_v + j.nv;
         if let Some(c) = j.axis_code.column() {
             // A revolute joint about a coordinate axis: S = (0, e_c), so o.act_motion(S) is
             // (p × R e_c, R e_c) with R e_c a column of R (the same numbers, without the
@@ -44,14 +50,26 @@ pub fn momentum_terms(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> R
             let w = o.rot.column(c).into_owned();
             let s = Motion { lin: o.trans.cross(&w), ang: w };
             data.s_world[j.idx_v] = s;
-            data.ds_world[j.idx_v] = ov.cross(&s);
+            ov = ov.add(&s.scale(v[j.idx_v]));
         } else {
-            for k in j.idx_v..j.idx_v + j.nv {
+            for k in dofs.clone() {
                 let s = o.act_motion(&model.dof_subspace[k]);
                 data.s_world[k] = s;
-                data.ds_world[k] = ov.cross(&s);
+                ov = ov.add(&s.scale(v[k]));
             }
         }
+        data.ov[i] = ov;
+        for k in dofs {
+            data.ds_world[k] = ov.cross(&data.s_world[k]);
+        }
+        // Body momentum about the world origin, world axes.
+        let y = &j.inertia;
+        let c = o.act_point(&y.com);
+        let lin = (ov.lin + ov.ang.cross(&c)) * y.mass;
+        let spin = mat3_vec(&o.rot, &mat3_vec(&y.rot_inertia, &mat3_tr_vec(&o.rot, &ov.ang)));
+        data.o_hc[i] = Force { lin, ang: spin + c.cross(&lin) };
+        data.mass_c[i] = y.mass;
+        data.first_moment_c[i] = c * y.mass;
     }
     let a_g = -model.gravity;
     for i in (1..model.njoints()).rev() {
