@@ -2,7 +2,9 @@
 # Before/after on this machine, in one run: builds commit REV in a worktree (its own target dir)
 # beside this checkout's build, then alternates the two for ROUNDS rounds:
 #   - the pipeline's criterion benchmarks `mbko|wrench|pipeline_tick` (3 s each),
-#   - with LOGs given, `bumper run --quiet --jobs 1` over them (wall time, ticks/s).
+#   - with LOGs given, `bumper run --quiet --jobs 1` over them (wall time, ticks/s);
+#   - with AB_BENCH_TICKS=N set, `bumper bench --ticks N`'s medians of the whole pipeline tick and
+#     of the momentum observers' dynamics terms (ns).
 # Prints one line per side and round; on this shared VM compare the two sides of one round, and
 # the spread over rounds, never figures of separate runs.
 # Usage: tools/bench/ab.sh REV [ROUNDS] [LOG...]
@@ -38,6 +40,11 @@ for r in $(seq "$rounds"); do
       "$bin" run --quiet --jobs 1 --out "$root/target/ab-run" "$@" >/dev/null 2>&1
       e=$(date +%s.%N)
       line="$line run $(echo "$e - $s" | bc | xargs printf '%.2f') s = $(echo "$ticks / ($e - $s)" | bc) ticks/s"
+    fi
+    if [ -n "${AB_BENCH_TICKS:-}" ]; then
+      b=$("$bin" bench --ticks "$AB_BENCH_TICKS" 2>/dev/null |
+        awk '/^pipeline  / {p=$2} /^terms_update \(p, n, g/ {t=$(NF-2)} END {printf "bench pipeline %s ns, terms %s ns", p, t}')
+      line="$line $b"
     fi
     echo "round $r $name: $line"
   done
