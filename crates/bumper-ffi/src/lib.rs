@@ -596,12 +596,15 @@ unsafe fn put_event(e: Option<CollisionEvent>, out: *mut BumperEvent) -> c_int {
     }
 }
 
-/// `bumper_pipeline_take_start` (bumper.h).
+/// An event taken from the pipeline by `take` into `out` ([`put_event`]), after the NULL checks.
 ///
 /// # Safety
 /// `p` NULL or live and not used by another thread now; `out` NULL or writable.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn bumper_pipeline_take_start(p: *mut BumperPipeline, out: *mut BumperEvent) -> c_int {
+unsafe fn take_into(
+    p: *mut BumperPipeline,
+    out: *mut BumperEvent,
+    take: impl FnOnce(&mut Pipeline) -> Option<CollisionEvent>,
+) -> c_int {
     // SAFETY: the caller's contract.
     let Some(p) = (unsafe { p.as_mut() }) else {
         return BUMPER_ERR_NULL;
@@ -610,7 +613,17 @@ pub unsafe extern "C" fn bumper_pipeline_take_start(p: *mut BumperPipeline, out:
         return BUMPER_ERR_NULL;
     }
     // SAFETY: `out` is non-NULL and writable by the contract.
-    guard(BUMPER_ERR_INTERNAL, || unsafe { put_event(p.pipe.take_start(), out) })
+    guard(BUMPER_ERR_INTERNAL, || unsafe { put_event(take(&mut p.pipe), out) })
+}
+
+/// `bumper_pipeline_take_start` (bumper.h).
+///
+/// # Safety
+/// `p` NULL or live and not used by another thread now; `out` NULL or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn bumper_pipeline_take_start(p: *mut BumperPipeline, out: *mut BumperEvent) -> c_int {
+    // SAFETY: forwarded contract.
+    unsafe { take_into(p, out, Pipeline::take_start) }
 }
 
 /// `bumper_pipeline_take_event` (bumper.h).
@@ -619,15 +632,8 @@ pub unsafe extern "C" fn bumper_pipeline_take_start(p: *mut BumperPipeline, out:
 /// As [`bumper_pipeline_take_start`].
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn bumper_pipeline_take_event(p: *mut BumperPipeline, out: *mut BumperEvent) -> c_int {
-    // SAFETY: the caller's contract.
-    let Some(p) = (unsafe { p.as_mut() }) else {
-        return BUMPER_ERR_NULL;
-    };
-    if out.is_null() {
-        return BUMPER_ERR_NULL;
-    }
-    // SAFETY: as above.
-    guard(BUMPER_ERR_INTERNAL, || unsafe { put_event(p.pipe.take_event(), out) })
+    // SAFETY: forwarded contract.
+    unsafe { take_into(p, out, Pipeline::take_event) }
 }
 
 /// `bumper_pipeline_ongoing` (bumper.h).
