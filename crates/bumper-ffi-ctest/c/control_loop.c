@@ -65,6 +65,9 @@ static int check_errors(bumper_pipeline *p, size_t nq, size_t nv) {
     if (bumper_pipeline_q_index(p, "no_such_joint") != -1 || bumper_pipeline_v_index(p, NULL) != -1)
         return fail(23, "unknown joint");
     if (bumper_pipeline_body_name(p, 1000) != NULL || bumper_pipeline_nv(NULL) != 0) return fail(24, "range");
+    if (bumper_pipeline_tau_ext(p, q, nv + 1) != BUMPER_ERR_LENGTH || bumper_pipeline_tau_ext(p, NULL, nv) != BUMPER_ERR_NULL)
+        return fail(25, "tau_ext arguments");
+    if (bumper_pipeline_isolated_body(p) != -1 || bumper_pipeline_isolated_body(NULL) != -1) return fail(26, "isolated body");
     return 0;
 }
 
@@ -86,7 +89,7 @@ int bumper_c_control_loop(const char *data, const char *out_path) {
     fprintf(out, "bodies");
     for (size_t b = 0; b < bumper_pipeline_bodies(p); b++) fprintf(out, " %s", bumper_pipeline_body_name(p, b));
     fprintf(out, "\n");
-    double q[MAX_DOF], v[MAX_DOF], tau[MAX_DOF], vdes[MAX_DOF], t, max_eps = 0.0;
+    double q[MAX_DOF], v[MAX_DOF], tau[MAX_DOF], vdes[MAX_DOF], tau_ext[MAX_DOF], t, max_eps = 0.0, tau_ext_sum = 0.0;
     uint8_t contact[8];
     bumper_hypothesis_output o[MAX_HYP];
     bumper_event ev;
@@ -119,6 +122,8 @@ int bumper_c_control_loop(const char *data, const char *out_path) {
             if (!isfinite(o[h].epsilon) || !isfinite(o[h].f_c_magnitude)) return fail(7, "non-finite output");
             if (o[h].epsilon > max_eps) max_eps = o[h].epsilon;
         }
+        if (bumper_pipeline_tau_ext(p, tau_ext, nv) != BUMPER_OK) return fail(9, "tau_ext");
+        for (size_t i = 0; i < nv; i++) tau_ext_sum += fabs(tau_ext[i]);
         if (bumper_pipeline_take_start(p, &ev) == 1) print_event(out, "start", &ev);
         if (bumper_pipeline_take_event(p, &ev) == 1) print_event(out, "event", &ev);
     }
@@ -127,6 +132,7 @@ int bumper_c_control_loop(const char *data, const char *out_path) {
     fprintf(out, "stats %llu %llu %llu\n", (unsigned long long)st.ticks, (unsigned long long)st.collisions,
             (unsigned long long)st.skipped_nonfinite);
     fprintf(out, "max_epsilon %.17g\n", max_eps);
+    fprintf(out, "tau_ext_sum %.17g\n", tau_ext_sum);
     fclose(in);
     fclose(out);
     bumper_pipeline_free(p);

@@ -69,7 +69,7 @@ fn a_c_control_loop_gets_the_rust_pipelines_collisions_bit_for_bit() {
         let has_mode = reader.has_mode();
         let mut pipe = Pipeline::new(&cfg, &model).expect("pipeline");
         let (mut data, mut want) = (String::new(), vec![format!("bodies {}", pipe.body_names().join(" "))]);
-        let mut max_eps = 0.0_f64;
+        let (mut max_eps, mut tau_ext_sum) = (0.0_f64, 0.0_f64);
         while reader.next_into(&mut s).expect("row") {
             // The log's mode, or the mode rule (BUMPER_MODE_RULE) for a log without one.
             let mode = log_mode(s.mode, has_mode);
@@ -102,6 +102,10 @@ fn a_c_control_loop_gets_the_rust_pipelines_collisions_bit_for_bit() {
             for o in pipe.step(&tick) {
                 max_eps = max_eps.max(o.detection.epsilon);
             }
+            // The C loop sums |τ̂_ext| in index order, as here.
+            for x in pipe.tau_ext().iter() {
+                tau_ext_sum += x.abs();
+            }
             if let Some(e) = pipe.take_start() {
                 want.push(event_line("start", &e));
             }
@@ -113,6 +117,7 @@ fn a_c_control_loop_gets_the_rust_pipelines_collisions_bit_for_bit() {
         let st = pipe.stats();
         want.push(format!("stats {} {} {}", st.ticks, st.collisions, st.skipped_nonfinite));
         want.push(format!("max_epsilon {max_eps:.16e}"));
+        want.push(format!("tau_ext_sum {tau_ext_sum:.16e}"));
         let data_path = dir.join(format!("{}.ticks", log.name));
         let out_path = dir.join(format!("{}.c.out", log.name));
         std::fs::write(&data_path, data).expect("write ticks");
@@ -125,8 +130,8 @@ fn a_c_control_loop_gets_the_rust_pipelines_collisions_bit_for_bit() {
             .map(|l| {
                 if l.starts_with("start") || l.starts_with("event") {
                     normalise(l)
-                } else if let Some(x) = l.strip_prefix("max_epsilon ") {
-                    format!("max_epsilon {:.16e}", x.parse::<f64>().expect("number"))
+                } else if let Some((key @ ("max_epsilon" | "tau_ext_sum"), x)) = l.split_once(' ') {
+                    format!("{key} {:.16e}", x.parse::<f64>().expect("number"))
                 } else {
                     l.to_string()
                 }

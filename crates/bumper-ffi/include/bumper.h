@@ -160,6 +160,12 @@ int bumper_pipeline_take_start(bumper_pipeline *p, bumper_event *out);
 int bumper_pipeline_take_event(bumper_pipeline *p, bumper_event *out);
 /* 1 and the event so far while in collision, else 0. */
 int bumper_pipeline_ongoing(const bumper_pipeline *p, bumper_event *out);
+/* The estimated external torques tau_ext of the last tick (Paper 1 Sec. III: the torque
+ * estimator's output, in v's coordinates: N on the base's linear rows, N m elsewhere) into out
+ * (n = nv); BUMPER_OK, BUMPER_ERR_NULL or BUMPER_ERR_LENGTH. */
+int bumper_pipeline_tau_ext(const bumper_pipeline *p, double *out, size_t n);
+/* The isolated body group while in collision, else -1. */
+int64_t bumper_pipeline_isolated_body(const bumper_pipeline *p);
 /* The mode used at the last tick (BUMPER_MODE_STANCE, _ARM_MOTION, _TROT); -1 for NULL. */
 int bumper_pipeline_mode(const bumper_pipeline *p);
 /* The counters; BUMPER_OK or BUMPER_ERR_NULL. */

@@ -650,6 +650,35 @@ pub unsafe extern "C" fn bumper_pipeline_ongoing(p: *const BumperPipeline, out: 
     unsafe { put_event(p.pipe.ongoing(), out) }
 }
 
+/// `bumper_pipeline_tau_ext` (bumper.h): the estimated external torques τ̂_ext of the last tick.
+///
+/// # Safety
+/// `p` NULL or live; `out` NULL or `n` writable doubles.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn bumper_pipeline_tau_ext(p: *const BumperPipeline, out: *mut f64, n: usize) -> c_int {
+    // SAFETY: the caller's contract.
+    let (Some(p), Some(out)) = (unsafe { get(p) }, unsafe { slice_mut(out, n) }) else {
+        return BUMPER_ERR_NULL;
+    };
+    let tau = p.pipe.tau_ext();
+    if n != tau.len() {
+        return BUMPER_ERR_LENGTH;
+    }
+    out.copy_from_slice(tau.as_slice());
+    BUMPER_OK
+}
+
+/// `bumper_pipeline_isolated_body` (bumper.h): the isolated body group while in collision, -1
+/// otherwise or for NULL.
+///
+/// # Safety
+/// `p` NULL or a live pointer from [`bumper_pipeline_new`].
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn bumper_pipeline_isolated_body(p: *const BumperPipeline) -> i64 {
+    // SAFETY: the caller's contract.
+    unsafe { get(p) }.and_then(|p| p.pipe.isolated_body()).and_then(|b| i64::try_from(b).ok()).unwrap_or(-1)
+}
+
 /// `bumper_pipeline_mode` (bumper.h): the last tick's mode, -1 for NULL.
 ///
 /// # Safety
