@@ -8,6 +8,13 @@ use crate::terms::{DofRoles, RoleValues};
 use crate::wrench::{HypothesisConfig, WrenchConfig};
 use bumper_dynamics::Model;
 
+/// Largest magnitude an input entry may have (q in m and rad, v in m/s and rad/s, `Sᵀ τ_m` in N
+/// and N·m, q̇_des, the F/T reading in N and N·m): no robot comes near 10⁹ in any of these, so an
+/// entry beyond it (finite or not) is a corrupt value, and the pipeline treats it like NaN — the
+/// tick (or the F/T reading, or that desired velocity) is skipped and counted. Within it, no
+/// product or square of the pipeline can overflow.
+pub const INPUT_LIMIT: f64 = 1e9;
+
 /// Feet of the bundled anymal-kinova.
 pub const ANYMAL_FEET: [&str; 4] = ["LF_FOOT", "LH_FOOT", "RF_FOOT", "RH_FOOT"];
 /// Arm tip of the bundled anymal-kinova (the thesis's arm hypothesis is the end effector).

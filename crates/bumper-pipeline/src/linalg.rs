@@ -40,6 +40,12 @@ pub(crate) fn all_finite(xs: &[f64]) -> bool {
     !s.is_nan()
 }
 
+/// Whether every entry of `xs` is within ±`limit` (false for NaN and ±∞), without an early exit.
+#[inline]
+pub(crate) fn all_within(xs: &[f64], limit: f64) -> bool {
+    xs.iter().fold(true, |ok, x| ok & (x.abs() <= limit))
+}
+
 /// In-place Cholesky factorisation `A = Uᵀ U` of the symmetric positive definite row-major
 /// m x m `a` (the result depends on its upper triangle only); false if it is not positive
 /// definite.

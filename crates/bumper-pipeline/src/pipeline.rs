@@ -19,7 +19,7 @@ use crate::estimate::{Estimator, EstimatorConfig, EstimatorInput, TorqueEstimato
 use crate::ft::{FtConfig, FtSensor};
 use crate::identify::{Identification, Identifier};
 use crate::isolate::{BodyGroup, IsolationConfig, IsolationMethod, Isolator};
-use crate::linalg::all_finite;
+use crate::linalg::all_within;
 use crate::terms::{Role, Terms};
 use crate::wrench::{WrenchConfig, WrenchEstimator};
 use crate::{defaults, terms::DofRoles};
@@ -278,7 +278,7 @@ pub struct CollisionEvent {
 pub struct PipelineStats {
     /// Ticks.
     pub ticks: u64,
-    /// Ticks skipped for non-finite inputs.
+    /// Ticks skipped for non-finite inputs (or entries beyond [`defaults::INPUT_LIMIT`]).
     pub skipped_nonfinite: u64,
     /// Ticks after a time gap (flagged by the caller, or a time step above 1.5 T_s); the
     /// integrating observers re-anchor there.
@@ -287,7 +287,8 @@ pub struct PipelineStats {
     pub duplicates: u64,
     /// Ticks with a time before the previous one (the stream restarts there: re-anchored).
     pub time_backwards: u64,
-    /// Ticks whose F/T reading was not finite (the sensor is ignored for that tick).
+    /// Ticks whose F/T reading was not finite or beyond [`defaults::INPUT_LIMIT`] (the sensor is
+    /// ignored for that tick).
     pub ft_nonfinite: u64,
     /// Ticks at which the contact set changed.
     pub contact_changes: u64,
@@ -305,11 +306,11 @@ impl PipelineStats {
     pub fn summary(&self) -> String {
         let mut parts = Vec::new();
         for (n, v) in [
-            ("non-finite ticks skipped", self.skipped_nonfinite),
+            ("non-finite or corrupt ticks skipped", self.skipped_nonfinite),
             ("time gaps", self.gaps),
             ("duplicated ticks", self.duplicates),
             ("time jumps backwards", self.time_backwards),
-            ("non-finite F/T readings", self.ft_nonfinite),
+            ("non-finite or corrupt F/T readings", self.ft_nonfinite),
             ("contact changes", self.contact_changes),
             ("rank-deficient ticks", self.rank_deficient),
             ("releases taken for second peaks", self.releases),
@@ -934,7 +935,9 @@ impl Pipeline {
         // The mode rule sees every tick (its hold timers count ticks).
         let ruled = self.rule.step(input.contact, input.vdes);
         self.mode = input.mode.unwrap_or(ruled);
-        let finite = all_finite(input.q) && all_finite(input.v) && all_finite(input.tau);
+        // Non-finite entries, and finite ones beyond any robot's range (corrupt values), skip the tick.
+        let lim = defaults::INPUT_LIMIT;
+        let finite = all_within(input.q, lim) && all_within(input.v, lim) && all_within(input.tau, lim);
         if !finite
             || input.q.len() != self.model.nq
             || input.v.len() != self.model.nv
@@ -949,7 +952,7 @@ impl Pipeline {
         }
         self.tau.copy_from_slice(input.tau);
         if let (Some(ft), Some(raw)) = (self.ft.as_mut(), input.ft) {
-            if raw.iter().all(|x| x.is_finite()) {
+            if all_within(raw, defaults::INPUT_LIMIT) {
                 let tft = ft.step(&self.model, self.terms.data(), raw);
                 self.tau += tft;
             } else {

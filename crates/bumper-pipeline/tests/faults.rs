@@ -1,5 +1,5 @@
 //! Fault injection on the composed pipeline, on a MuJoCo log with ground-truth collisions: NaN/Inf
-//! bursts in every input column, dropped ticks (gaps up to 1 s), duplicated ticks, a time jump
+//! and corrupt (finite, 1e300) bursts in every input column, dropped ticks (gaps up to 1 s), duplicated ticks, a time jump
 //! backwards, a sudden contact-set change, a singular arm held for seconds. The pipeline never
 //! panics, never emits a non-finite value, counts each condition, and detects the collisions that
 //! follow the fault.
@@ -97,7 +97,7 @@ fn detects_the_later_collisions(o: &Outcome, what: &str) {
 }
 
 #[test]
-fn nan_and_inf_bursts_in_every_column_are_skipped_counted_and_survived() {
+fn nan_inf_and_corrupt_bursts_in_every_column_are_skipped_counted_and_survived() {
     let model = model();
     let all = rows(&model);
     let nq = model.nq;
@@ -105,7 +105,9 @@ fn nan_and_inf_bursts_in_every_column_are_skipped_counted_and_survived() {
     // Columns: t, q (nq), v (nv), tau (nv), ft (6); a 0.25 s burst at 6.5 s.
     let ncols = 1 + nq + 2 * nv + 6;
     for col in 0..ncols {
-        let bad = if col % 2 == 0 { f64::NAN } else { f64::INFINITY };
+        // NaN, ±Inf, or a finite but corrupt 1e300 (beyond `defaults::INPUT_LIMIT`: without the
+        // limit its squares overflow to ∞ and the observer's integral holds ~1e297 for minutes).
+        let bad = [f64::NAN, f64::INFINITY, 1e300][col % 3];
         let o = run(&model, &all, |_, r, ft| {
             if (6.5..6.75).contains(&r.t) {
                 match col {
@@ -124,7 +126,7 @@ fn nan_and_inf_bursts_in_every_column_are_skipped_counted_and_survived() {
         });
         let counted = if col > nq + 2 * nv { o.stats.ft_nonfinite } else { o.stats.skipped_nonfinite };
         assert!(counted >= 99, "column {col}: {} counted", counted);
-        detects_the_later_collisions(&o, &format!("NaN burst in column {col}"));
+        detects_the_later_collisions(&o, &format!("{bad} burst in column {col}"));
     }
 }
 

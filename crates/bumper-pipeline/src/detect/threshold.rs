@@ -119,7 +119,8 @@ impl VelocityThreshold {
     pub fn step(&mut self, qdot_des: &[f64]) -> [f64; 3] {
         let mut b = self.b_stat;
         for ((k, inv), q) in self.gains.iter().zip(&self.inv_qmax).zip(qdot_des) {
-            let r = if q.is_finite() { q.abs() * inv } else { 0.0 };
+            // A non-finite or corrupt desired velocity counts as 0.
+            let r = if q.abs() <= crate::defaults::INPUT_LIMIT { q.abs() * inv } else { 0.0 };
             for j in 0..3 {
                 b[j] += k[j] * r;
             }
