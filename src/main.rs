@@ -400,7 +400,7 @@ fn cmd_model(args: &ModelArgs) -> Result<ExitCode> {
 fn cmd_log_info(args: &LogInfoArgs) -> Result<ExitCode> {
     let (model, _) = load_robot(&args.urdf, args.floating_base)?;
     let columns = match &args.config {
-        Some(path) => load_config_file(Some(path), &model)?.column_map(&model, path)?,
+        Some(path) => bumper_io::config::ConfigFile::load(Some(path), &model)?.column_map(&model, path)?,
         None => None,
     };
     let read = bumper_io::ReadOptions { strict: args.strict, columns, ..Default::default() };
@@ -440,8 +440,8 @@ fn load_config_checked(
     path: Option<&str>,
     model: &bumper_dynamics::Model,
 ) -> Result<(bumper_io::config::ConfigFile, bumper_pipeline::PipelineConfig, Columns)> {
-    let file = load_config_file(path, model)?;
-    let name = path.unwrap_or("(default configuration)");
+    let file = bumper_io::config::ConfigFile::load(path, model)?;
+    let name = path.unwrap_or(bumper_io::config::DEFAULT_CONFIG_NAME);
     let cfg = file.to_pipeline(model, name)?;
     let columns = file.column_map(model, name)?;
     Ok((file, cfg, columns))
@@ -808,22 +808,6 @@ fn cmd_demo(out_dir: &str) -> Result<ExitCode> {
     );
     println!("wrote {out_dir}/report.md, metrics.json, events.json and figures in {out_dir}/plots/");
     Ok(ExitCode::SUCCESS)
-}
-
-fn load_config_file(path: Option<&str>, model: &bumper_dynamics::Model) -> Result<bumper_io::config::ConfigFile> {
-    match path {
-        None => bumper_io::config::ConfigFile::default_for(model).ok_or_else(|| {
-            anyhow::anyhow!(
-                "no configuration for robot '{}': the built-in default applies to the bundled anymal-kinova only; \
-                 propose one with `bumper config init --urdf URDF > bumper.toml`, review it, and pass --config bumper.toml",
-                model.name
-            )
-        }),
-        Some(file) => {
-            let text = std::fs::read_to_string(file).with_context(|| format!("{file}: cannot read configuration"))?;
-            Ok(bumper_io::config::ConfigFile::from_toml(&text, file)?)
-        }
-    }
 }
 
 /// Writes tuned thresholds into `file`; one note per decision.

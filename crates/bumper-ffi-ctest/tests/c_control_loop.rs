@@ -5,20 +5,11 @@
 //! a wrong argument mapping. The C program also checks every error path of the interface.
 
 use bumper_dynamics::{Model, RootJoint};
+use bumper_eval::runner::log_mode;
 use bumper_io::config::ConfigFile;
 use bumper_io::demo::DEMO_LOGS;
 use bumper_pipeline::pipeline::{CollisionEvent, Mode, Pipeline, TickInput};
 
-/// The pipeline's mode of a log's tick (as `bumper run`): the log's column, else the rule.
-fn log_mode(m: bumper_io::Mode, has_mode_column: bool) -> Option<Mode> {
-    match m {
-        bumper_io::Mode::Stance => Some(Mode::Stance),
-        bumper_io::Mode::ArmMotion => Some(Mode::ArmMotion),
-        bumper_io::Mode::Trot => Some(Mode::Trot),
-        bumper_io::Mode::Unknown if has_mode_column => Some(Mode::Stance),
-        bumper_io::Mode::Unknown => None,
-    }
-}
 use std::ffi::CString;
 use std::fmt::Write as _;
 

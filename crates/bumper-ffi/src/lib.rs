@@ -35,15 +35,12 @@ pub const BUMPER_MODE_ARM_MOTION: i32 = 1;
 /// [`Mode::Trot`].
 pub const BUMPER_MODE_TROT: i32 = 2;
 
-/// The pipeline behind `bumper_pipeline *`, with its model and the names handed out to C.
+/// The pipeline behind `bumper_pipeline *`, with the names handed out to C.
 pub struct BumperPipeline {
     pipe: Pipeline,
-    model: Model,
-    ts: f64,
-    feet: usize,
     body_names: Vec<CString>,
     hyp_names: Vec<CString>,
-    /// The tick's contact flags as `bool` (C passes bytes), sized at construction.
+    /// The tick's contact flags as `bool` (C passes bytes), one per configured foot.
     contact: Vec<bool>,
 }
 
@@ -129,48 +126,9 @@ pub struct BumperEvent {
     pub peak_observer: f64,
 }
 
-/// `bumper_stats`: the pipeline's counters (see `PipelineStats`).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct BumperStats {
-    /// Ticks.
-    pub ticks: u64,
-    /// Skipped for non-finite inputs.
-    pub skipped_nonfinite: u64,
-    /// After a time gap.
-    pub gaps: u64,
-    /// Repeated times.
-    pub duplicates: u64,
-    /// Times before the previous one.
-    pub time_backwards: u64,
-    /// Non-finite F/T readings.
-    pub ft_nonfinite: u64,
-    /// Contact-set changes.
-    pub contact_changes: u64,
-    /// Rank-deficient ticks.
-    pub rank_deficient: u64,
-    /// Collisions.
-    pub collisions: u64,
-    /// Releases taken for a second peak.
-    pub releases: u64,
-}
-
-impl From<PipelineStats> for BumperStats {
-    fn from(s: PipelineStats) -> Self {
-        BumperStats {
-            ticks: s.ticks,
-            skipped_nonfinite: s.skipped_nonfinite,
-            gaps: s.gaps,
-            duplicates: s.duplicates,
-            time_backwards: s.time_backwards,
-            ft_nonfinite: s.ft_nonfinite,
-            contact_changes: s.contact_changes,
-            rank_deficient: s.rank_deficient,
-            collisions: s.collisions,
-            releases: s.releases,
-        }
-    }
-}
+/// `bumper_stats`: the pipeline's counters, [`PipelineStats`] itself (`#[repr(C)]`, all `u64`, in
+/// the header's order; the layout test of `bumper-ffi-ctest` fails when the two drift apart).
+pub type BumperStats = PipelineStats;
 
 impl From<&HypothesisOutput> for BumperHypothesisOutput {
     fn from(o: &HypothesisOutput) -> Self {
@@ -209,39 +167,27 @@ impl BumperPipeline {
     /// The pipeline of `bumper run --urdf urdf [--floating-base] [--config config]`.
     pub fn new(urdf: &str, floating_base: bool, config: Option<&str>) -> Result<BumperPipeline, String> {
         let (model, _) = load_robot(urdf, floating_base).map_err(|e| e.to_string())?;
-        let file = match config {
-            None => ConfigFile::default_for(&model).ok_or_else(|| {
-                format!(
-                    "no configuration given for robot '{}' ({urdf}): the built-in one is the bundled anymal-kinova's; \
-                     propose one with `bumper config init --urdf URDF > bumper.toml` and pass its path",
-                    model.name
-                )
-            })?,
-            Some(path) => {
-                let text =
-                    std::fs::read_to_string(path).map_err(|e| format!("{path}: cannot read configuration: {e}"))?;
-                ConfigFile::from_toml(&text, path).map_err(|e| e.to_string())?
-            }
-        };
-        let name = config.unwrap_or("(default configuration)");
+        let file = ConfigFile::load(config, &model).map_err(|e| e.to_string())?;
+        let name = config.unwrap_or(bumper_io::config::DEFAULT_CONFIG_NAME);
         let cfg = file.to_pipeline(&model, name).map_err(|e| e.to_string())?;
         let pipe = Pipeline::new(&cfg, &model).map_err(|e| format!("{name}: {e}"))?;
         // Names with a NUL inside cannot come from URDF/TOML text; they are cut there.
         let c_name = |s: &str| CString::new(s.split('\0').next().unwrap_or("")).unwrap_or_default();
         let body_names = pipe.body_names().iter().map(|s| c_name(s)).collect();
         let hyp_names = cfg.wrench.hypotheses.iter().map(|h| c_name(&h.name)).collect();
-        let feet = cfg.wrench.feet.len();
-        Ok(BumperPipeline { pipe, model, ts: cfg.ts, feet, body_names, hyp_names, contact: vec![true; feet] })
+        Ok(BumperPipeline { pipe, body_names, hyp_names, contact: vec![true; cfg.wrench.feet.len()] })
     }
 
     /// One tick from C's arrays (already turned into slices): validates the lengths and the
     /// mode, then [`Pipeline::step`]. Returns the number of hypotheses or a negative code.
     pub fn step(&mut self, t: &SliceInput<'_>, out: &mut [BumperHypothesisOutput]) -> c_int {
-        let (nq, nv) = (self.model.nq, self.model.nv);
+        let (nq, nv) = (self.pipe.model().nq, self.pipe.model().nv);
         if t.q.len() != nq || t.v.len() != nv || t.tau.len() != nv {
             return BUMPER_ERR_LENGTH;
         }
-        if !(t.vdes.is_empty() || t.vdes.len() == nv) || !(t.contact.is_empty() || t.contact.len() == self.feet) {
+        if !(t.vdes.is_empty() || t.vdes.len() == nv)
+            || !(t.contact.is_empty() || t.contact.len() == self.contact.len())
+        {
             return BUMPER_ERR_LENGTH;
         }
         let mode = match t.mode {
@@ -274,11 +220,6 @@ impl BumperPipeline {
             *o = h.into();
         }
         c_int::try_from(outputs.len()).unwrap_or(c_int::MAX)
-    }
-
-    /// The wrapped pipeline.
-    pub fn pipeline(&self) -> &Pipeline {
-        &self.pipe
     }
 }
 
@@ -436,17 +377,17 @@ macro_rules! size_getter {
 size_getter!(
     /// `bumper_pipeline_nq`: configuration size.
     bumper_pipeline_nq,
-    |p: &BumperPipeline| p.model.nq
+    |p: &BumperPipeline| p.pipe.model().nq
 );
 size_getter!(
     /// `bumper_pipeline_nv`: velocity size.
     bumper_pipeline_nv,
-    |p: &BumperPipeline| p.model.nv
+    |p: &BumperPipeline| p.pipe.model().nv
 );
 size_getter!(
     /// `bumper_pipeline_feet`: configured feet (contact flags per tick).
     bumper_pipeline_feet,
-    |p: &BumperPipeline| p.feet
+    |p: &BumperPipeline| p.contact.len()
 );
 size_getter!(
     /// `bumper_pipeline_hypotheses`: outputs per tick.
@@ -466,7 +407,7 @@ size_getter!(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn bumper_pipeline_ts(p: *const BumperPipeline) -> f64 {
     // SAFETY: the caller's contract.
-    unsafe { get(p) }.map_or(0.0, |p| p.ts)
+    unsafe { get(p) }.map_or(0.0, |p| p.pipe.ts())
 }
 
 /// `bumper_pipeline_body_name`: body group `i`'s name, NULL out of range.
@@ -498,7 +439,7 @@ unsafe fn index_of(p: *const BumperPipeline, joint: *const c_char, f: impl Fn(&M
     let (Some(p), Some(Ok(name))) = (unsafe { get(p) }, unsafe { c_str(joint) }) else {
         return -1;
     };
-    f(&p.model, name).and_then(|i| i64::try_from(i).ok()).unwrap_or(-1)
+    f(p.pipe.model(), name).and_then(|i| i64::try_from(i).ok()).unwrap_or(-1)
 }
 
 /// `bumper_pipeline_q_index`: index into q of a 1-DoF joint, -1 when unknown.
@@ -703,6 +644,6 @@ pub unsafe extern "C" fn bumper_pipeline_stats(p: *const BumperPipeline, out: *m
     let (Some(p), Some(out)) = (unsafe { get(p) }, unsafe { out.as_mut() }) else {
         return BUMPER_ERR_NULL;
     };
-    *out = p.pipe.stats().into();
+    *out = p.pipe.stats();
     BUMPER_OK
 }

@@ -51,7 +51,27 @@ pub enum ConfigFileError {
         /// What is wrong.
         error: ColumnsError,
     },
+    /// The file could not be read.
+    #[error("{file}: cannot read configuration: {message}")]
+    Io {
+        /// File.
+        file: String,
+        /// The I/O error.
+        message: String,
+    },
+    /// No file given, and the robot is not the bundled one the built-in configuration is for.
+    #[error(
+        "no configuration for robot '{robot}': the built-in default applies to the bundled anymal-kinova only; \
+         propose one with `bumper config init --urdf URDF > bumper.toml`, review it, and pass its path (--config bumper.toml)"
+    )]
+    NoDefault {
+        /// The model's robot name.
+        robot: String,
+    },
 }
+
+/// How messages name the built-in configuration ([`ConfigFile::load`] without a file).
+pub const DEFAULT_CONFIG_NAME: &str = "(default configuration)";
 
 /// `[robot]`: which robot the file is for and its structure.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -693,6 +713,19 @@ impl ConfigFile {
     /// bundled robot; `None` for any other robot (propose one with [`crate::propose::propose`]).
     pub fn default_for(model: &Model) -> Option<ConfigFile> {
         Self::is_anymal_kinova(model).then(ConfigFile::anymal_kinova)
+    }
+
+    /// The configuration file at `path`, or without one the built-in configuration of the bundled
+    /// robot ([`ConfigFile::default_for`]); messages name the file, or [`DEFAULT_CONFIG_NAME`].
+    pub fn load(path: Option<&str>, model: &Model) -> Result<ConfigFile, ConfigFileError> {
+        match path {
+            None => Self::default_for(model).ok_or_else(|| ConfigFileError::NoDefault { robot: model.name.clone() }),
+            Some(file) => {
+                let text = std::fs::read_to_string(file)
+                    .map_err(|e| ConfigFileError::Io { file: file.into(), message: e.to_string() })?;
+                Self::from_toml(&text, file)
+            }
+        }
     }
 
     /// Parses TOML text (`file` names it in messages).

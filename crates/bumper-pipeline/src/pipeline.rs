@@ -273,8 +273,9 @@ pub struct CollisionEvent {
     pub peak_observer: f64,
 }
 
-/// Counters.
+/// Counters. `#[repr(C)]`: the C interface hands it out as `bumper_stats` (bumper-ffi).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[repr(C)]
 pub struct PipelineStats {
     /// Ticks.
     pub ticks: u64,
@@ -860,6 +861,16 @@ impl Pipeline {
     /// Names of the isolation body groups (the `body` of events indexes this).
     pub fn body_names(&self) -> &[String] {
         self.events.body_names()
+    }
+
+    /// The robot model the pipeline was built for (its sizes nq, nv and names).
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// Sampling time T_s (s).
+    pub fn ts(&self) -> f64 {
+        self.ts
     }
 
     /// Counters.
