@@ -14,7 +14,9 @@ if [ "${SKIP_SIM:-0}" = "1" ]; then exit 0; fi
 echo "== sim: setup"; py="$(sim/setup.sh)"
 echo "== sim: physics tests"; (cd sim && "$py" -m pytest -q tests)
 echo "== sim: smoke suite (2 shards in parallel)"
-out="$(mktemp -d)/smoke"
+tmp="$(mktemp -d)"
+trap 'rm -rf "$tmp"' EXIT
+out="$tmp/smoke"
 (cd sim && "$py" -m bumper_sim suite scenarios/suite.toml --smoke --out "$out" --shard 1/2 > "$out.1.log" 2>&1) &
 p1=$!
 (cd sim && "$py" -m bumper_sim suite scenarios/suite.toml --smoke --out "$out" --shard 2/2 > "$out.2.log" 2>&1) &

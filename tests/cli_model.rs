@@ -31,8 +31,17 @@ fn fails(args: &[&str], code: i32, needles: &[&str]) {
     }
 }
 
+/// An empty directory `name` for a command's outputs, under the integration tests' temporary directory (target/tmp):
+/// what a previous run left there is removed first, so no test reads an old run's outputs.
+fn fresh_dir(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("tmp dir");
+    dir
+}
+
 fn tmp(name: &str, text: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("bumper-cli-test-{}", std::process::id()));
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("bumper-cli-test");
     std::fs::create_dir_all(&dir).expect("tmp dir");
     let p = dir.join(name);
     std::fs::write(&p, text).expect("write tmp");
@@ -171,7 +180,7 @@ fn every_command_has_help_with_an_example() {
 /// ground truth). At the time of writing: 8 of 8, 1 false positive.
 #[test]
 fn demo_detects_the_embedded_collisions() {
-    let dir = std::env::temp_dir().join(format!("bumper-demo-test-{}", std::process::id()));
+    let dir = fresh_dir("bumper-demo-test");
     let out = bumper(&["demo", "--out", dir.to_str().expect("utf8")]);
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
@@ -235,7 +244,7 @@ fn config_default_and_check() {
 #[test]
 fn run_writes_events_and_timeseries_and_reports_bad_files() {
     let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/bumper-io/data/demo/stance_noload__r00.csv.gz");
-    let out_dir = std::env::temp_dir().join(format!("bumper-run-test-{}", std::process::id()));
+    let out_dir = fresh_dir("bumper-run-test");
     let out = bumper(&["run", "--quiet", "--out", out_dir.to_str().expect("utf8"), demo.to_str().expect("utf8")]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let ev: Value =
@@ -281,7 +290,7 @@ fn eval_writes_metrics_report_and_figures_and_fails_per_file() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/bumper-io/data/demo");
     let a = dir.join("stance_noload__r00.csv.gz");
     let b = dir.join("gripper_stance__r00.csv.gz");
-    let out_dir = std::env::temp_dir().join(format!("bumper-eval-test-{}", std::process::id()));
+    let out_dir = fresh_dir("bumper-eval-test");
     let o = out_dir.to_str().expect("utf8");
     let out = bumper(&["eval", "--quiet", "--out", o, a.to_str().expect("utf8"), b.to_str().expect("utf8")]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -390,7 +399,7 @@ fn tune_writes_a_valid_configuration_with_its_reasons() {
         .iter()
         .map(|n| dir.join(format!("{n}.csv.gz")).to_string_lossy().to_string())
         .collect();
-    let out = std::env::temp_dir().join(format!("bumper-tuned-{}.toml", std::process::id()));
+    let out = fresh_dir("bumper-tune-test").join("bumper-tuned.toml");
     let mut args = vec!["tune", "--out", out.to_str().expect("utf8")];
     args.extend(logs.iter().map(String::as_str));
     let o = bumper(&args);
@@ -433,7 +442,7 @@ fn outputs_are_bit_identical_across_runs_and_thread_counts() {
     let b = dir.join("armmotion_noload__r00.csv.gz").to_string_lossy().to_string();
     let mut outs = Vec::new();
     for (k, jobs) in ["1", "2", "2"].iter().enumerate() {
-        let d = std::env::temp_dir().join(format!("bumper-det-{}-{k}", std::process::id()));
+        let d = fresh_dir(&format!("bumper-det-{k}"));
         let o = bumper(&["run", "--quiet", "--jobs", jobs, "--out", d.to_str().expect("utf8"), &a, &b]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let read = |f: &str| std::fs::read(d.join(f)).expect(f);
@@ -474,7 +483,7 @@ fn contact_columns_are_matched_by_name() {
     let b = tmp("trot_b.csv", &swapped);
     let mut events = Vec::new();
     for (k, p) in [a, b].iter().enumerate() {
-        let d = std::env::temp_dir().join(format!("bumper-contact-{}-{k}", std::process::id()));
+        let d = fresh_dir(&format!("bumper-contact-{k}"));
         let o = bumper(&["run", "--quiet", "--out", d.to_str().expect("utf8"), p.to_str().expect("utf8")]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let ts = std::fs::read_to_string(d.join("timeseries.csv")).expect("timeseries");
@@ -490,7 +499,7 @@ fn contact_columns_are_matched_by_name() {
     // A contact column for a frame that is not a configured foot: a warning naming the foot
     // without a column; for a frame the URDF does not have: an error naming file and column.
     let c = tmp("trot_c.csv", &text.replacen("contact.LF_FOOT", "contact.LF_SHANK", 1));
-    let d = std::env::temp_dir().join(format!("bumper-contact-{}-c", std::process::id()));
+    let d = fresh_dir("bumper-contact-c");
     let o = bumper(&["run", "--quiet", "--out", d.to_str().expect("utf8"), c.to_str().expect("utf8")]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success() && err.contains("LF_FOOT") && err.contains("warning"), "{err}");
@@ -510,7 +519,7 @@ fn base_columns_of_a_fixed_base_model_are_warned_about() {
     let log = root.join("crates/bumper-io/data/demo/stance_noload__r00.csv.gz");
     let urdf = root.join("robots/anymal_kinova/anymal-kinova.urdf");
     let (log, urdf) = (log.to_str().expect("utf8"), urdf.to_str().expect("utf8"));
-    let d = std::env::temp_dir().join(format!("bumper-fixed-{}", std::process::id()));
+    let d = fresh_dir("bumper-fixed");
     let d = d.to_str().expect("utf8");
     let o = bumper(&["run", "--quiet", "--urdf", urdf, "--out", d, log]);
     let err = String::from_utf8_lossy(&o.stderr);
@@ -546,7 +555,7 @@ fn a_foreign_log_gives_the_same_events_through_a_log_section() {
     let cfg =
         tmp("foreign.toml", &(default.clone() + foreign_log::LOG_SECTION + &foreign_log::joint_names_section(&joints)));
     let s = |p: &Path| p.to_str().expect("utf8").to_string();
-    let dir = |x: &str| std::env::temp_dir().join(format!("bumper-foreign-{x}-{}", std::process::id()));
+    let dir = |x: &str| fresh_dir(&format!("bumper-foreign-{x}"));
     let (a, b) = (dir("a"), dir("b"));
     let out = bumper(&["run", "--quiet", "--out", &s(&a), &s(&plain)]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -617,7 +626,7 @@ fn ctrl_c_ends_a_live_run_with_its_events_written() {
     let mut text = String::new();
     flate2::read::GzDecoder::new(std::fs::File::open(&demo).expect("demo")).read_to_string(&mut text).expect("gunzip");
     let rows: Vec<&str> = text.lines().collect();
-    let dir = std::env::temp_dir().join(format!("bumper-live-interrupt-{}", std::process::id()));
+    let dir = fresh_dir("bumper-live-interrupt");
     let mut child = Command::new(env!("CARGO_BIN_EXE_bumper"))
         .args(["run", "--live", "--quiet", "--out", dir.to_str().expect("utf8"), "-"])
         .current_dir(env!("CARGO_MANIFEST_DIR"))
@@ -688,7 +697,7 @@ fn run_reads_standard_input_and_reports_collisions_live() {
     // The demo log piped in, gzip as it is: one JSON line per detection and per end on stdout
     // (the summary on stderr), the same events as events.json and as the file read by path.
     let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/bumper-io/data/demo/stance_noload__r00.csv.gz");
-    let dir = |x: &str| std::env::temp_dir().join(format!("bumper-live-{x}-{}", std::process::id()));
+    let dir = |x: &str| fresh_dir(&format!("bumper-live-{x}"));
     let (a, b) = (dir("a"), dir("b"));
     let s = |p: &Path| p.to_str().expect("utf8").to_string();
     let out = Command::new(env!("CARGO_BIN_EXE_bumper"))

@@ -135,7 +135,7 @@ fn every_combination_of_kinds_builds() {
 
 #[test]
 fn the_bundled_default_applies_wherever_the_file_lives_and_only_to_it() {
-    let dir = std::env::temp_dir().join(format!("bumper-cfg-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bumper-cfg");
     std::fs::create_dir_all(&dir).expect("dir");
     let path = dir.join("renamed_robot.urdf");
     std::fs::write(&path, include_str!("../../../robots/anymal_kinova/anymal-kinova.urdf")).expect("write");

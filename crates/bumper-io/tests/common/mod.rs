@@ -15,9 +15,9 @@ pub fn anymal() -> Model {
     Model::from_urdf_file(root().join("robots/anymal_kinova/anymal-kinova.urdf"), RootJoint::Floating).expect("anymal")
 }
 
-/// `bytes` written to `name` in this test process's temporary directory.
+/// `bytes` written to `name` in the integration tests' temporary directory (target/tmp: overwritten by the next run, removed by cargo clean).
 pub fn tmp(name: &str, bytes: &[u8]) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("bumper-io-test-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bumper-io-test");
     std::fs::create_dir_all(&dir).expect("dir");
     let p = dir.join(name);
     std::fs::write(&p, bytes).expect("write");
