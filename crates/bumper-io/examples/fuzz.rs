@@ -1,5 +1,6 @@
-//! Fuzz the URDF loader, the log reader and the configuration loader (see `bumper_io::fuzz`):
-//! `cargo run --release -p bumper-io --example fuzz -- [urdf|log|config|all] [N] [SEED]`.
+//! Fuzz the URDF loader, the log reader, the configuration loader and the whole-file gzip decoder
+//! (see `bumper_io::fuzz`):
+//! `cargo run --release -p bumper-io --example fuzz -- [urdf|log|config|gzip|all] [N] [SEED]`.
 //! Exits 1 when an input panicked or took more than a second.
 
 use bumper_io::fuzz::{Target, run};
@@ -13,7 +14,8 @@ fn main() {
         "urdf" => vec![Target::Urdf],
         "log" => vec![Target::Log],
         "config" => vec![Target::Config],
-        _ => vec![Target::Urdf, Target::Log, Target::Config],
+        "gzip" => vec![Target::Gzip],
+        _ => vec![Target::Urdf, Target::Log, Target::Config, Target::Gzip],
     };
     let mut failed = false;
     for t in targets {

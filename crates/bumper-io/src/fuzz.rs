@@ -1,5 +1,6 @@
-//! A small in-repo mutation fuzzer for bumper's three parsers of untrusted input: the URDF loader,
-//! the log reader and the TOML configuration (no nightly toolchain or cargo-fuzz needed).
+//! A small in-repo mutation fuzzer for bumper's parsers of untrusted input: the URDF loader, the
+//! log reader, the TOML configuration and the whole-file gzip decoder (no nightly toolchain or
+//! cargo-fuzz needed).
 //!
 //! Each input is a mutation of a seed (byte flips, insertions, deletions, duplicated or swapped
 //! ranges, numbers replaced by NaN / ±inf / 1e308 / -0 / huge integers, truncation), fed to the
@@ -22,6 +23,10 @@ pub enum Target {
     /// `ConfigFile::from_toml`, `to_pipeline` and `column_map` (`[log]`) against the bundled
     /// anymal-kinova.
     Config,
+    /// [`crate::inflate::gunzip_whole`] (libdeflate) on mutated gzip files, against flate2's
+    /// streaming decoder: whatever it decodes must be exactly what flate2 decodes (a mismatch
+    /// counts as a panic); "accepted" counts the inputs it decoded.
+    Gzip,
 }
 
 /// What a run found.
@@ -114,11 +119,24 @@ fn mutate(rng: &mut Rng, seed: &[u8]) -> Vec<u8> {
     v
 }
 
-fn seed(target: Target) -> &'static [u8] {
+fn seed(target: Target) -> Vec<u8> {
+    const LOG: &[u8] = include_bytes!("../tests/data/fuzz_seed.csv");
     match target {
-        Target::Urdf => include_bytes!("../../bumper-dynamics/tests/data/testbot.urdf"),
-        Target::Log => include_bytes!("../tests/data/fuzz_seed.csv"),
-        Target::Config => include_bytes!("../tests/data/fuzz_seed.toml"),
+        Target::Urdf => include_bytes!("../../bumper-dynamics/tests/data/testbot.urdf").to_vec(),
+        Target::Log => LOG.to_vec(),
+        Target::Config => include_bytes!("../tests/data/fuzz_seed.toml").to_vec(),
+        Target::Gzip => {
+            // The log seed as two gzip members (the second one stored, not compressed), so that
+            // mutations reach the member boundary and both block kinds.
+            use std::io::Write;
+            let mut out = Vec::new();
+            for (part, level) in [(&LOG[..LOG.len() / 2], 6), (&LOG[LOG.len() / 2..], 0)] {
+                let mut e = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::new(level));
+                let _ = e.write_all(part);
+                out.extend(e.finish().unwrap_or_default());
+            }
+            out
+        }
     }
 }
 
@@ -135,7 +153,7 @@ fn anymal() -> Model {
 /// Runs `n` inputs against `target` from the RNG seed `seed_value`.
 pub fn run(target: Target, n: u64, seed_value: u64) -> FuzzReport {
     let model = anymal();
-    let base = seed(target);
+    let base = &seed(target)[..];
     let mut rng = Rng(seed_value | 1);
     let mut rep = FuzzReport::default();
     let prev = std::panic::take_hook();
@@ -178,6 +196,22 @@ pub fn run(target: Target, n: u64, seed_value: u64) -> FuzzReport {
                     ConfigFile::from_toml(&text, "fuzz.toml").is_ok_and(|c| {
                         c.to_pipeline(&model, "fuzz.toml").is_ok() && c.column_map(&model, "fuzz.toml").is_ok()
                     })
+                }
+                Target::Gzip => {
+                    let Some(whole) = crate::inflate::gunzip_whole(&input, 1 << 24) else {
+                        return false;
+                    };
+                    let mut streamed = Vec::new();
+                    let flate2 =
+                        std::io::Read::read_to_end(&mut flate2::read::MultiGzDecoder::new(&input[..]), &mut streamed);
+                    assert!(
+                        flate2.is_ok() && streamed == whole,
+                        "libdeflate decoded {} bytes, flate2 {:?} ({} bytes)",
+                        whole.len(),
+                        flate2.map_err(|e| e.to_string()),
+                        streamed.len()
+                    );
+                    true
                 }
             }
         }));

@@ -5,7 +5,7 @@
 //! ([`report`], the JSON that `bumper model` prints), and the CSV logs of docs/log-format.md
 //! ([`log`]), also in other recorders' layouts ([`columns`], the configuration's `[log]`).
 
-#![forbid(unsafe_code)]
+#![deny(unsafe_code)]
 // Load-time errors carry file, line and value; never on a per-tick path.
 #![allow(clippy::result_large_err)]
 
@@ -13,6 +13,7 @@ pub mod columns;
 pub mod config;
 pub mod demo;
 pub mod fuzz;
+pub mod inflate;
 pub mod info;
 pub mod log;
 pub mod prefetch;

@@ -15,7 +15,7 @@ use bumper_dynamics::{JointKind, Model, RootJoint};
 use flate2::read::MultiGzDecoder;
 use nalgebra::Vector3;
 use std::fs::File;
-use std::io::{BufRead, BufReader, Read};
+use std::io::{BufRead, BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
 use std::sync::Arc;
 use thiserror::Error;
@@ -627,12 +627,36 @@ const SCALE_DOWN: [f64; 45] = {
 };
 
 impl LogReader {
-    /// Opens a log file (`.csv` or `.csv.gz`, by content: gzip magic bytes) for `model`.
+    /// Opens a log file (`.csv` or `.csv.gz`, by content: gzip magic bytes) for `model`. A gzip
+    /// file that decompresses to at most [`crate::inflate::WHOLE_LIMIT`] bytes is decompressed
+    /// whole, in memory, unless `opts.read_ahead` asks for the streaming decoder on a thread of
+    /// its own; the rows and errors are the same either way.
     pub fn open(path: impl AsRef<Path>, model: &Model, opts: ReadOptions) -> Result<LogReader, LogError> {
         let path = path.as_ref();
         let file = path.display().to_string();
-        let f = File::open(path).map_err(LogError::io(&file))?;
+        let io = LogError::io(&file);
+        let mut f = File::open(path).map_err(io)?;
+        if !opts.read_ahead {
+            if let Some(bytes) = Self::whole_gzip(&mut f).map_err(io)? {
+                return Self::from_reader(Box::new(std::io::Cursor::new(bytes)), &file, model, opts);
+            }
+            f.seek(SeekFrom::Start(0)).map_err(io)?;
+        }
         Self::from_stream(Box::new(f), &file, model, opts)
+    }
+
+    /// The decompressed bytes of `f` when it is a gzip file that [`crate::inflate::gunzip_whole`]
+    /// decodes within the limit; `None` otherwise (the file then streams from its start).
+    fn whole_gzip(f: &mut File) -> std::io::Result<Option<Vec<u8>>> {
+        let size = f.metadata()?.len();
+        let mut magic = [0u8; 2];
+        if size > crate::inflate::WHOLE_LIMIT as u64 || f.read_exact(&mut magic).is_err() || magic != [0x1f, 0x8b] {
+            return Ok(None);
+        }
+        f.seek(SeekFrom::Start(0))?;
+        let mut gz = Vec::with_capacity(usize::try_from(size).unwrap_or(0));
+        f.read_to_end(&mut gz)?;
+        Ok(crate::inflate::gunzip_whole(&gz, crate::inflate::WHOLE_LIMIT))
     }
 
     /// Reads a log streamed on standard input, plain or gzip, named [`STDIN_NAME`]; without the

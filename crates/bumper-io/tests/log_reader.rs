@@ -83,8 +83,30 @@ fn gzip_logs_and_truncated_gzip() {
         read_all(&p, &m, ahead.clone()).expect("gz reads"),
         read_all(&p, &m, ReadOptions::default()).expect("gz")
     );
-    let e2 = read_all(&cut, &m, ahead).expect_err("truncated gzip is an error");
+    let e2 = read_all(&cut, &m, ahead.clone()).expect_err("truncated gzip is an error");
     assert_eq!(e2.to_string(), e.to_string());
+    // A gzip file under the size limit is decompressed whole (libdeflate), read-ahead streams
+    // (zlib-rs): both read several members, and a corrupt byte is the same error after the same
+    // line (the whole-file decoder refuses the file, which then streams).
+    let (head, tail) = text.split_at(text.find("\n0.5").expect("a row at t = 0.5") + 1);
+    let mut two = Vec::new();
+    for part in [head, tail] {
+        let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+        enc.write_all(part.as_bytes()).expect("gz");
+        two.extend(enc.finish().expect("gz"));
+    }
+    let p2 = tmp("two_members.csv.gz", &two);
+    let whole = read_all(&p2, &m, ReadOptions::default()).expect("two members read");
+    assert_eq!(whole.len(), 2000);
+    assert_eq!(whole, read_all(&p2, &m, ahead.clone()).expect("two members stream"));
+    let mut bad = gz.clone();
+    let k = bad.len() * 2 / 3;
+    bad[k] ^= 0xA5;
+    let bad = tmp("corrupt.csv.gz", &bad);
+    let e3 = read_all(&bad, &m, ReadOptions::default()).expect_err("corrupt gzip is an error");
+    // (Here the flipped byte garbles a row before the decoder notices: a ragged line.)
+    assert!(e3.to_string().contains("corrupt.csv.gz: line "), "{e3}");
+    assert_eq!(e3.to_string(), read_all(&bad, &m, ahead).expect_err("corrupt").to_string());
 }
 
 fn err_of(text: &str, name: &str, opts: ReadOptions) -> String {
