@@ -13,7 +13,7 @@
 
 use crate::data::Data;
 use crate::error::DynamicsError;
-use crate::kinematics::{check, fk_velocity_joint};
+use crate::kinematics::{check, fk_velocity_joint, joint_angles};
 use crate::model::Model;
 use crate::spatial::{Force, InertiaAtOrigin, mat3_axpby, mat3_mul, mat3_tr_vec, mat3_vec, outer, skew};
 use nalgebra::{DMatrix, DVector};
@@ -82,6 +82,7 @@ fn coriolis_impl(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
 
 fn coriolis_pass(model: &Model, data: &mut Data, q: &[f64], v: &[f64], with_m_g: bool) {
     // Forward pass: placements, world twists, world inertias, B operators, S and dS columns.
+    joint_angles(data, q);
     for (i, j) in model.joints.iter().enumerate().skip(1) {
         let (o, vi) = fk_velocity_joint(model, data, i, j, q, v);
         let ov = o.act_motion(&vi);

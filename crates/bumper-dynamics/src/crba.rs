@@ -2,7 +2,7 @@
 
 use crate::data::Data;
 use crate::error::DynamicsError;
-use crate::kinematics::{check, joint_placement};
+use crate::kinematics::{check, joint_angles, joint_placement};
 use crate::model::Model;
 use crate::spatial::InertiaAtOrigin;
 use nalgebra::DMatrix;
@@ -15,8 +15,9 @@ use nalgebra::DMatrix;
 /// Also fills `data.o_mi`, `data.li_mi` and `data.s_world` (the Jacobian columns).
 pub fn crba<'a>(model: &Model, data: &'a mut Data, q: &[f64]) -> Result<&'a DMatrix<f64>, DynamicsError> {
     check(model, data, Some(q), None, None)?;
+    joint_angles(data, q);
     for (i, j) in model.joints.iter().enumerate().skip(1) {
-        let li = joint_placement(j, q);
+        let li = joint_placement(j, q, data);
         let o = if j.parent == 0 { li } else { data.o_mi[j.parent].mul(&li) };
         data.li_mi[i] = li;
         data.o_mi[i] = o;

@@ -72,6 +72,11 @@ pub struct Data {
     pub mass_c: Vec<f64>,
     /// First moment of mass `Σ m c` of the subtree of joint `i`, world frame (kg·m) (njoints).
     pub first_moment_c: Vec<Vector3<f64>>,
+    /// `sin q_k` and `cos q_k` of every configuration entry (nq) of the last algorithm's forward
+    /// pass, computed at once before it (a revolute joint reads its own; the others are unused).
+    pub sin_q: Vec<f64>,
+    /// See [`Data::sin_q`].
+    pub cos_q: Vec<f64>,
 }
 
 impl Data {
@@ -107,6 +112,8 @@ impl Data {
             o_hc: vec![Force::zero(); nj],
             mass_c: vec![0.0; nj],
             first_moment_c: vec![Vector3::zeros(); nj],
+            sin_q: vec![0.0; model.nq],
+            cos_q: vec![1.0; model.nq],
         }
     }
 }

@@ -4,6 +4,7 @@ use crate::data::Data;
 use crate::error::DynamicsError;
 use crate::model::{AxisCode, JointKind, JointModel, Model};
 use crate::spatial::{Motion, Se3, mat3_mul, mat3_vec, rotation_about_axis, rotation_from_xyzw};
+use crate::trig::sin_cos_batch;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 /// Checks that `data` belongs to `model` and that each given vector has its expected length.
@@ -31,8 +32,27 @@ pub(crate) fn check(
 
 /// Placement of joint `j`'s frame in its parent's frame at configuration `q`: `placement * M_J(q)`.
 /// Rotations about a coordinate axis (almost every URDF joint) cost 12 multiplications.
+/// The sine and cosine of a revolute joint's angle come from `data.sin_q` / `data.cos_q`, which
+/// [`joint_angles`] fills for the whole configuration before the pass.
 #[inline(always)]
-pub(crate) fn joint_placement(j: &JointModel, q: &[f64]) -> Se3 {
+pub(crate) fn joint_placement(j: &JointModel, q: &[f64], data: &Data) -> Se3 {
+    let sc = match (data.sin_q.get(j.idx_q), data.cos_q.get(j.idx_q)) {
+        (Some(&s), Some(&c)) => (s, c),
+        _ => q[j.idx_q].sin_cos(),
+    };
+    joint_placement_with(j, q, |_| sc)
+}
+
+/// `data.sin_q`, `data.cos_q` for configuration `q`: every entry's sine and cosine in one
+/// vectorized loop ([`crate::trig::sin_cos_batch`]) instead of a libm call per joint.
+#[inline]
+pub(crate) fn joint_angles(data: &mut Data, q: &[f64]) {
+    sin_cos_batch(q, &mut data.sin_q, &mut data.cos_q);
+}
+
+/// [`joint_placement`] with the sine and cosine of a revolute joint's angle from `sin_cos`.
+#[inline(always)]
+fn joint_placement_with(j: &JointModel, q: &[f64], sin_cos: impl FnOnce(f64) -> (f64, f64)) -> Se3 {
     match j.kind {
         JointKind::Universe => Se3::identity(),
         JointKind::Free => {
@@ -40,7 +60,7 @@ pub(crate) fn joint_placement(j: &JointModel, q: &[f64]) -> Se3 {
             j.placement.mul(&Se3::new(rotation_from_xyzw(p[3], p[4], p[5], p[6]), Vector3::new(p[0], p[1], p[2])))
         }
         JointKind::Revolute { axis, .. } => {
-            let (s, c) = q[j.idx_q].sin_cos();
+            let (s, c) = sin_cos(q[j.idx_q]);
             let p = &j.placement.rot.data.0;
             // Columns of placement.rot times the elementary rotation.
             let lin = |a: &[f64; 3], ca: f64, b: &[f64; 3], cb: f64| {
@@ -83,8 +103,9 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<(
 
 #[inline]
 pub(crate) fn fk_placements(model: &Model, data: &mut Data, q: &[f64]) {
+    joint_angles(data, q);
     for (i, j) in model.joints.iter().enumerate().skip(1) {
-        let li = joint_placement(j, q);
+        let li = joint_placement(j, q, data);
         data.o_mi[i] = if j.parent == 0 { li } else { data.o_mi[j.parent].mul(&li) };
         data.li_mi[i] = li;
     }
@@ -94,6 +115,7 @@ pub(crate) fn fk_placements(model: &Model, data: &mut Data, q: &[f64]) {
 /// twist of every body in its own joint frame, for velocity `v` (dim nv).
 pub fn forward_kinematics_velocity(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> Result<(), DynamicsError> {
     check(model, data, Some(q), Some(v), None)?;
+    joint_angles(data, q);
     for (i, j) in model.joints.iter().enumerate().skip(1) {
         fk_velocity_joint(model, data, i, j, q, v);
     }
@@ -111,7 +133,7 @@ pub(crate) fn fk_velocity_joint(
     q: &[f64],
     v: &[f64],
 ) -> (Se3, Motion) {
-    let li = joint_placement(j, q);
+    let li = joint_placement(j, q, data);
     let vj = joint_motion(model, j, v);
     let (o, vi) = if j.parent == 0 {
         (li, vj)

@@ -50,6 +50,7 @@ pub mod model;
 pub mod momentum;
 pub mod rnea;
 pub mod spatial;
+pub mod trig;
 pub mod urdf;
 
 pub use coriolis::{coriolis_matrix, coriolis_transpose_times_v, mass_coriolis_gravity, mass_matrix_dot};

@@ -19,7 +19,7 @@
 
 use crate::data::Data;
 use crate::error::DynamicsError;
-use crate::kinematics::{check, joint_placement};
+use crate::kinematics::{check, joint_angles, joint_placement};
 use crate::model::Model;
 use crate::spatial::{Force, Motion, mat3_tr_vec, mat3_vec};
 
@@ -36,8 +36,9 @@ use crate::spatial::{Force, Motion, mat3_tr_vec, mat3_vec};
 /// momentum back to the world, as a body-frame pass would.
 pub fn momentum_terms(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> Result<(), DynamicsError> {
     check(model, data, Some(q), Some(v), None)?;
+    joint_angles(data, q);
     for (i, j) in model.joints.iter().enumerate().skip(1) {
-        let li = joint_placement(j, q);
+        let li = joint_placement(j, q, data);
         let (o, mut ov) =
             if j.parent == 0 { (li, Motion::zero()) } else { (data.o_mi[j.parent].mul(&li), data.ov[j.parent]) };
         data.li_mi[i] = li;

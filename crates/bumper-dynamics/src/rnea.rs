@@ -6,7 +6,7 @@
 
 use crate::data::Data;
 use crate::error::DynamicsError;
-use crate::kinematics::{check, joint_motion, joint_placement};
+use crate::kinematics::{check, joint_angles, joint_motion, joint_placement};
 use crate::model::Model;
 use crate::spatial::Motion;
 use nalgebra::{DVector, Vector3};
@@ -54,8 +54,9 @@ pub fn gravity<'a>(model: &Model, data: &'a mut Data, q: &[f64]) -> Result<&'a D
 fn rnea_impl(model: &Model, data: &mut Data, q: &[f64], v: Option<&[f64]>, a: Option<&[f64]>, out: Out) {
     // Gravity enters as an acceleration -g of the world (lin part).
     let a0 = Motion::new(-model.gravity, Vector3::zeros());
+    joint_angles(data, q);
     for (i, j) in model.joints.iter().enumerate().skip(1) {
-        let li = joint_placement(j, q);
+        let li = joint_placement(j, q, data);
         let vj = v.map_or(Motion::zero(), |v| joint_motion(model, j, v));
         let aj = a.map_or(Motion::zero(), |a| joint_motion(model, j, a));
         let (vp, ap) = if j.parent == 0 { (Motion::zero(), a0) } else { (data.v[j.parent], data.a[j.parent]) };
