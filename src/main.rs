@@ -45,7 +45,8 @@ enum Command {
     #[command(after_help = "Examples:\n  \
         bumper run --out out/ run1.csv.gz\n  \
         bumper run --urdf my_robot.urdf --floating-base --config bumper.toml --out out/ a.csv b.csv.gz\n  \
-        my_recorder | bumper run --live --quiet --config mine.toml --out out/ -\n\n\
+        my_recorder | bumper run --live --quiet --config mine.toml --out out/ -\n  \
+        bumper run --stream --jobs 8 --out out/ logs/*.csv.gz   (memory bounded by the windows)\n\n\
         LOG '-' is standard input (plain or gzip CSV, read once). --live: one JSON line on stdout per\n\
         collision when detected, {\"type\":\"start\",\"file\",\"t\",\"body\"}, and when it ends,\n\
         {\"type\":\"event\", and the events.json fields}; the per-log summaries then go to stderr.\n\
@@ -164,6 +165,11 @@ struct RunArgs {
     /// logs, each log's gzip decompression gets a thread of its own. Results do not depend on it.
     #[arg(long, value_name = "N", default_value_t = 0)]
     jobs: usize,
+    /// Decompress gzip logs as they are read, memory bounded by the pipeline's windows, instead
+    /// of decoding each file of up to 128 MiB at once (faster; holds the log in memory while it
+    /// is read). Results do not depend on it.
+    #[arg(long)]
+    stream: bool,
 }
 
 #[derive(clap::Args)]
@@ -496,7 +502,7 @@ fn run_batch(
         bail!("'-' (standard input) is given more than once: it can be read once");
     }
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the output directory", args.out))?;
-    let read = bumper_io::ReadOptions { strict: args.strict, columns, ..Default::default() };
+    let read = bumper_io::ReadOptions { strict: args.strict, stream: args.stream, columns, ..Default::default() };
     warn_fixed_base(model, &args.logs, &read);
     let sources: Vec<LogSource> = args.logs.iter().map(|p| LogSource::from_arg(p)).collect();
     let sink = live.then(|| {

@@ -441,9 +441,15 @@ fn outputs_are_bit_identical_across_runs_and_thread_counts() {
     let a = dir.join("stance_noload__r00.csv.gz").to_string_lossy().to_string();
     let b = dir.join("armmotion_noload__r00.csv.gz").to_string_lossy().to_string();
     let mut outs = Vec::new();
-    for (k, jobs) in ["1", "2", "2"].iter().enumerate() {
+    // The gzip logs decoded whole (libdeflate: --jobs 1 and 2), streamed (--stream) and streamed
+    // on read-ahead threads (--jobs 4, twice as many threads as logs).
+    let variants: [&[&str]; 5] =
+        [&["--jobs", "1"], &["--jobs", "2"], &["--jobs", "2"], &["--jobs", "1", "--stream"], &["--jobs", "4"]];
+    for (k, extra) in variants.iter().enumerate() {
         let d = fresh_dir(&format!("bumper-det-{k}"));
-        let o = bumper(&["run", "--quiet", "--jobs", jobs, "--out", d.to_str().expect("utf8"), &a, &b]);
+        let mut args = vec!["run", "--quiet", "--out", d.to_str().expect("utf8"), &a, &b];
+        args.extend_from_slice(extra);
+        let o = bumper(&args);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let read = |f: &str| std::fs::read(d.join(f)).expect(f);
         outs.push((
@@ -453,7 +459,9 @@ fn outputs_are_bit_identical_across_runs_and_thread_counts() {
         ));
     }
     assert!(!outs[0].0.is_empty() && outs[0].1.len() > 100_000);
-    assert!(outs[0] == outs[1] && outs[1] == outs[2], "outputs differ between runs / thread counts");
+    for (k, o) in outs.iter().enumerate().skip(1) {
+        assert!(*o == outs[0], "outputs differ between runs / thread counts / decoders: {:?}", variants[k]);
+    }
 }
 
 /// Contact flags are matched to the configured feet by name, not by column order.

@@ -150,6 +150,9 @@ pub struct ReadOptions {
     /// Decompress a gzip log on a thread of its own ([`crate::prefetch::Prefetch`]): the same
     /// rows, one more core.
     pub read_ahead: bool,
+    /// Decompress a gzip file as it is read (memory bounded by the reader's buffers) even when
+    /// it is small enough to be decoded whole ([`crate::inflate::WHOLE_LIMIT`]): the same rows.
+    pub stream: bool,
     /// The log's column names and conventions ([`crate::columns::LogColumns::map_for`], the `[log]` section of
     /// a configuration file); `None`: bumper's own format.
     pub columns: Option<Arc<ColumnMap>>,
@@ -629,14 +632,14 @@ const SCALE_DOWN: [f64; 45] = {
 impl LogReader {
     /// Opens a log file (`.csv` or `.csv.gz`, by content: gzip magic bytes) for `model`. A gzip
     /// file that decompresses to at most [`crate::inflate::WHOLE_LIMIT`] bytes is decompressed
-    /// whole, in memory, unless `opts.read_ahead` asks for the streaming decoder on a thread of
-    /// its own; the rows and errors are the same either way.
+    /// whole, in memory, unless `opts.stream` asks for the streaming decoder or `opts.read_ahead`
+    /// for it on a thread of its own; the rows and errors are the same either way.
     pub fn open(path: impl AsRef<Path>, model: &Model, opts: ReadOptions) -> Result<LogReader, LogError> {
         let path = path.as_ref();
         let file = path.display().to_string();
         let io = LogError::io(&file);
         let mut f = File::open(path).map_err(io)?;
-        if !opts.read_ahead {
+        if !opts.read_ahead && !opts.stream {
             if let Some(bytes) = Self::whole_gzip(&mut f).map_err(io)? {
                 return Self::from_reader(Box::new(std::io::Cursor::new(bytes)), &file, model, opts);
             }
