@@ -1,14 +1,14 @@
 //! Sines and cosines of many angles at once, for the joint transforms of a forward pass.
 //!
-//! `f64::sin_cos` is a libm call per joint (about 7 ns on the Intel Xeon VM of sessions 12–15,
-//! ~7 % of the pipeline's tick for 24 revolute joints). [`sin_cos_batch`] computes them for a
-//! whole configuration in one loop without branches or calls, which the compiler vectorizes
-//! (two angles per SSE2 instruction on the x86-64 baseline): Cody–Waite reduction by π/2 in
-//! three parts, then Cephes's minimax polynomials for sin and cos on [-π/4, π/4] (S. Moshier,
-//! `sin.c`), both evaluated for every angle and swapped and negated by the quadrant. Within
-//! 1 ulp of the correctly rounded result for |x| <= [`BATCH_LIMIT`] (test
-//! `sin_cos_batch_matches_libm`); larger magnitudes, where three parts of π/2 no longer reduce
-//! exactly, and non-finite angles go to `f64::sin_cos`.
+//! `f64::sin_cos` is a libm call per joint: 24 calls per forward pass of the 24-DoF robot.
+//! [`sin_cos_batch`] computes them for a whole configuration in one loop without branches or
+//! calls, which the compiler vectorizes (two angles per SSE2 instruction on the x86-64 baseline):
+//! Cody–Waite reduction by π/2 in three parts, then Cephes's minimax polynomials for sin and cos
+//! on [-π/4, π/4] (S. Moshier, `sin.c`; the cosine with fdlibm's compensation of `1 - r²/2`),
+//! both evaluated for every angle, swapped and negated by the quadrant. Within 1 ulp of libm's
+//! result for |x| <= [`BATCH_LIMIT`] (test `sin_cos_batch_matches_libm`); larger magnitudes and
+//! non-finite angles go to `f64::sin_cos`. What it saves: docs/speed-history.md, session 15
+//! (in two alternated runs of `bumper bench`: the pipeline's tick 6–8 %, the dynamics 5–12 %).
 
 /// Largest |x| (rad) reduced by the batch (160 turns); beyond it `f64::sin_cos` (exact
 /// reduction). Further out the rounding of the reduced angle adds up to a second ulp (seen from

@@ -2,14 +2,16 @@
 //!
 //! A gzip log of the 24-DoF robot holds ~860 bytes of digits per tick, which compress only 2.7:1
 //! and are mostly literals, the slow case of an inflater. zlib-rs, the streaming decoder, spends
-//! about 2 us per tick on them, a quarter of `bumper run`'s time on one core. libdeflate does not
-//! stream (it wants the whole input and an output buffer large enough) but decodes the same bytes
-//! in a little over half the time, so a file whose decompressed size is at most [`WHOLE_LIMIT`]
+//! about 2.5 us per tick on them, a quarter of `bumper run`'s time on one core. libdeflate does
+//! not stream (it wants the whole input and an output buffer large enough) but decodes the same
+//! bytes in about half the time (`cargo run --release -p bumper-io --example inflate -- LOG.csv.gz`
+//! times both), so a file whose decompressed size is at most [`WHOLE_LIMIT`]
 //! is decompressed at once into memory; a larger file, standard input, and anything libdeflate
 //! refuses (a corrupt or truncated member, trailing bytes that are not a gzip member) go through
 //! the streaming decoder instead, which reads them exactly as before (the same rows, the same
 //! error after the same line). The memory held is then the log itself, compressed and not, up to
-//! that limit: bounded, though no longer by the windows alone.
+//! that limit: bounded, though no longer by the windows alone (`ReadOptions::stream`, `bumper run
+//! --stream`, streams every file).
 //!
 //! This module holds the crate's only `unsafe`: the calls into libdeflate's C functions, with
 //! pointers and lengths taken from live slices.
