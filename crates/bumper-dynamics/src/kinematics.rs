@@ -36,23 +36,6 @@ pub(crate) fn check(
 /// [`joint_angles`] fills for the whole configuration before the pass.
 #[inline(always)]
 pub(crate) fn joint_placement(j: &JointModel, q: &[f64], data: &Data) -> Se3 {
-    let sc = match (data.sin_q.get(j.idx_q), data.cos_q.get(j.idx_q)) {
-        (Some(&s), Some(&c)) => (s, c),
-        _ => q[j.idx_q].sin_cos(),
-    };
-    joint_placement_with(j, q, |_| sc)
-}
-
-/// `data.sin_q`, `data.cos_q` for configuration `q`: every entry's sine and cosine in one
-/// vectorized loop ([`crate::trig::sin_cos_batch`]) instead of a libm call per joint.
-#[inline]
-pub(crate) fn joint_angles(data: &mut Data, q: &[f64]) {
-    sin_cos_batch(q, &mut data.sin_q, &mut data.cos_q);
-}
-
-/// [`joint_placement`] with the sine and cosine of a revolute joint's angle from `sin_cos`.
-#[inline(always)]
-fn joint_placement_with(j: &JointModel, q: &[f64], sin_cos: impl FnOnce(f64) -> (f64, f64)) -> Se3 {
     match j.kind {
         JointKind::Universe => Se3::identity(),
         JointKind::Free => {
@@ -60,7 +43,10 @@ fn joint_placement_with(j: &JointModel, q: &[f64], sin_cos: impl FnOnce(f64) -> 
             j.placement.mul(&Se3::new(rotation_from_xyzw(p[3], p[4], p[5], p[6]), Vector3::new(p[0], p[1], p[2])))
         }
         JointKind::Revolute { axis, .. } => {
-            let (s, c) = sin_cos(q[j.idx_q]);
+            let (s, c) = match (data.sin_q.get(j.idx_q), data.cos_q.get(j.idx_q)) {
+                (Some(&s), Some(&c)) => (s, c),
+                _ => q[j.idx_q].sin_cos(),
+            };
             let p = &j.placement.rot.data.0;
             // Columns of placement.rot times the elementary rotation.
             let lin = |a: &[f64; 3], ca: f64, b: &[f64; 3], cb: f64| {
@@ -78,6 +64,13 @@ fn joint_placement_with(j: &JointModel, q: &[f64], sin_cos: impl FnOnce(f64) -> 
             Se3::new(j.placement.rot, j.placement.trans + mat3_vec(&j.placement.rot, &(axis * q[j.idx_q])))
         }
     }
+}
+
+/// `data.sin_q`, `data.cos_q` for configuration `q`: every entry's sine and cosine in one
+/// vectorized loop ([`crate::trig::sin_cos_batch`]) instead of a libm call per joint.
+#[inline]
+pub(crate) fn joint_angles(data: &mut Data, q: &[f64]) {
+    sin_cos_batch(q, &mut data.sin_q, &mut data.cos_q);
 }
 
 /// Joint twist `S v_J` of joint `j` in its own frame.
