@@ -629,6 +629,9 @@ const SCALE_DOWN: [f64; 45] = {
     t
 };
 
+/// The first two bytes of every gzip member (RFC 1952): how a log is recognised as compressed.
+const GZIP_MAGIC: [u8; 2] = [0x1f, 0x8b];
+
 impl LogReader {
     /// Opens a log file (`.csv` or `.csv.gz`, by content: gzip magic bytes) for `model`. A gzip
     /// file that decompresses to at most [`crate::inflate::WHOLE_LIMIT`] bytes is decompressed
@@ -653,7 +656,7 @@ impl LogReader {
     fn whole_gzip(f: &mut File) -> std::io::Result<Option<Vec<u8>>> {
         let size = f.metadata()?.len();
         let mut magic = [0u8; 2];
-        if size > crate::inflate::WHOLE_LIMIT as u64 || f.read_exact(&mut magic).is_err() || magic != [0x1f, 0x8b] {
+        if size > crate::inflate::WHOLE_LIMIT as u64 || f.read_exact(&mut magic).is_err() || magic != GZIP_MAGIC {
             return Ok(None);
         }
         f.seek(SeekFrom::Start(0))?;
@@ -680,7 +683,7 @@ impl LogReader {
     ) -> Result<LogReader, LogError> {
         let io = LogError::io(file);
         let mut b = BufReader::with_capacity(1 << 16, inner);
-        let inner: Box<dyn Read + Send> = if b.fill_buf().map_err(io)?.starts_with(&[0x1f, 0x8b]) {
+        let inner: Box<dyn Read + Send> = if b.fill_buf().map_err(io)?.starts_with(&GZIP_MAGIC) {
             let gz = Box::new(MultiGzDecoder::new(b));
             if opts.read_ahead { Box::new(crate::prefetch::Prefetch::new(gz).map_err(io)?) } else { gz }
         } else {
