@@ -3,21 +3,13 @@
 //! collisions, a missing mode column (the mode rule decides) and desired velocities.
 
 use bumper_dynamics::{Model, RootJoint};
+use bumper_io::Sample;
 use bumper_io::config::ConfigFile;
 use bumper_io::demo::DEMO_LOGS;
 use bumper_pipeline::pipeline::{Pipeline, TickInput};
 
 #[global_allocator]
 static GLOBAL: bumper_alloc_counter::Counting = bumper_alloc_counter::Counting;
-
-struct Row {
-    t: f64,
-    q: Vec<f64>,
-    v: Vec<f64>,
-    tau: Vec<f64>,
-    vdes: Vec<f64>,
-    contact: Vec<bool>,
-}
 
 #[test]
 fn every_configuration_steps_without_allocating() {
@@ -29,14 +21,7 @@ fn every_configuration_steps_without_allocating() {
     let mut s = r.new_sample(&model);
     let mut rows = Vec::new();
     while rows.len() < 1600 && r.next_into(&mut s).expect("row") {
-        rows.push(Row {
-            t: s.t,
-            q: s.q.clone(),
-            v: s.v.clone(),
-            tau: s.tau.clone(),
-            vdes: s.vdes.clone(),
-            contact: s.contact.clone(),
-        });
+        rows.push(s.clone());
     }
     let mut base = ConfigFile::anymal_kinova();
     base.detector.warmup = 0.2;
@@ -77,7 +62,7 @@ fn every_configuration_steps_without_allocating() {
     for (label, c) in configs {
         let cfg = c.to_pipeline(&model, "c.toml").expect("cfg");
         let mut pipe = Pipeline::new(&cfg, &model).expect("pipeline");
-        let step = |pipe: &mut Pipeline, row: &Row, k: usize| {
+        let step = |pipe: &mut Pipeline, row: &Sample, k: usize| {
             let out = pipe.step(&TickInput {
                 t: row.t,
                 q: &row.q,
