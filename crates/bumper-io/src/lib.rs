@@ -21,6 +21,7 @@ pub mod propose;
 pub mod report;
 pub mod robots;
 mod rows;
+mod simd;
 pub mod state;
 
 pub use columns::{AngleUnit, ColumnMap, ColumnsError, LogColumns, VelocityFrame};

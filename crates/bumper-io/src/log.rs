@@ -460,7 +460,7 @@ pub fn parse_number(field: &[u8]) -> Option<f64> {
 }
 
 /// Exact powers of ten representable as doubles.
-const POW10: [f64; 23] = [
+pub(crate) const POW10: [f64; 23] = [
     1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20,
     1e21, 1e22,
 ];
@@ -605,6 +605,46 @@ pub(crate) fn parse_prefix(s: &[u8], i0: usize) -> Option<(f64, usize)> {
     let k = (exp10 + 22) as usize;
     let v = (mant as f64 * SCALE_UP[k]) / SCALE_DOWN[k];
     Some((f64::from_bits(v.to_bits() | (u64::from(neg) << 63)), i))
+}
+
+/// The eight bytes of `s` from `i` as a little-endian word, zero where `s` ends.
+#[inline]
+fn word_at(s: &[u8], i: usize) -> u64 {
+    match s.get(i..i + 8).map(<[u8; 8]>::try_from) {
+        Some(Ok(w)) => u64::from_le_bytes(w),
+        _ => 0,
+    }
+}
+
+/// The field `s[i0..end]` (its end known, from the row's commas) when it has the shape loggers
+/// write, `[+-]d{0,8}[.d{0,16}]` with at least one digit and at most 19 in all, and its value is
+/// on Clinger's fast path (significand at most 2^53): the same value as [`parse_prefix`], which
+/// the caller asks when this returns None. Without a branch on the data: the integer part and
+/// the two eight-byte halves of the fraction are each measured ([`leading_digits`]) and valued
+/// ([`digits_value`]) whatever their lengths, and one comparison accepts the field, so the fields
+/// of a row, their starts known, are parsed side by side by an out-of-order core.
+#[inline]
+pub(crate) fn parse_field(s: &[u8], i0: usize, end: usize) -> Option<f64> {
+    let c = s.get(i0).copied().unwrap_or(0);
+    let neg = c == b'-';
+    let p = i0 + usize::from(neg | (c == b'+'));
+    let w = word_at(s, p);
+    let li = leading_digits(w);
+    let q = p + li;
+    let dot = s.get(q) == Some(&b'.');
+    let f = q + usize::from(dot);
+    let (wa, wb) = (word_at(s, f), word_at(s, f + 8));
+    // No fraction without a dot; its second half only after eight digits in the first.
+    let la = leading_digits(wa) & 0usize.wrapping_sub(usize::from(dot));
+    let lb = leading_digits(wb) & 0usize.wrapping_sub(usize::from(la == 8));
+    let value = |v: u64, len: usize| digits_value(v, len) & 0u64.wrapping_sub(u64::from(len != 0));
+    let mant = (value(w, li).wrapping_mul(POW10U[la]).wrapping_add(value(wa, la)))
+        .wrapping_mul(POW10U[lb])
+        .wrapping_add(value(wb, lb));
+    let digits = li + la + lb;
+    let ok = (f + la + lb == end) & (1..=19).contains(&digits) & (mant <= 1u64 << 53);
+    let v = mant as f64 / POW10[la + lb];
+    ok.then(|| f64::from_bits(v.to_bits() | (u64::from(neg) << 63)))
 }
 
 /// `10^e` for e = -22..=22 at index e + 22 when e > 0, else 1.

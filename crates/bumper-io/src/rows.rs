@@ -2,7 +2,7 @@
 //! line that holds a quote (quoted fields, commas or newlines inside them). Splitting a plain
 //! line is one pass over its bytes; logs of numbers never need more.
 
-use crate::log::parse_prefix;
+use crate::log::{parse_field, parse_prefix};
 use std::io::{self, BufRead, BufReader, Read};
 
 /// A CSV row reader over any byte stream; the current row's fields are [`Rows::get`].
@@ -23,9 +23,11 @@ pub(crate) struct Rows {
     split: bool,
 }
 
-/// Zero bytes after a plain row in [`Rows::buf`]: an eight-byte load at any of its fields stays
-/// inside the buffer.
-const PAD: usize = 8;
+/// Zero bytes after a plain row in [`Rows::buf`]: the loads of the field parsers (up to 26 bytes
+/// from a field's start, [`parse_field`]; sixteen, [`crate::simd::LOOKAHEAD`]) stay inside the
+/// buffer.
+const PAD: usize = 32;
+const _: () = assert!(PAD >= crate::simd::LOOKAHEAD && PAD >= 26);
 
 impl Rows {
     pub(crate) fn new(inner: Box<dyn Read + Send>) -> Rows {
@@ -98,10 +100,10 @@ impl Rows {
         }
     }
 
-    /// Splits the current row and, in the same pass, parses each field `c` with `numeric[c]`
-    /// into `vals[c]` when it is a plain decimal followed by its comma ([`parse_prefix`]); the
-    /// other numeric fields (NaN spellings, blanks, spaces, long or exotic numbers, and every
-    /// field of a quoted row) are listed in `slow` for the general parser.
+    /// Splits the current row and parses each field `c` with `numeric[c]` into `vals[c]` when
+    /// it is a plain decimal ([`field_value`]); the other numeric fields (NaN spellings, blanks,
+    /// spaces, long or exotic numbers, and every field of a quoted row) are listed in `slow` for
+    /// the general parser. With SSE4.1 ([`crate::simd`]) when the CPU has it, the same numbers.
     pub(crate) fn split_parse(&mut self, numeric: &[bool], vals: &mut [f64], slow: &mut Vec<usize>) {
         slow.clear();
         if self.split {
@@ -110,27 +112,8 @@ impl Rows {
         }
         self.ends.clear();
         let (buf, n) = (&self.buf[..], self.n);
-        let (mut pos, mut c) = (0, 0);
-        loop {
-            let mut end = None;
-            if numeric.get(c) == Some(&true) {
-                match parse_prefix(buf, pos) {
-                    Some((x, e)) if e == n || buf.get(e) == Some(&b',') => {
-                        if let Some(v) = vals.get_mut(c) {
-                            *v = x;
-                        }
-                        end = Some(e);
-                    }
-                    _ => slow.push(c),
-                }
-            }
-            let end = end.unwrap_or_else(|| field_end(buf, pos, n));
-            self.ends.push(end);
-            if end >= n {
-                break;
-            }
-            pos = end + 1;
-            c += 1;
+        if !crate::simd::split_parse(buf, n, numeric, vals, slow, &mut self.ends) {
+            split_parse_portable(buf, n, numeric, vals, slow, &mut self.ends);
         }
         self.split = true;
     }
@@ -154,27 +137,46 @@ impl Rows {
     }
 }
 
-/// The offset of the first ',' in `buf[i..n]`, or `n`: eight bytes at a time ([`comma_bits`];
-/// `buf` extends at least [`PAD`] bytes past `n`, with no comma there).
+/// [`Rows::split_parse`] on eight-byte words: the row's commas first ([`push_commas`]), so that
+/// every field's start is known before it is parsed and the fields' parses do not wait for one
+/// another. `buf` extends at least [`PAD`] bytes past the row's end `n`.
+pub(crate) fn split_parse_portable(
+    buf: &[u8],
+    n: usize,
+    numeric: &[bool],
+    vals: &mut [f64],
+    slow: &mut Vec<usize>,
+    ends: &mut Vec<usize>,
+) {
+    push_commas(&buf[..n.min(buf.len())], ends);
+    ends.push(n);
+    let mut start = 0;
+    for (c, &end) in ends.iter().enumerate() {
+        if numeric.get(c) == Some(&true) {
+            store(c, field_value(buf, start, end), vals, slow);
+        }
+        start = end + 1;
+    }
+}
+
+/// The value of the numeric field `buf[start..end]` when it is a plain decimal on Clinger's
+/// fast path ([`parse_field`], else [`parse_prefix`]); None for the general parser.
 #[inline]
-fn field_end(buf: &[u8], mut i: usize, n: usize) -> usize {
-    while i < n {
-        let Some(Ok(w)) = buf.get(i..i + 8).map(<[u8; 8]>::try_from) else {
-            break;
-        };
-        let m = comma_bits(u64::from_le_bytes(w));
-        if m != 0 {
-            return (i + (m.trailing_zeros() / 8) as usize).min(n);
-        }
-        i += 8;
+pub(crate) fn field_value(buf: &[u8], start: usize, end: usize) -> Option<f64> {
+    parse_field(buf, start, end).or_else(|| match parse_prefix(buf, start) {
+        Some((x, e)) if e == end => Some(x),
+        _ => None,
+    })
+}
+
+/// Field `c`'s value into `vals[c]`, or `c` onto the list for the general parser.
+#[inline]
+pub(crate) fn store(c: usize, x: Option<f64>, vals: &mut [f64], slow: &mut Vec<usize>) {
+    match (x, vals.get_mut(c)) {
+        (Some(x), Some(v)) => *v = x,
+        (Some(_), None) => {}
+        (None, _) => slow.push(c),
     }
-    while i < n {
-        if buf.get(i) == Some(&b',') {
-            return i;
-        }
-        i += 1;
-    }
-    n
 }
 
 /// The high bit of every byte of `word` (first byte lowest) that is a ',': a byte of
@@ -213,7 +215,110 @@ fn push_commas(buf: &[u8], ends: &mut Vec<usize>) {
 
 #[cfg(test)]
 mod tests {
-    use super::push_commas;
+    use super::{PAD, push_commas, split_parse_portable};
+
+    /// A row of `fields` random fields (mostly the numbers loggers write, also long, signed,
+    /// exponent, NaN, blank, spaced, stray-byte and dot-only ones), padded like a row of `Rows`.
+    fn random_row(next: &mut impl FnMut() -> u64, fields: usize) -> (Vec<u8>, usize) {
+        let mut row = Vec::new();
+        for f in 0..fields {
+            if f > 0 {
+                row.push(b',');
+            }
+            let digits = |row: &mut Vec<u8>, k: u64, next: &mut dyn FnMut() -> u64| {
+                for _ in 0..k {
+                    row.push(b'0' + (next() % 10) as u8);
+                }
+            };
+            match next() % 16 {
+                0 => {}
+                1 => row.extend_from_slice(b"nan"),
+                2 => row.extend_from_slice(b" 1.5"),
+                3 => {
+                    digits(&mut row, 1 + next() % 3, next);
+                    row.extend_from_slice(b"e-");
+                    digits(&mut row, 1 + next() % 2, next);
+                }
+                4 => row.push(b"-+.x\"e"[(next() % 5) as usize]),
+                5 => {
+                    // Lengths around the vector path's 16 bytes and 2^53.
+                    digits(&mut row, 14 + next() % 6, next);
+                }
+                6 => {
+                    row.push(b'9');
+                    digits(&mut row, next() % 20, next);
+                    row.push(b'.');
+                    digits(&mut row, next() % 20, next);
+                }
+                _ => {
+                    match next() % 4 {
+                        0 => row.push(b'-'),
+                        1 => row.push(b'+'),
+                        _ => {}
+                    }
+                    digits(&mut row, next() % 10, next);
+                    if next() % 4 != 0 {
+                        row.push(b'.');
+                        digits(&mut row, next() % 18, next);
+                    }
+                    if next() % 50 == 0 && !row.is_empty() {
+                        let at = row.len() - 1;
+                        row[at] = (next() % 256) as u8;
+                    }
+                }
+            }
+        }
+        let n = row.len();
+        row.extend_from_slice(&[0; PAD]);
+        (row, n)
+    }
+
+    #[test]
+    fn row_parsers_agree_with_std() {
+        // The portable path and (where the CPU has it) the SSE4.1 path, against `str::parse`,
+        // the independent truth, on ~260,000 random fields: the same ends, the same list for the
+        // general parser, and every value they give bit-equal to the standard library's.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut fast = 0;
+        for _ in 0..4000 {
+            let width = 1 + (next() % 130) as usize;
+            let (row, n) = random_row(&mut next, width);
+            let numeric: Vec<bool> = (0..width).map(|c| c % 17 != 5).collect();
+            let (mut vals, mut slow, mut ends) = (vec![f64::NAN; width], Vec::new(), Vec::new());
+            split_parse_portable(&row, n, &numeric, &mut vals, &mut slow, &mut ends);
+            let mut want_ends: Vec<usize> = (0..n).filter(|&i| row[i] == b',').collect();
+            want_ends.push(n);
+            assert_eq!(ends, want_ends);
+            let text = |c: usize| {
+                let start = if c == 0 { 0 } else { ends[c - 1] + 1 };
+                String::from_utf8_lossy(&row[start..ends[c]]).into_owned()
+            };
+            // A stray byte may be a comma: a row of more fields than `width`, the extra ones unread.
+            let read = width.min(ends.len());
+            for c in 0..read {
+                if numeric[c] && !slow.contains(&c) {
+                    let want: f64 = text(c).parse().unwrap_or_else(|_| panic!("{:?} parsed", text(c)));
+                    assert_eq!(vals[c].to_bits(), want.to_bits(), "field {:?}", text(c));
+                    fast += 1;
+                }
+            }
+            let (mut v2, mut s2, mut e2) = (vec![f64::NAN; width], Vec::new(), Vec::new());
+            if crate::simd::split_parse(&row, n, &numeric, &mut v2, &mut s2, &mut e2) {
+                assert_eq!(e2, ends);
+                assert_eq!(s2, slow);
+                for c in 0..read {
+                    assert_eq!(v2[c].to_bits(), vals[c].to_bits(), "field {:?}", text(c));
+                }
+            }
+        }
+        assert!(fast > 100_000, "{fast} fields on the fast paths");
+    }
 
     #[test]
     fn commas_are_found_exactly() {
