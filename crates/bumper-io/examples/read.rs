@@ -1,6 +1,7 @@
 //! The log reader alone on one file of the bundled 24-DoF robot, the file decompressed in memory
 //! first: rows per second and nanoseconds per row of [`bumper_io::log::LogReader::next_into`]
-//! (splitting, number parsing, the checks), for a few rounds:
+//! (splitting, number parsing, the checks; the rows in place, [`LogReader::from_bytes`]), for a
+//! few rounds:
 //! `cargo run --release -p bumper-io --example read -- LOG.csv[.gz] [ROUNDS]`.
 
 use bumper_io::log::{LogReader, ReadOptions};
@@ -13,9 +14,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let bytes = bumper_io::inflate::gunzip_whole(&raw, usize::MAX).unwrap_or(raw);
     let (model, _) = bumper_io::robots::load_robot("builtin:anymal-kinova", true)?;
     for r in 1..=rounds {
-        let cursor = Box::new(std::io::Cursor::new(bytes.clone()));
+        let mut copy = Vec::with_capacity(bytes.len() + 64);
+        copy.extend_from_slice(&bytes);
         let clock = Instant::now();
-        let mut reader = LogReader::from_reader(cursor, &path, &model, ReadOptions::default())?;
+        let mut reader = LogReader::from_bytes(copy, &path, &model, ReadOptions::default())?;
         let mut s = reader.new_sample(&model);
         let (mut rows, mut sum) = (0u64, 0.0);
         while reader.next_into(&mut s)? {

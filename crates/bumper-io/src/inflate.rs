@@ -41,11 +41,12 @@ impl Decompressor {
 
     /// One gzip member from the start of `input` into `out`: `Ok((consumed, written))`,
     /// `Err(true)` when `out` is too small, `Err(false)` for anything else.
-    fn member(&mut self, input: &[u8], out: &mut [u8]) -> Result<(usize, usize), bool> {
+    fn member(&mut self, input: &[u8], out: &mut [std::mem::MaybeUninit<u8>]) -> Result<(usize, usize), bool> {
         let (mut used, mut written) = (0usize, 0usize);
         // SAFETY: the decompressor is live; libdeflate reads at most `input.len()` bytes from
-        // `input` and writes at most `out.len()` bytes to `out`, both valid for those lengths
-        // and not aliased while the call runs; the two result pointers are to local integers.
+        // `input` and writes at most `out.len()` bytes to `out` (uninitialised memory it only
+        // writes), both valid for those lengths and not aliased while the call runs; the two
+        // result pointers are to local integers.
         let r = unsafe {
             libdeflate_gzip_decompress_ex(
                 self.0.as_ptr(),
@@ -73,42 +74,95 @@ impl Drop for Decompressor {
     }
 }
 
+/// Buffers a thread has finished with (at most [`KEEP`], each of at most [`KEEP_BYTES`]
+/// capacity): the next whole-file read on the thread reuses one instead of asking the kernel for
+/// fresh pages, whose first touch is a page fault each (~4,000 for a 16 MB log).
+const KEEP: usize = 2;
+/// The largest buffer [`recycle`] keeps (64 MiB): a thread holds at most 128 MiB of them.
+const KEEP_BYTES: usize = 64 << 20;
+
+thread_local! {
+    static SPARES: std::cell::RefCell<Vec<Vec<u8>>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// An empty buffer, with the capacity of one this thread gave back ([`recycle`]) if any.
+pub fn take_buffer() -> Vec<u8> {
+    SPARES.with(|s| s.borrow_mut().pop()).unwrap_or_default()
+}
+
+/// Gives `buf` back for [`take_buffer`] on this thread (dropped when too large or when
+/// [`KEEP`] are kept already).
+pub fn recycle(mut buf: Vec<u8>) {
+    if buf.capacity() == 0 || buf.capacity() > KEEP_BYTES {
+        return;
+    }
+    buf.clear();
+    SPARES.with(|s| {
+        let mut s = s.borrow_mut();
+        if s.len() < KEEP {
+            s.push(buf);
+        }
+    });
+}
+
 /// Every member of the gzip data `gz` decompressed, or `None` when the result would exceed
 /// `limit` bytes or libdeflate cannot decode it (the caller then streams the file, which reports
 /// the fault where it lies). Members follow each other with nothing between them or after the
-/// last, as `MultiGzDecoder` reads them.
+/// last, as `MultiGzDecoder` reads them. The vector has room for 64 more bytes (a reader's
+/// padding) without reallocating.
 pub fn gunzip_whole(gz: &[u8], limit: usize) -> Option<Vec<u8>> {
-    if gz.is_empty() {
-        return None;
+    let mut out = Vec::new();
+    gunzip_whole_into(gz, limit, &mut out).then_some(out)
+}
+
+/// [`gunzip_whole`] into `out` (its contents replaced, its capacity reused: no page of it is
+/// touched twice); false, and `out` empty, when it returns `None`.
+pub fn gunzip_whole_into(gz: &[u8], limit: usize, out: &mut Vec<u8>) -> bool {
+    out.clear();
+    if gz.is_empty() || !inflate_into(gz, limit, out) {
+        out.clear();
+        return false;
     }
-    let mut d = Decompressor::new()?;
+    true
+}
+
+/// Bytes left free at the end of [`gunzip_whole`]'s vector.
+const SPARE: usize = 64;
+
+fn inflate_into(gz: &[u8], limit: usize, out: &mut Vec<u8>) -> bool {
+    let Some(mut d) = Decompressor::new() else {
+        return false;
+    };
     // The last member's trailer holds its size mod 2^32: the whole output for a single member
     // (the usual file), a first guess otherwise; the buffer grows (doubling) while a member
     // does not fit.
     let last_isize = gz.len().checked_sub(4).and_then(|k| gz.get(k..)).and_then(|b| <[u8; 4]>::try_from(b).ok());
     let isize = last_isize.map_or(0, |b| u32::from_le_bytes(b) as usize);
     let guess = if isize >= gz.len() / 2 { isize } else { gz.len().saturating_mul(3) };
-    let mut out = vec![0u8; guess.clamp(1 << 16, limit.max(1 << 16))];
-    let (mut pos, mut len) = (0usize, 0usize);
+    let mut room = guess.clamp(1 << 16, limit.max(1 << 16));
+    out.reserve(room + SPARE);
+    let mut pos = 0usize;
     while pos < gz.len() {
-        let input = gz.get(pos..)?;
-        match d.member(input, out.get_mut(len..)?) {
+        let Some(input) = gz.get(pos..) else {
+            return false;
+        };
+        let free = room.saturating_sub(out.len()).min(out.capacity() - out.len());
+        let spare = &mut out.spare_capacity_mut()[..free];
+        match d.member(input, spare) {
             Ok((used, written)) if used > 0 => {
                 pos += used;
-                len += written;
+                // SAFETY: libdeflate initialised the first `written` (<= `free`) bytes of the
+                // spare capacity (its result was checked in `member`).
+                unsafe { out.set_len(out.len() + written) };
             }
-            Err(true) if out.len() < limit => {
-                let grown = out.len().saturating_mul(2).min(limit);
-                out.resize(grown, 0);
+            Err(true) if room < limit => {
+                room = room.saturating_mul(2).min(limit);
+                out.reserve(room + SPARE - out.len());
             }
-            _ => return None,
+            _ => return false,
         }
     }
-    if len > limit {
-        return None;
-    }
-    out.truncate(len);
-    Some(out)
+    out.len() <= limit
 }
 
 #[cfg(test)]

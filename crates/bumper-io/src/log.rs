@@ -684,7 +684,7 @@ impl LogReader {
         let mut f = File::open(path).map_err(io)?;
         if !opts.read_ahead && !opts.stream {
             if let Some(bytes) = Self::whole_gzip(&mut f).map_err(io)? {
-                return Self::from_reader(Box::new(std::io::Cursor::new(bytes)), &file, model, opts);
+                return Self::from_bytes(bytes, &file, model, opts);
             }
             f.seek(SeekFrom::Start(0)).map_err(io)?;
         }
@@ -700,9 +700,17 @@ impl LogReader {
             return Ok(None);
         }
         f.seek(SeekFrom::Start(0))?;
-        let mut gz = Vec::with_capacity(usize::try_from(size).unwrap_or(0));
+        let mut gz = crate::inflate::take_buffer();
+        gz.reserve(usize::try_from(size).unwrap_or(0));
         f.read_to_end(&mut gz)?;
-        Ok(crate::inflate::gunzip_whole(&gz, crate::inflate::WHOLE_LIMIT))
+        let mut out = crate::inflate::take_buffer();
+        let ok = crate::inflate::gunzip_whole_into(&gz, crate::inflate::WHOLE_LIMIT, &mut out);
+        crate::inflate::recycle(gz);
+        if ok {
+            return Ok(Some(out));
+        }
+        crate::inflate::recycle(out);
+        Ok(None)
     }
 
     /// Reads a log streamed on standard input, plain or gzip, named [`STDIN_NAME`]; without the
@@ -739,7 +747,17 @@ impl LogReader {
         model: &Model,
         opts: ReadOptions,
     ) -> Result<LogReader, LogError> {
-        let mut rows = Rows::new(inner);
+        Self::with_rows(Rows::new(inner), file, model, opts)
+    }
+
+    /// Reads a log held in memory, uncompressed (`file` names it in messages): the rows are
+    /// parsed where they lie, without the copy of a stream's buffer. The same rows and errors
+    /// as [`LogReader::from_reader`] over the same bytes.
+    pub fn from_bytes(bytes: Vec<u8>, file: &str, model: &Model, opts: ReadOptions) -> Result<LogReader, LogError> {
+        Self::with_rows(Rows::from_bytes(bytes), file, model, opts)
+    }
+
+    fn with_rows(mut rows: Rows, file: &str, model: &Model, opts: ReadOptions) -> Result<LogReader, LogError> {
         let io = LogError::io(file);
         let mut headers = csv::StringRecord::new();
         if rows.next_row().map_err(io)? {

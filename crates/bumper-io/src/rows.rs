@@ -5,35 +5,89 @@
 use crate::log::{parse_field, parse_prefix};
 use std::io::{self, BufRead, BufReader, Read};
 
-/// A CSV row reader over any byte stream; the current row's fields are [`Rows::get`].
+/// Where a [`Rows`] reads its lines from.
+enum Source {
+    /// A byte stream, read through a buffer: every row is copied into [`Rows::buf`].
+    Stream(BufReader<Box<dyn Read + Send>>),
+    /// A whole log in memory: `data[..end]` the log, followed by [`PAD`] zero bytes, `pos` the
+    /// start of the next line. A plain row is split and parsed where it lies, without a copy.
+    /// `quotes`: the log holds a '"' somewhere (else no line is looked at for one).
+    Memory { data: Vec<u8>, end: usize, pos: usize, quotes: bool },
+}
+
+impl Source {
+    /// Appends the next line (with its '\n', if any) to `buf`; its length, 0 at the end.
+    fn append_line(&mut self, buf: &mut Vec<u8>) -> io::Result<usize> {
+        match self {
+            Source::Stream(r) => r.read_until(b'\n', buf),
+            Source::Memory { data, end, pos, .. } => {
+                let rest = data.get(*pos..*end).unwrap_or(&[]);
+                let len = memchr::memchr(b'\n', rest).map_or(rest.len(), |k| k + 1);
+                buf.extend_from_slice(&rest[..len]);
+                *pos += len;
+                Ok(len)
+            }
+        }
+    }
+}
+
+/// A CSV row reader over any byte stream or a log in memory; the current row's fields are
+/// [`Rows::get`].
 pub(crate) struct Rows {
-    inner: BufReader<Box<dyn Read + Send>>,
-    /// The current row's bytes (fields back to back for a quoted row).
+    src: Source,
+    /// The current row's bytes when they are not in place in [`Source::Memory`] (fields back to
+    /// back for a quoted row).
     buf: Vec<u8>,
-    /// End offset of each field in `buf` (the next field starts one byte later).
+    /// The current row starts at `data[at]` of [`Source::Memory`] (instead of in `buf`).
+    at: Option<usize>,
+    /// End offset of each field in the row (the next field starts one byte later).
     ends: Vec<usize>,
     /// Physical line (1-based) where the current row starts.
     line: u64,
     /// Lines read so far.
     lines_read: u64,
     quoted: csv::ByteRecord,
-    /// Length of the current row in `buf` (a plain row is followed there by [`PAD`] zero bytes).
+    /// Length of the current row (a plain row is followed by a line end or [`PAD`] zero bytes).
     n: usize,
     /// `ends` holds the current row's fields.
     split: bool,
 }
 
-/// Zero bytes after a plain row in [`Rows::buf`]: the loads of the field parsers (up to 26 bytes
-/// from a field's start, [`parse_field`]; sixteen, [`crate::simd::LOOKAHEAD`]) stay inside the
-/// buffer.
+impl Drop for Rows {
+    /// A log's memory goes back to the thread's spare buffers ([`crate::inflate::recycle`]).
+    fn drop(&mut self) {
+        if let Source::Memory { data, .. } = &mut self.src {
+            crate::inflate::recycle(std::mem::take(data));
+        }
+    }
+}
+
+/// Zero bytes after a plain row in [`Rows::buf`] and after a log in memory: the loads of the
+/// field parsers (up to 26 bytes from a field's start, [`parse_field`]; sixteen,
+/// [`crate::simd::LOOKAHEAD`]) stay inside the buffer. A row in place in memory is followed by
+/// its line end and the next rows instead: the parsers stop at the line end, which is not a
+/// digit, exactly as at a zero byte.
 const PAD: usize = 32;
 const _: () = assert!(PAD >= crate::simd::LOOKAHEAD && PAD >= 26);
 
 impl Rows {
     pub(crate) fn new(inner: Box<dyn Read + Send>) -> Rows {
+        Rows::with_source(Source::Stream(BufReader::with_capacity(1 << 16, inner)))
+    }
+
+    /// Rows of a log held in memory, read in place.
+    pub(crate) fn from_bytes(mut data: Vec<u8>) -> Rows {
+        let end = data.len();
+        let quotes = memchr::memchr(b'"', &data).is_some();
+        data.extend_from_slice(&[0; PAD]);
+        Rows::with_source(Source::Memory { data, end, pos: 0, quotes })
+    }
+
+    fn with_source(src: Source) -> Rows {
         Rows {
-            inner: BufReader::with_capacity(1 << 16, inner),
+            src,
             buf: Vec::with_capacity(4096),
+            at: None,
             ends: Vec::with_capacity(256),
             line: 0,
             lines_read: 0,
@@ -43,11 +97,45 @@ impl Rows {
         }
     }
 
+    /// The current row's bytes from its start, at least [`PAD`] bytes past its end.
+    #[inline]
+    fn bytes(&self) -> &[u8] {
+        match (&self.src, self.at) {
+            (Source::Memory { data, .. }, Some(at)) => data.get(at..).unwrap_or(&[]),
+            _ => &self.buf,
+        }
+    }
+
     /// Reads the next non-blank row; `Ok(false)` at the end of the stream.
     pub(crate) fn next_row(&mut self) -> io::Result<bool> {
         loop {
             self.buf.clear();
-            if self.inner.read_until(b'\n', &mut self.buf)? == 0 {
+            self.at = None;
+            if let Source::Memory { data, end, pos, quotes } = &mut self.src {
+                let rest = data.get(*pos..*end).unwrap_or(&[]);
+                if rest.is_empty() {
+                    return Ok(false);
+                }
+                let len = memchr::memchr(b'\n', rest).map_or(rest.len(), |k| k + 1);
+                let line = &rest[..len];
+                if !*quotes || memchr::memchr(b'"', line).is_none() {
+                    // A plain row, split and parsed in place.
+                    self.lines_read += 1;
+                    self.line = self.lines_read;
+                    let n = line.len() - line.iter().rev().take_while(|&&c| c == b'\n' || c == b'\r').count();
+                    let at = *pos;
+                    *pos += len;
+                    if n == 0 {
+                        continue;
+                    }
+                    self.at = Some(at);
+                    self.n = n;
+                    self.ends.clear();
+                    self.split = false;
+                    return Ok(true);
+                }
+            }
+            if self.src.append_line(&mut self.buf)? == 0 {
                 return Ok(false);
             }
             self.lines_read += 1;
@@ -55,7 +143,7 @@ impl Rows {
             if memchr::memchr(b'"', &self.buf).is_some() {
                 // A quoted field may hold newlines: take lines until the quotes balance.
                 while self.buf.iter().filter(|&&c| c == b'"').count() % 2 == 1 {
-                    if self.inner.read_until(b'\n', &mut self.buf)? == 0 {
+                    if self.src.append_line(&mut self.buf)? == 0 {
                         break;
                     }
                     self.lines_read += 1;
@@ -93,9 +181,12 @@ impl Rows {
     /// Splits the current row into fields ([`Rows::len`], [`Rows::get`]) if not done yet.
     pub(crate) fn split(&mut self) {
         if !self.split {
-            self.ends.clear();
-            push_commas(&self.buf[..self.n], &mut self.ends);
-            self.ends.push(self.n);
+            let n = self.n;
+            let mut ends = std::mem::take(&mut self.ends);
+            ends.clear();
+            push_commas(self.bytes().get(..n).unwrap_or(&[]), &mut ends);
+            ends.push(n);
+            self.ends = ends;
             self.split = true;
         }
     }
@@ -110,11 +201,13 @@ impl Rows {
             slow.extend((0..self.ends.len().min(numeric.len())).filter(|&c| numeric[c]));
             return;
         }
-        self.ends.clear();
-        let (buf, n) = (&self.buf[..], self.n);
-        if !crate::simd::split_parse(buf, n, numeric, vals, slow, &mut self.ends) {
-            split_parse_portable(buf, n, numeric, vals, slow, &mut self.ends);
+        let mut ends = std::mem::take(&mut self.ends);
+        ends.clear();
+        let (buf, n) = (self.bytes(), self.n);
+        if !crate::simd::split_parse(buf, n, numeric, vals, slow, &mut ends) {
+            split_parse_portable(buf, n, numeric, vals, slow, &mut ends);
         }
+        self.ends = ends;
         self.split = true;
     }
 
@@ -128,7 +221,7 @@ impl Rows {
     pub(crate) fn get(&self, i: usize) -> Option<&[u8]> {
         let end = *self.ends.get(i)?;
         let start = if i == 0 { 0 } else { self.ends[i - 1] + 1 };
-        self.buf.get(start..end)
+        self.bytes().get(start..end)
     }
 
     /// The line on which the current row starts (1-based).

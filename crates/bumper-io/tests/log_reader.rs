@@ -341,6 +341,65 @@ fn quoted_fields_crlf_and_blank_lines_read_like_plain_ones() {
     assert_eq!([got[0].line, got[1].line, got[2].line], [2, 4, 6]);
 }
 
+/// Every sample of `r` as its debug text (NaN there equals NaN), or the error's message.
+fn drain(r: Result<LogReader, bumper_io::LogError>, m: &Model) -> Result<Vec<String>, String> {
+    let mut r = r.map_err(|e| e.to_string())?;
+    let mut s = r.new_sample(m);
+    let mut out = Vec::new();
+    while r.next_into(&mut s).map_err(|e| e.to_string())? {
+        out.push(format!("{s:?}"));
+    }
+    Ok(out)
+}
+
+#[test]
+fn a_log_in_memory_reads_like_the_same_log_streamed() {
+    // `LogReader::from_bytes` splits and parses rows where they lie (the whole-file gzip path of
+    // `open` uses it); `from_reader` copies each line out of a stream. The same samples, and the
+    // same error after the same line, for plain, messy (CRLF, a blank line, quoted fields over
+    // two lines), unterminated, dropout, bad-number and ragged logs.
+    let m = panda();
+    let rows: Vec<(f64, f64)> = (0..40).map(|k| (k as f64 * 0.0025, -0.3 + k as f64 * 0.01)).collect();
+    let plain = panda_log(&rows, ",gt.label", &vec![",stance/a"; 40]);
+    let mut messy = String::new();
+    for (k, line) in plain.lines().enumerate() {
+        messy += line;
+        messy += if k == 7 { ",\"x\n\"\r\n\r\n" } else { "\r\n" };
+    }
+    let messy = messy.replacen(",stance/a,\"x\n\"", ",\"stance/a, \"\"b\"\"\nnext line\"", 1);
+    let messy = messy.replace(",\"x\n\"", "");
+    let unterminated = plain.trim_end().to_string();
+    let dropout = plain.replacen(",0.5,", ",,", 3).replacen(",0.5,", ",nan,", 2);
+    let bad_number = plain.replacen(",0.5,", ",0.5x,", 30);
+    let ragged = plain.replacen("\n0.05,", "\n0.05,1,", 1);
+    for (name, text) in [
+        ("plain", &plain),
+        ("messy", &messy),
+        ("unterminated", &unterminated),
+        ("dropout", &dropout),
+        ("bad number", &bad_number),
+        ("ragged", &ragged),
+    ] {
+        let streamed = drain(
+            LogReader::from_reader(
+                Box::new(std::io::Cursor::new(text.clone().into_bytes())),
+                name,
+                &m,
+                Default::default(),
+            ),
+            &m,
+        );
+        let in_memory = drain(LogReader::from_bytes(text.clone().into_bytes(), name, &m, Default::default()), &m);
+        assert!(in_memory == streamed, "{name}: the two readers differ");
+        match name {
+            "plain" | "messy" | "unterminated" | "dropout" => {
+                assert_eq!(in_memory.as_ref().map(Vec::len).map_err(|e| e.len()), Ok(40), "{name}")
+            }
+            _ => assert!(in_memory.is_err(), "{name}"),
+        }
+    }
+}
+
 /// A xorshift64 generator (deterministic test data).
 fn xorshift(mut state: u64) -> impl FnMut() -> u64 {
     move || {
