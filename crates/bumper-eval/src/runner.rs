@@ -157,9 +157,13 @@ impl LogResult {
 
 /// Appends `x` with `decimals` fixed decimals (at most 9; `0` for non-finite values, which the
 /// pipeline does not emit), rounded half away from zero. Much faster than `format!` for the
-/// per-tick CSV: one integer split into integer and fraction parts (a division by a constant for
-/// the timeseries' 4 decimals), written two digits at a time from a table, and the rounding a
-/// truncating conversion (`round` is a library call on the x86-64 baseline).
+/// per-tick CSV: the rounding is a truncating conversion (`round` is a library call on the
+/// x86-64 baseline) of |x|·10^d to one integer, split into integer and fraction parts. The
+/// timeseries' 4 decimals with an integer part below 10^8 make all their digits at once in a
+/// word ([`push_fixed4`]: ~8 ns a number against ~13 ns written two digits at a time from a
+/// table, `cargo run --release -p bumper-eval --example push_fixed`); other numbers take the
+/// table.
+#[inline]
 pub fn push_fixed(buf: &mut Vec<u8>, x: f64, decimals: u32) {
     const POW10: [f64; 10] = [1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9];
     const POW10U: [u64; 10] = [1, 10, 100, 1_000, 10_000, 100_000, 1_000_000, 10_000_000, 100_000_000, 1_000_000_000];
@@ -173,12 +177,17 @@ pub fn push_fixed(buf: &mut Vec<u8>, x: f64, decimals: u32) {
         }
         return;
     }
-    let n = (y.abs() + 0.5) as u64;
-    let (mut int, mut frac) = if d == 4 { (n / 10_000, n % 10_000) } else { (n / POW10U[d], n % POW10U[d]) };
+    // Below 9.0e18 + 0.5 < 2^63 (checked above): one signed conversion, no saturation logic.
+    let n = (y.abs() + 0.5) as i64 as u64;
+    let neg = y < 0.0 && n > 0;
+    if d == 4 && n < 1_000_000_000_000 {
+        push_fixed4(buf, n, neg);
+        return;
+    }
+    let (mut int, mut frac) = (n / POW10U[d], n % POW10U[d]);
     // The length first (sign, up to 19 integer digits, point, up to 9 decimals: <= 30), then the
     // digits right to left straight into a fixed 32-byte extension of `buf`, cut to the length:
     // constant-size copies only (a variable-length copy is a `memcpy` call per number).
-    let neg = y < 0.0 && n > 0;
     let int_len = int.checked_ilog10().map_or(1, |l| l as usize + 1);
     let len = usize::from(neg) + int_len + if d > 0 { d + 1 } else { 0 };
     let at = buf.len();
@@ -219,6 +228,66 @@ pub fn push_fixed(buf: &mut Vec<u8>, x: f64, decimals: u32) {
         out[k - 1] = b'0' + int as u8;
     }
     buf.truncate(at + len);
+}
+
+/// [`push_fixed`] with 4 decimals of `n` = |x|·10^4 rounded, below 10^12 (an integer part of
+/// at most 8 digits; the timeseries' numbers), `neg` for a '-': without a loop or a branch on
+/// the digits. The 8 integer and the 4 fraction digits are each made at once in a 64-bit word
+/// ([`digit_bytes`]); the integer's leading zeros are shifted out (counted from the word), and
+/// the sign, the digits, the point and the fraction are stored at their offsets.
+#[inline]
+fn push_fixed4(buf: &mut Vec<u8>, n: u64, neg: bool) {
+    let (int, frac) = (n / 10_000, n % 10_000);
+    let at = buf.len();
+    buf.extend_from_slice(&[0u8; 32]);
+    let Ok(out) = <&mut [u8; 32]>::try_from(&mut buf[at..at + 32]) else {
+        return;
+    };
+    let s = usize::from(neg);
+    out[0] = b'-';
+    let len = if int < 10_000 {
+        // Both parts in one word: the integer's 4 digits in bytes 0..4, the fraction's in 4..8.
+        let w = four_digit_pairs(int | (frac << 32)) | 0x3030_3030_3030_3030;
+        let zeros = (((w ^ 0x3030_3030_3030_3030).trailing_zeros() / 8) as usize).min(3);
+        let int_len = 4 - zeros;
+        out[s..s + 4].copy_from_slice(&((w as u32) >> (8 * zeros)).to_le_bytes());
+        out[s + int_len] = b'.';
+        out[s + int_len + 1..s + int_len + 5].copy_from_slice(&((w >> 32) as u32).to_le_bytes());
+        s + int_len + 5
+    } else {
+        let int_digits = digit_bytes(int);
+        // Leading zero digits are the low zero bytes of the word; "0" keeps one.
+        let zeros = ((int_digits.trailing_zeros() / 8) as usize).min(7);
+        // Digit values are below 16: OR-ing '0' in is adding it (bytes past the digits are
+        // overwritten or cut).
+        let int_ascii = (int_digits >> (8 * zeros)) | 0x3030_3030_3030_3030;
+        let frac_ascii = ((digit_bytes(frac) >> 32) as u32) | 0x3030_3030;
+        let int_len = 8 - zeros;
+        out[s..s + 8].copy_from_slice(&int_ascii.to_le_bytes());
+        out[s + int_len] = b'.';
+        out[s + int_len + 1..s + int_len + 5].copy_from_slice(&frac_ascii.to_le_bytes());
+        s + int_len + 5
+    };
+    buf.truncate(at + len);
+}
+
+/// The digits of two numbers below 10^4 in the 32-bit lanes of `v`, each most significant
+/// first in memory, as byte values 0..=9 (the last two steps of [`digit_bytes`]).
+#[inline]
+fn four_digit_pairs(v: u64) -> u64 {
+    let q = ((v * 10_486) >> 20) & 0x0000_007F_0000_007F;
+    let v = q | ((v - q * 100) << 16);
+    let q = ((v * 103) >> 10) & 0x000F_000F_000F_000F;
+    q | ((v - q * 10) << 8)
+}
+
+/// The 8 decimal digits of `v` (< 10^8), most significant first in memory (lowest byte), as
+/// byte values 0..=9 of a little-endian word: two 4-digit halves in 32-bit lanes, each split
+/// into two 2-digit 16-bit lanes and those into bytes, every split a multiply-shift exact in
+/// its range (x·10486 >> 20 = x / 100 for x < 10^4; x·103 >> 10 = x / 10 for x < 100).
+#[inline]
+fn digit_bytes(v: u64) -> u64 {
+    four_digit_pairs((v / 10_000) | ((v % 10_000) << 32))
 }
 
 /// "00" "01" .. "99".
@@ -556,7 +625,7 @@ mod tests {
         };
         let mut buf = Vec::new();
         for k in 0..200_000 {
-            let mag = 10f64.powi((next() % 12) as i32 - 6);
+            let mag = 10f64.powi((next() % 16) as i32 - 6);
             let x = ((next() >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * mag;
             let d = (k % 7) as u32;
             let scaled = x * 10f64.powi(d as i32);
