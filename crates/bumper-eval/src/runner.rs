@@ -160,7 +160,7 @@ impl LogResult {
 /// per-tick CSV: the rounding is a truncating conversion (`round` is a library call on the
 /// x86-64 baseline) of |x|·10^d to one integer, split into integer and fraction parts. The
 /// timeseries' 4 decimals with an integer part below 10^8 make all their digits at once in a
-/// word ([`push_fixed4`]: ~8 ns a number against ~13 ns written two digits at a time from a
+/// word (`push_fixed4`: ~8 ns a number against ~13 ns written two digits at a time from a
 /// table, `cargo run --release -p bumper-eval --example push_fixed`); other numbers take the
 /// table.
 #[inline]
