@@ -74,7 +74,7 @@ impl Drop for Decompressor {
     }
 }
 
-/// Buffers a thread has finished with (at most [`KEEP`], each of at most [`KEEP_BYTES`]
+/// Buffers a thread has finished with (at most `KEEP`, each of at most `KEEP_BYTES`
 /// capacity): the next whole-file read on the thread reuses one instead of asking the kernel for
 /// fresh pages, whose first touch is a page fault each (~4,000 for a 16 MB log).
 const KEEP: usize = 2;
@@ -91,7 +91,7 @@ pub fn take_buffer() -> Vec<u8> {
 }
 
 /// Gives `buf` back for [`take_buffer`] on this thread (dropped when too large or when
-/// [`KEEP`] are kept already).
+/// `KEEP` are kept already).
 pub fn recycle(mut buf: Vec<u8>) {
     if buf.capacity() == 0 || buf.capacity() > KEEP_BYTES {
         return;
