@@ -11,8 +11,7 @@ enum Source {
     Stream(BufReader<Box<dyn Read + Send>>),
     /// A whole log in memory: `data[..end]` the log, followed by [`PAD`] zero bytes, `pos` the
     /// start of the next line. A plain row is split and parsed where it lies, without a copy.
-    /// `quotes`: the log holds a '"' somewhere (else no line is looked at for one).
-    Memory { data: Vec<u8>, end: usize, pos: usize, quotes: bool },
+    Memory { data: Vec<u8>, end: usize, pos: usize },
 }
 
 impl Source {
@@ -78,9 +77,8 @@ impl Rows {
     /// Rows of a log held in memory, read in place.
     pub(crate) fn from_bytes(mut data: Vec<u8>) -> Rows {
         let end = data.len();
-        let quotes = memchr::memchr(b'"', &data).is_some();
         data.extend_from_slice(&[0; PAD]);
-        Rows::with_source(Source::Memory { data, end, pos: 0, quotes })
+        Rows::with_source(Source::Memory { data, end, pos: 0 })
     }
 
     fn with_source(src: Source) -> Rows {
@@ -111,14 +109,17 @@ impl Rows {
         loop {
             self.buf.clear();
             self.at = None;
-            if let Source::Memory { data, end, pos, quotes } = &mut self.src {
+            if let Source::Memory { data, end, pos } = &mut self.src {
                 let rest = data.get(*pos..*end).unwrap_or(&[]);
                 if rest.is_empty() {
                     return Ok(false);
                 }
-                let len = memchr::memchr(b'\n', rest).map_or(rest.len(), |k| k + 1);
-                let line = &rest[..len];
-                if !*quotes || memchr::memchr(b'"', line).is_none() {
+                // One pass for the line's end and a quote before it (which sends the line to the
+                // csv parser below); the pass also brings the row into the cache for the parser.
+                let stop = memchr::memchr2(b'\n', b'"', rest);
+                if stop.is_none_or(|k| rest[k] == b'\n') {
+                    let len = stop.map_or(rest.len(), |k| k + 1);
+                    let line = &rest[..len];
                     // A plain row, split and parsed in place.
                     self.lines_read += 1;
                     self.line = self.lines_read;
