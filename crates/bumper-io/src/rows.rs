@@ -66,7 +66,7 @@ impl Drop for Rows {
 /// [`crate::simd::LOOKAHEAD`]) stay inside the buffer. A row in place in memory is followed by
 /// its line end and the next rows instead: the parsers stop at the line end, which is not a
 /// digit, exactly as at a zero byte.
-const PAD: usize = 32;
+const PAD: usize = 64;
 const _: () = assert!(PAD >= crate::simd::LOOKAHEAD && PAD >= 26);
 
 impl Rows {

@@ -20,8 +20,8 @@
 #![allow(unsafe_code)]
 
 /// Bytes a row's buffer must hold past the row's end: the loads of sixteen bytes at any field
-/// start, and at the last block of the row.
-pub(crate) const LOOKAHEAD: usize = 16;
+/// start, and of the 64-byte block of the row's last bytes.
+pub(crate) const LOOKAHEAD: usize = 64;
 
 /// Splits the row `buf[..n]` at its commas into `ends` (each field's end offset) and parses each
 /// field `c` with `numeric[c]` into `vals[c]`, listing in `slow` those for the general parser,
@@ -154,7 +154,7 @@ mod x86 {
                 let (c, start, end) = ($c, $start, $end);
                 ends.push(end);
                 if numeric.get(c) == Some(&true) {
-                    // SAFETY: start <= n and buf.len() >= n + 16 (caller).
+                    // SAFETY: start <= n and buf.len() >= n + 64 (caller).
                     let x = match unsafe { field16(buf, start, end) } {
                         Some(x) => Some(x),
                         None => field_value(buf, start, end),
@@ -164,13 +164,18 @@ mod x86 {
             }};
         }
         let commas = _mm_set1_epi8(b',' as i8);
+        let mask16 = |at: usize| {
+            // SAFETY: at < n + 48 and buf.len() >= n + 64 (caller): 16 bytes from `at` are in it.
+            let v = unsafe { _mm_loadu_si128(buf.as_ptr().add(at).cast()) };
+            u64::from(_mm_movemask_epi8(_mm_cmpeq_epi8(v, commas)) as u16)
+        };
         let (mut c, mut start, mut base) = (0, 0, 0);
+        // 64 bytes a step: a row's ~100 fields take ~14 exits of the inner loop, each a likely
+        // mispredicted branch, instead of ~54 with a step of 16.
         while base < n {
-            // SAFETY: base < n and buf.len() >= n + 16 (caller).
-            let v = unsafe { _mm_loadu_si128(buf.as_ptr().add(base).cast()) };
-            let mut m = _mm_movemask_epi8(_mm_cmpeq_epi8(v, commas)) as u32;
-            if n - base < 16 {
-                m &= (1u32 << (n - base)) - 1;
+            let mut m = mask16(base) | mask16(base + 16) << 16 | mask16(base + 32) << 32 | mask16(base + 48) << 48;
+            if n - base < 64 {
+                m &= (1u64 << (n - base)) - 1;
             }
             while m != 0 {
                 let end = base + m.trailing_zeros() as usize;
@@ -179,7 +184,7 @@ mod x86 {
                 start = end + 1;
                 m &= m - 1;
             }
-            base += 16;
+            base += 64;
         }
         field!(c, start, n);
     }
