@@ -150,6 +150,17 @@ fn anymal() -> Model {
         .unwrap_or_else(|e| panic!("no model for the fuzzer: {e}"))
 }
 
+/// Every sample of a log reader as its debug text (NaN there equals NaN), or its error's text.
+fn drain_log(r: Result<LogReader, crate::LogError>, model: &Model) -> Result<Vec<String>, String> {
+    let mut r = r.map_err(|e| e.to_string())?;
+    let mut s = r.new_sample(model);
+    let mut out = Vec::new();
+    while r.next_into(&mut s).map_err(|e| e.to_string())? {
+        out.push(format!("{s:?}"));
+    }
+    Ok(out)
+}
+
 /// Runs `n` inputs against `target` from the RNG seed `seed_value`.
 pub fn run(target: Target, n: u64, seed_value: u64) -> FuzzReport {
     let model = anymal();
@@ -174,22 +185,26 @@ pub fn run(target: Target, n: u64, seed_value: u64) -> FuzzReport {
                     a || b
                 }
                 Target::Log => {
-                    let Ok(mut r) = LogReader::from_reader(
-                        Box::new(std::io::Cursor::new(input.clone())),
-                        "fuzz.csv",
+                    // Differential: streamed, in memory (rows in place), and in memory with the
+                    // portable row parser instead of the SSE4.1 one: the same samples and the
+                    // same error.
+                    let opts = ReadOptions::default;
+                    let streamed = drain_log(
+                        LogReader::from_reader(
+                            Box::new(std::io::Cursor::new(input.clone())),
+                            "fuzz.csv",
+                            &model,
+                            opts(),
+                        ),
                         &model,
-                        ReadOptions::default(),
-                    ) else {
-                        return false;
-                    };
-                    let mut s = r.new_sample(&model);
-                    loop {
-                        match r.next_into(&mut s) {
-                            Ok(true) => {}
-                            Ok(false) => return true,
-                            Err(_) => return false,
-                        }
-                    }
+                    );
+                    let in_memory = drain_log(LogReader::from_bytes(input.clone(), "fuzz.csv", &model, opts()), &model);
+                    crate::simd::FORCE_PORTABLE.store(true, std::sync::atomic::Ordering::Relaxed);
+                    let portable = drain_log(LogReader::from_bytes(input.clone(), "fuzz.csv", &model, opts()), &model);
+                    crate::simd::FORCE_PORTABLE.store(false, std::sync::atomic::Ordering::Relaxed);
+                    assert!(streamed == in_memory, "streamed {streamed:?}\nin memory {in_memory:?}");
+                    assert!(portable == in_memory, "portable {portable:?}\nSSE4.1 {in_memory:?}");
+                    streamed.is_ok()
                 }
                 Target::Config => {
                     let text = String::from_utf8_lossy(&input);

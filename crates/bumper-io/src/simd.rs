@@ -23,6 +23,10 @@
 /// start, and of the 64-byte block of the row's last bytes.
 pub(crate) const LOOKAHEAD: usize = 64;
 
+/// Set: [`split_parse`] declines, so the portable path parses every row (the fuzzer's
+/// differential `log` target reads each input both ways).
+pub(crate) static FORCE_PORTABLE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
 /// Splits the row `buf[..n]` at its commas into `ends` (each field's end offset) and parses each
 /// field `c` with `numeric[c]` into `vals[c]`, listing in `slow` those for the general parser,
 /// like the portable loop; `false` (nothing done) when the CPU lacks SSE4.1 or `buf` holds fewer
@@ -37,7 +41,10 @@ pub(crate) fn split_parse(
 ) -> bool {
     #[cfg(target_arch = "x86_64")]
     {
-        if buf.len() >= n + LOOKAHEAD && std::arch::is_x86_feature_detected!("sse4.1") {
+        if buf.len() >= n + LOOKAHEAD
+            && !FORCE_PORTABLE.load(std::sync::atomic::Ordering::Relaxed)
+            && std::arch::is_x86_feature_detected!("sse4.1")
+        {
             // SAFETY: the CPU has SSE4.1 (checked above), and `buf` extends LOOKAHEAD bytes past
             // `n`, which is all the function's loads need.
             unsafe { x86::split_parse_sse41(buf, n, numeric, vals, slow, ends) };
