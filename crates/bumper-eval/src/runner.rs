@@ -160,7 +160,7 @@ impl LogResult {
 /// per-tick CSV: the rounding is a truncating conversion (`round` is a library call on the
 /// x86-64 baseline) of |x|·10^d to one integer, split into integer and fraction parts. The
 /// timeseries' 4 decimals with an integer part below 10^8 make all their digits at once in a
-/// word (`push_fixed4`: ~8 ns a number against ~13 ns written two digits at a time from a
+/// word (`push_fixed4`: ~7 ns a number against ~13 ns written two digits at a time from a
 /// table, `cargo run --release -p bumper-eval --example push_fixed`); other numbers take the
 /// table.
 #[inline]
@@ -233,8 +233,9 @@ pub fn push_fixed(buf: &mut Vec<u8>, x: f64, decimals: u32) {
 /// [`push_fixed`] with 4 decimals of `n` = |x|·10^4 rounded, below 10^12 (an integer part of
 /// at most 8 digits; the timeseries' numbers), `neg` for a '-': without a loop or a branch on
 /// the digits. The 8 integer and the 4 fraction digits are each made at once in a 64-bit word
-/// ([`digit_bytes`]); the integer's leading zeros are shifted out (counted from the word), and
-/// the sign, the digits, the point and the fraction are stored at their offsets.
+/// ([`digit_bytes`]); the integer's leading zeros are shifted out (its length found by
+/// comparisons), and the sign, the digits, the point and the fraction are stored at their
+/// offsets.
 #[inline]
 fn push_fixed4(buf: &mut Vec<u8>, n: u64, neg: bool) {
     let (int, frac) = (n / 10_000, n % 10_000);
@@ -245,24 +246,26 @@ fn push_fixed4(buf: &mut Vec<u8>, n: u64, neg: bool) {
     };
     let s = usize::from(neg);
     out[0] = b'-';
+    // The integer part's length from comparisons, not from its digits: the next number's place
+    // (the vector's length) does not wait for the digit splitting (7.9 -> 6.9 ns a number in
+    // the push_fixed example).
     let len = if int < 10_000 {
         // Both parts in one word: the integer's 4 digits in bytes 0..4, the fraction's in 4..8.
         let w = four_digit_pairs(int | (frac << 32)) | 0x3030_3030_3030_3030;
-        let zeros = (((w ^ 0x3030_3030_3030_3030).trailing_zeros() / 8) as usize).min(3);
-        let int_len = 4 - zeros;
+        let int_len = 1 + usize::from(int >= 10) + usize::from(int >= 100) + usize::from(int >= 1000);
+        let zeros = 4 - int_len;
         out[s..s + 4].copy_from_slice(&((w as u32) >> (8 * zeros)).to_le_bytes());
         out[s + int_len] = b'.';
         out[s + int_len + 1..s + int_len + 5].copy_from_slice(&((w >> 32) as u32).to_le_bytes());
         s + int_len + 5
     } else {
         let int_digits = digit_bytes(int);
-        // Leading zero digits are the low zero bytes of the word; "0" keeps one.
-        let zeros = ((int_digits.trailing_zeros() / 8) as usize).min(7);
+        let int_len = 5 + usize::from(int >= 100_000) + usize::from(int >= 1_000_000) + usize::from(int >= 10_000_000);
+        let zeros = 8 - int_len;
         // Digit values are below 16: OR-ing '0' in is adding it (bytes past the digits are
         // overwritten or cut).
         let int_ascii = (int_digits >> (8 * zeros)) | 0x3030_3030_3030_3030;
         let frac_ascii = ((digit_bytes(frac) >> 32) as u32) | 0x3030_3030;
-        let int_len = 8 - zeros;
         out[s..s + 8].copy_from_slice(&int_ascii.to_le_bytes());
         out[s + int_len] = b'.';
         out[s + int_len + 1..s + int_len + 5].copy_from_slice(&frac_ascii.to_le_bytes());
@@ -645,6 +648,23 @@ mod tests {
         }
         for (x, d, want) in
             [(0.0, 3, "0.000"), (-1.5, 0, "-2"), (12.0, 0, "12"), (-0.04, 1, "0.0"), (3.25e6, 2, "3250000.00")]
+                .into_iter()
+                .chain([
+                    // The 4-decimal path's length steps, each side.
+                    (9.99994, 4, "9.9999"),
+                    (9.99996, 4, "10.0000"),
+                    (-99.99996, 4, "-100.0000"),
+                    (999.9999, 4, "999.9999"),
+                    (1000.0, 4, "1000.0000"),
+                    (9999.99996, 4, "10000.0000"),
+                    (99_999.5, 4, "99999.5000"),
+                    (100_000.0, 4, "100000.0000"),
+                    (-999_999.00004, 4, "-999999.0000"),
+                    (1e6, 4, "1000000.0000"),
+                    (9_999_999.99996, 4, "10000000.0000"),
+                    (99_999_999.0, 4, "99999999.0000"),
+                    (1e8, 4, "100000000.0000"),
+                ])
         {
             buf.clear();
             push_fixed(&mut buf, x, d);
