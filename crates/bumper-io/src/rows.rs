@@ -41,6 +41,9 @@ pub(crate) struct Rows {
     at: Option<usize>,
     /// End offset of each field in the row (the next field starts one byte later).
     ends: Vec<usize>,
+    /// Scratch of the SSE4.1 parser ([`crate::simd::split_parse`]): one per column, 1 between
+    /// rows.
+    divisors: Vec<f64>,
     /// Physical line (1-based) where the current row starts.
     line: u64,
     /// Lines read so far.
@@ -87,6 +90,7 @@ impl Rows {
             buf: Vec::with_capacity(4096),
             at: None,
             ends: Vec::with_capacity(256),
+            divisors: Vec::new(),
             line: 0,
             lines_read: 0,
             quoted: csv::ByteRecord::new(),
@@ -203,12 +207,14 @@ impl Rows {
             return;
         }
         let mut ends = std::mem::take(&mut self.ends);
+        let mut divisors = std::mem::take(&mut self.divisors);
         ends.clear();
         let (buf, n) = (self.bytes(), self.n);
-        if !crate::simd::split_parse(buf, n, numeric, vals, slow, &mut ends) {
+        if !crate::simd::split_parse(buf, n, numeric, vals, slow, &mut ends, &mut divisors) {
             split_parse_portable(buf, n, numeric, vals, slow, &mut ends);
         }
         self.ends = ends;
+        self.divisors = divisors;
         self.split = true;
     }
 
@@ -380,11 +386,15 @@ mod tests {
             state
         };
         let mut fast = 0;
+        // The SSE4.1 parser's scratch, kept across rows of varying widths as a reader keeps it.
+        let mut divisors = Vec::new();
+        // A signalling NaN in the columns not parsed: both paths must leave their bits alone.
+        let untouched = f64::from_bits(0x7ff0_0000_0000_0001);
         for _ in 0..4000 {
             let width = 1 + (next() % 130) as usize;
             let (row, n) = random_row(&mut next, width);
             let numeric: Vec<bool> = (0..width).map(|c| c % 17 != 5).collect();
-            let (mut vals, mut slow, mut ends) = (vec![f64::NAN; width], Vec::new(), Vec::new());
+            let (mut vals, mut slow, mut ends) = (vec![untouched; width], Vec::new(), Vec::new());
             split_parse_portable(&row, n, &numeric, &mut vals, &mut slow, &mut ends);
             let mut want_ends: Vec<usize> = (0..n).filter(|&i| row[i] == b',').collect();
             want_ends.push(n);
@@ -402,8 +412,8 @@ mod tests {
                     fast += 1;
                 }
             }
-            let (mut v2, mut s2, mut e2) = (vec![f64::NAN; width], Vec::new(), Vec::new());
-            if crate::simd::split_parse(&row, n, &numeric, &mut v2, &mut s2, &mut e2) {
+            let (mut v2, mut s2, mut e2) = (vec![untouched; width], Vec::new(), Vec::new());
+            if crate::simd::split_parse(&row, n, &numeric, &mut v2, &mut s2, &mut e2, &mut divisors) {
                 assert_eq!(e2, ends);
                 assert_eq!(s2, slow);
                 for c in 0..read {

@@ -9,7 +9,8 @@
 //! (`pshufb`), the digits right-aligned in a sixteen-byte register and combined pairwise by
 //! multiply-adds (`pmaddubsw`, `pmaddwd`, `packusdw`) into one integer significand, and the
 //! value is that significand over a power of ten, one correctly rounded division (Clinger's
-//! fast path, taken only for significands up to 2^53, like [`crate::log::parse_prefix`]). Any
+//! fast path, taken only for significands up to 2^53, like [`crate::log::parse_prefix`]); the
+//! row's divisions are done together after its last field, two or more per instruction. Any
 //! other field (longer, with an exponent, a NaN spelling, a blank, a stray byte) takes the
 //! portable parsers, so the numbers are those of the portable path bit for bit (test
 //! `simd_rows_equal_portable_rows` in `rows`).
@@ -30,7 +31,8 @@ pub(crate) static FORCE_PORTABLE: std::sync::atomic::AtomicBool = std::sync::ato
 /// Splits the row `buf[..n]` at its commas into `ends` (each field's end offset) and parses each
 /// field `c` with `numeric[c]` into `vals[c]`, listing in `slow` those for the general parser,
 /// like the portable loop; `false` (nothing done) when the CPU lacks SSE4.1 or `buf` holds fewer
-/// than [`LOOKAHEAD`] bytes past `n`.
+/// than [`LOOKAHEAD`] bytes past `n`. `divisors` is scratch kept by the caller between rows
+/// (sized to `vals` here on first use, every entry 1 between calls).
 pub(crate) fn split_parse(
     buf: &[u8],
     n: usize,
@@ -38,20 +40,22 @@ pub(crate) fn split_parse(
     vals: &mut [f64],
     slow: &mut Vec<usize>,
     ends: &mut Vec<usize>,
+    divisors: &mut Vec<f64>,
 ) -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         if buf.len() >= n + LOOKAHEAD
             && !FORCE_PORTABLE.load(std::sync::atomic::Ordering::Relaxed)
             && std::arch::is_x86_feature_detected!("sse4.1")
+            && std::arch::is_x86_feature_detected!("popcnt")
         {
-            // SAFETY: the CPU has SSE4.1 (checked above), and `buf` extends LOOKAHEAD bytes past
-            // `n`, which is all the function's loads need.
-            unsafe { x86::split_parse_sse41(buf, n, numeric, vals, slow, ends) };
+            // SAFETY: the CPU has SSE4.1 and POPCNT (checked above), and `buf` extends LOOKAHEAD
+            // bytes past `n`, which is all the function's loads need.
+            unsafe { x86::split_parse_sse41(buf, n, numeric, vals, slow, ends, divisors) };
             return true;
         }
     }
-    let _ = (buf, n, numeric, vals, slow, ends);
+    let _ = (buf, n, numeric, vals, slow, ends, divisors);
     false
 }
 
@@ -101,11 +105,13 @@ mod x86 {
         t
     };
 
-    /// The value of the field `buf[s..end]` on the vector fast path, or None (the portable
-    /// parsers decide). The caller guarantees `s + 16 <= buf.len()`.
+    /// The field `buf[s..end]` on the vector fast path as its signed significand and the power
+    /// of ten to divide it by (the value is their correctly rounded quotient, which the caller
+    /// forms for the whole row at once), or None (the portable parsers decide). The caller
+    /// guarantees `s + 16 <= buf.len()`.
     #[inline]
-    #[target_feature(enable = "sse2,ssse3,sse4.1")]
-    unsafe fn field16(buf: &[u8], s: usize, end: usize) -> Option<f64> {
+    #[target_feature(enable = "sse2,ssse3,sse4.1,popcnt")]
+    unsafe fn field16(buf: &[u8], s: usize, end: usize) -> Option<(f64, f64)> {
         let len = end - s;
         if len > 16 {
             return None;
@@ -139,13 +145,14 @@ mod x86 {
         let lo = _mm_extract_epi32::<1>(octs) as u32 as u64;
         let mant = hi * 100_000_000 + lo;
         let frac = (len - d).saturating_sub(1);
-        let x = mant as f64 / POW10[frac];
-        (ok & (mant <= 1u64 << 53)).then(|| f64::from_bits(x.to_bits() | (u64::from(neg) << 63)))
+        // Exact (mant <= 2^53); the sign before the division, as round-to-nearest is symmetric.
+        let m = f64::from_bits((mant as f64).to_bits() | (u64::from(neg) << 63));
+        (ok & (mant <= 1u64 << 53)).then_some((m, POW10[frac]))
     }
 
     /// [`super::split_parse`] with SSE4.1. The caller guarantees the CPU has it and
     /// `buf.len() >= n + LOOKAHEAD`.
-    #[target_feature(enable = "sse2,ssse3,sse4.1")]
+    #[target_feature(enable = "sse2,ssse3,sse4.1,popcnt")]
     pub(super) unsafe fn split_parse_sse41(
         buf: &[u8],
         n: usize,
@@ -153,7 +160,15 @@ mod x86 {
         vals: &mut [f64],
         slow: &mut Vec<usize>,
         ends: &mut Vec<usize>,
+        divisors: &mut Vec<f64>,
     ) {
+        // Every entry of `divisors` is 1 between rows; a field on the fast path leaves its
+        // significand in `vals[c]` and its power of ten in `divisors[c]`, and the row's
+        // divisions are done together at the end. (One division per field, in line, was a third
+        // of the parse: each field's retirement waited for its division.)
+        if divisors.len() < vals.len() {
+            divisors.resize(vals.len(), 1.0);
+        }
         // Field `c`, `buf[start..end]`: its end, and its value or its place in the slow list
         // (a macro, not a closure or a function: inlined at both places for certain).
         macro_rules! field {
@@ -162,11 +177,15 @@ mod x86 {
                 ends.push(end);
                 if numeric.get(c) == Some(&true) {
                     // SAFETY: start <= n and buf.len() >= n + 64 (caller).
-                    let x = match unsafe { field16(buf, start, end) } {
-                        Some(x) => Some(x),
-                        None => field_value(buf, start, end),
-                    };
-                    store(c, x, vals, slow);
+                    match unsafe { field16(buf, start, end) } {
+                        Some((m, p)) => {
+                            if let (Some(v), Some(d)) = (vals.get_mut(c), divisors.get_mut(c)) {
+                                *v = m;
+                                *d = p;
+                            }
+                        }
+                        None => store(c, field_value(buf, start, end), vals, slow),
+                    }
                 }
             }};
         }
@@ -194,5 +213,12 @@ mod x86 {
             base += 64;
         }
         field!(c, start, n);
+        let k = ends.len().min(vals.len()).min(divisors.len());
+        for (v, d) in vals[..k].iter_mut().zip(divisors[..k].iter_mut()) {
+            // A value not on the fast path has divisor 1 and keeps its bits exactly.
+            let q = *v / *d;
+            *v = if *d != 1.0 { q } else { *v };
+            *d = 1.0;
+        }
     }
 }
