@@ -576,7 +576,7 @@ fn read_block(m: &[f64], n: usize, r0: usize, c0: usize) -> [[f64; 4]; 4] {
 fn write_block_transposed(m: &mut [f64], n: usize, r0: usize, c0: usize, b: &[[f64; 4]; 4]) {
     for r in 0..4 {
         let at = (c0 + r) * n + r0;
-        m[at..at + 4].copy_from_slice(&[b[0][r], b[1][r], b[2][r], b[3][r]]);
+        m[at..at + 4].copy_from_slice(&b.map(|column| column[r]));
     }
 }
 
