@@ -296,7 +296,7 @@ impl Mbko {
         gemm_lower::<FMA, WIDE>(self.p11.as_mut_slice(), Addend::Itself, -1.0, z1, z1, n);
         gemm::<FMA, WIDE>(self.p21.as_mut_slice(), Addend::Itself, -1.0, z2, z1, n);
         gemm_lower::<FMA, WIDE>(self.p22.as_mut_slice(), Addend::Itself, -1.0, z2, z2, n);
-        transpose_into(self.p12.as_mut_slice(), self.p21.as_slice(), n);
+        self.p12.tr_copy_from(&self.p21);
         mirror_lower(self.p11.as_mut_slice(), n);
         mirror_lower(self.p22.as_mut_slice(), n);
     }
@@ -339,7 +339,7 @@ impl Mbko {
         std::mem::swap(&mut self.p11, &mut self.x11);
         std::mem::swap(&mut self.p21, &mut self.x21);
         std::mem::swap(&mut self.p22, &mut self.x22);
-        transpose_into(self.p12.as_mut_slice(), self.p21.as_slice(), n);
+        self.p12.tr_copy_from(&self.p21);
         mirror_lower(self.p11.as_mut_slice(), n);
         mirror_lower(self.p22.as_mut_slice(), n);
     }
@@ -503,80 +503,12 @@ fn gemm_lower<const FMA: bool, const WIDE: bool>(
     gemm_kernel::<true, FMA, WIDE>(c, d, alpha, a, b, n);
 }
 
-/// Copies the lower triangle of the column-major n x n `c` onto its upper triangle, by 4 x 4
-/// blocks: four contiguous column pieces read, four contiguous row pieces written (the
-/// entry-by-entry loop, one strided store per entry, took ~490 ns for n = 24 against ~150–200
-/// ns; the MBKO mirrors three matrices a tick).
-#[inline(always)]
+/// Copies the lower triangle of the column-major n x n `c` onto its upper triangle.
 fn mirror_lower(c: &mut [f64], n: usize) {
-    if c.len() < n * n {
-        return;
-    }
-    let nb = n / 4 * 4;
-    for bj in (0..nb).step_by(4) {
-        // The diagonal block: its strictly lower entries only.
-        for q in 0..4 {
-            for r in q + 1..4 {
-                c[(bj + r) * n + bj + q] = c[(bj + q) * n + bj + r];
-            }
-        }
-        for bi in (bj + 4..nb).step_by(4) {
-            let block = read_block(c, n, bi, bj);
-            write_block_transposed(c, n, bj, bi, &block);
-        }
-        for i in nb..n {
-            for q in 0..4 {
-                c[i * n + bj + q] = c[(bj + q) * n + i];
-            }
-        }
-    }
-    for j in nb..n {
+    for j in 0..n {
         for i in j + 1..n {
             c[i * n + j] = c[j * n + i];
         }
-    }
-}
-
-/// `dst = srcᵀ` for column-major n x n matrices, by 4 x 4 blocks as [`mirror_lower`].
-#[inline(always)]
-fn transpose_into(dst: &mut [f64], src: &[f64], n: usize) {
-    if dst.len() < n * n || src.len() < n * n {
-        return;
-    }
-    let nb = n / 4 * 4;
-    for bj in (0..nb).step_by(4) {
-        for bi in (0..nb).step_by(4) {
-            let block = read_block(src, n, bi, bj);
-            write_block_transposed(dst, n, bj, bi, &block);
-        }
-    }
-    for j in 0..n {
-        let rows = if j < nb { nb..n } else { 0..n };
-        for i in rows {
-            dst[i * n + j] = src[j * n + i];
-        }
-    }
-}
-
-/// Rows `r0..r0 + 4` of columns `c0..c0 + 4` of the column-major n x n `m`: entry `[q][r]` is
-/// `m(r0 + r, c0 + q)`.
-#[inline(always)]
-fn read_block(m: &[f64], n: usize, r0: usize, c0: usize) -> [[f64; 4]; 4] {
-    let mut b = [[0.0; 4]; 4];
-    for (q, bq) in b.iter_mut().enumerate() {
-        let at = (c0 + q) * n + r0;
-        bq.copy_from_slice(&m[at..at + 4]);
-    }
-    b
-}
-
-/// Writes the transpose of `b` ([`read_block`]'s layout) at rows `r0..r0 + 4`, columns
-/// `c0..c0 + 4`: `m(r0 + q, c0 + r) = b[q][r]`.
-#[inline(always)]
-fn write_block_transposed(m: &mut [f64], n: usize, r0: usize, c0: usize, b: &[[f64; 4]; 4]) {
-    for r in 0..4 {
-        let at = (c0 + r) * n + r0;
-        m[at..at + 4].copy_from_slice(&b.map(|column| column[r]));
     }
 }
 
@@ -716,28 +648,6 @@ fn gemm_tile<const R: usize, const C: usize, const FMA: bool>(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn block_mirror_and_transpose_equal_the_definitions() {
-        let mut r = crate::linalg::tests::numbers(0x1234_5678_9abc_def1);
-        for n in 1..=35 {
-            let m: Vec<f64> = (0..n * n).map(|_| r()).collect();
-            // The mirror: entry (i, j) above the diagonal becomes entry (j, i); the rest stays.
-            let mut got = m.clone();
-            mirror_lower(&mut got, n);
-            for j in 0..n {
-                for i in 0..n {
-                    let want = if i < j { m[i * n + j] } else { m[j * n + i] };
-                    assert_eq!(got[j * n + i].to_bits(), want.to_bits(), "mirror, n = {n}: ({i}, {j})");
-                }
-            }
-            // The transpose, against nalgebra's.
-            let src = DMatrix::from_column_slice(n, n, &m);
-            let mut dst = vec![f64::NAN; n * n];
-            transpose_into(&mut dst, src.as_slice(), n);
-            assert!(dst.as_slice() == src.transpose().as_slice(), "transpose, n = {n}");
-        }
-    }
 
     #[test]
     fn products_equal_the_triple_loop_for_every_size_and_stride() {
