@@ -13,7 +13,7 @@
 //! row's divisions are done together after its last field, two or more per instruction. Any
 //! other field (longer, with an exponent, a NaN spelling, a blank, a stray byte) takes the
 //! portable parsers, so the numbers are those of the portable path bit for bit (test
-//! `simd_rows_equal_portable_rows` in `rows`).
+//! `row_parsers_agree_with_std` in `rows`).
 //!
 //! This module holds the crate's `unsafe` apart from [`crate::inflate`]: the SSE4.1 function,
 //! called after the CPU was checked for it, and its unaligned loads, which stay inside the row's
