@@ -68,6 +68,8 @@ static int check_errors(bumper_pipeline *p, size_t nq, size_t nv) {
     if (bumper_pipeline_tau_ext(p, q, nv + 1) != BUMPER_ERR_LENGTH || bumper_pipeline_tau_ext(p, NULL, nv) != BUMPER_ERR_NULL)
         return fail(25, "tau_ext arguments");
     if (bumper_pipeline_isolated_body(p) != -1 || bumper_pipeline_isolated_body(NULL) != -1) return fail(26, "isolated body");
+    if (bumper_pipeline_status(NULL, NULL) != BUMPER_ERR_NULL || bumper_pipeline_status(p, NULL) != BUMPER_STATUS_NOT_STARTED)
+        return fail(28, "status before the first tick");
     return 0;
 }
 
@@ -95,6 +97,8 @@ int bumper_c_control_loop(const char *data, const char *out_path) {
     bumper_event ev;
     int mode;
     size_t nvdes;
+    unsigned long long status_counts[8] = {0};
+    uint64_t unused = 0;
     /* The loop: read a tick, step, react to starts and ends. */
     while (fscanf(in, "%lf %d %zu", &t, &mode, &nvdes) == 3) {
         if (nvdes != 0 && nvdes != nv) return fail(5, "vdes length");
@@ -122,6 +126,9 @@ int bumper_c_control_loop(const char *data, const char *out_path) {
             if (!isfinite(o[h].epsilon) || !isfinite(o[h].f_c_magnitude)) return fail(7, "non-finite output");
             if (o[h].epsilon > max_eps) max_eps = o[h].epsilon;
         }
+        int status = bumper_pipeline_status(p, &unused);
+        if (status < BUMPER_STATUS_NOT_STARTED || status > BUMPER_STATUS_SKIPPED_INPUT) return fail(27, "status");
+        status_counts[status]++;
         if (bumper_pipeline_tau_ext(p, tau_ext, nv) != BUMPER_OK) return fail(9, "tau_ext");
         for (size_t i = 0; i < nv; i++) tau_ext_sum += fabs(tau_ext[i]);
         if (bumper_pipeline_take_start(p, &ev) == 1) print_event(out, "start", &ev);
@@ -131,6 +138,9 @@ int bumper_c_control_loop(const char *data, const char *out_path) {
     if (bumper_pipeline_stats(p, &st) != BUMPER_OK) return fail(8, "stats");
     fprintf(out, "stats %llu %llu %llu\n", (unsigned long long)st.ticks, (unsigned long long)st.collisions,
             (unsigned long long)st.skipped_nonfinite);
+    fprintf(out, "status");
+    for (int i = 0; i < 8; i++) fprintf(out, " %llu", status_counts[i]);
+    fprintf(out, " unused %llu\n", (unsigned long long)unused);
     fprintf(out, "max_epsilon %.17g\n", max_eps);
     fprintf(out, "tau_ext_sum %.17g\n", tau_ext_sum);
     fclose(in);
@@ -169,6 +179,6 @@ size_t bumper_c_layout(size_t *out, size_t n) {
     PUT(offsetof(bumper_stats, duplicates)); PUT(offsetof(bumper_stats, time_backwards));
     PUT(offsetof(bumper_stats, ft_nonfinite)); PUT(offsetof(bumper_stats, contact_changes));
     PUT(offsetof(bumper_stats, rank_deficient)); PUT(offsetof(bumper_stats, collisions));
-    PUT(offsetof(bumper_stats, releases));
+    PUT(offsetof(bumper_stats, releases)); PUT(offsetof(bumper_stats, bridged));
     return k;
 }

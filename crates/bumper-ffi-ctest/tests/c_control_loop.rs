@@ -8,7 +8,7 @@ use bumper_dynamics::{Model, RootJoint};
 use bumper_eval::runner::log_mode;
 use bumper_io::config::ConfigFile;
 use bumper_io::demo::DEMO_LOGS;
-use bumper_pipeline::pipeline::{CollisionEvent, Mode, Pipeline, TickInput};
+use bumper_pipeline::pipeline::{CollisionEvent, Mode, Pipeline, TickInput, TickStatus};
 
 use std::ffi::CString;
 use std::fmt::Write as _;
@@ -61,7 +61,18 @@ fn a_c_control_loop_gets_the_rust_pipelines_collisions_bit_for_bit() {
         let mut pipe = Pipeline::new(&cfg, &model).expect("pipeline");
         let (mut data, mut want) = (String::new(), vec![format!("bodies {}", pipe.body_names().join(" "))]);
         let (mut max_eps, mut tau_ext_sum) = (0.0_f64, 0.0_f64);
+        // Per BUMPER_STATUS_* code (bumper.h), the ticks with that status.
+        let mut status_counts = [0u64; 8];
+        let mut k = 0usize;
         while reader.next_into(&mut s).expect("row") {
+            k += 1;
+            // A few faults for the status: a NaN in q (skipped), a lost tick (bridged).
+            if k % 2000 == 1700 {
+                continue;
+            }
+            if k % 2000 == 1500 {
+                s.q[3] = f64::NAN;
+            }
             // The log's mode, or the mode rule (BUMPER_MODE_RULE) for a log without one.
             let mode = log_mode(s.mode, has_mode);
             let code = match mode {
@@ -93,6 +104,16 @@ fn a_c_control_loop_gets_the_rust_pipelines_collisions_bit_for_bit() {
             for o in pipe.step(&tick) {
                 max_eps = max_eps.max(o.detection.epsilon);
             }
+            status_counts[match pipe.status() {
+                TickStatus::NotStarted => 0,
+                TickStatus::Armed => 1,
+                TickStatus::WarmingUp => 2,
+                TickStatus::Bridged => 3,
+                TickStatus::Reanchored => 4,
+                TickStatus::SkippedTime => 5,
+                TickStatus::Duplicate => 6,
+                TickStatus::SkippedInput => 7,
+            }] += 1;
             // The C loop sums |τ̂_ext| in index order, as here.
             for x in pipe.tau_ext().iter() {
                 tau_ext_sum += x.abs();
@@ -107,6 +128,9 @@ fn a_c_control_loop_gets_the_rust_pipelines_collisions_bit_for_bit() {
         }
         let st = pipe.stats();
         want.push(format!("stats {} {} {}", st.ticks, st.collisions, st.skipped_nonfinite));
+        assert!(status_counts[1] > 0 && status_counts[2] > 0 && status_counts[3] > 0 && status_counts[7] > 0);
+        let counts: Vec<String> = status_counts.iter().map(u64::to_string).collect();
+        want.push(format!("status {} unused {}", counts.join(" "), pipe.unused_ticks()));
         want.push(format!("max_epsilon {max_eps:.16e}"));
         want.push(format!("tau_ext_sum {tau_ext_sum:.16e}"));
         let data_path = dir.join(format!("{}.ticks", log.name));
@@ -184,6 +208,7 @@ fn the_headers_structs_have_the_rust_layout_and_compile_as_cpp() {
         offset_of!(S, rank_deficient),
         offset_of!(S, collisions),
         offset_of!(S, releases),
+        offset_of!(S, bridged),
     ];
     assert_eq!(bumper_ffi_ctest::c_layout(), want, "bumper.h and bumper-ffi's #[repr(C)] structs differ");
     assert!(bumper_ffi_ctest::cpp_header_check(), "bumper.h from C++");

@@ -109,7 +109,21 @@ typedef struct {
     uint64_t rank_deficient;    /* ticks with a rank-deficient hypothesis */
     uint64_t collisions;
     uint64_t releases;
+    uint64_t bridged;           /* missing ticks the estimator was stepped through (interpolated) */
 } bumper_stats;
+
+/* What the last bumper_pipeline_step() made of its input (bumper_pipeline_status()). A safety
+ * layer treats every status but ARMED, BRIDGED and REANCHORED as "the bumper cannot detect". */
+#define BUMPER_STATUS_NOT_STARTED 0  /* no tick yet */
+#define BUMPER_STATUS_ARMED 1        /* used; a collision that starts now is detected */
+#define BUMPER_STATUS_WARMING_UP 2   /* used, within the detectors' warm-up: nothing detected yet */
+#define BUMPER_STATUS_BRIDGED 3      /* used after at most 50 ms of missing ticks, bridged */
+#define BUMPER_STATUS_REANCHORED 4   /* used after a longer gap or a jump back: a force that
+                                        changed while ticks were missing is not seen */
+#define BUMPER_STATUS_SKIPPED_TIME 5 /* not used: the time was not finite (outputs held) */
+#define BUMPER_STATUS_DUPLICATE 6    /* not used: the last tick's time again (outputs held) */
+#define BUMPER_STATUS_SKIPPED_INPUT 7 /* not used: q, v or tau non-finite, corrupt or of the
+                                         wrong length (outputs held) */
 
 /*
  * Builds a pipeline. urdf: a URDF file, or "builtin:anymal-kinova" / "builtin:panda" (bundled).
@@ -170,6 +184,10 @@ int64_t bumper_pipeline_isolated_body(const bumper_pipeline *p);
 int bumper_pipeline_mode(const bumper_pipeline *p);
 /* The counters; BUMPER_OK or BUMPER_ERR_NULL. */
 int bumper_pipeline_stats(const bumper_pipeline *p, bumper_stats *out);
+/* The last tick's BUMPER_STATUS_*, and into unused_ticks (when not NULL) how many calls of
+ * bumper_pipeline_step() in a row, up to the last, did not use their input (0 after a used
+ * tick); BUMPER_ERR_NULL for a NULL pipeline. */
+int bumper_pipeline_status(const bumper_pipeline *p, uint64_t *unused_ticks);
 
 #ifdef __cplusplus
 }

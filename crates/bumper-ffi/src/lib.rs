@@ -11,7 +11,9 @@
 use bumper_dynamics::Model;
 use bumper_io::config::ConfigFile;
 use bumper_io::robots::load_robot;
-use bumper_pipeline::pipeline::{CollisionEvent, HypothesisOutput, Mode, Pipeline, PipelineStats, TickInput};
+use bumper_pipeline::pipeline::{
+    CollisionEvent, HypothesisOutput, Mode, Pipeline, PipelineStats, TickInput, TickStatus,
+};
 use std::ffi::{CStr, CString, c_char, c_int};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
@@ -34,6 +36,23 @@ pub const BUMPER_MODE_STANCE: i32 = 0;
 pub const BUMPER_MODE_ARM_MOTION: i32 = 1;
 /// [`Mode::Trot`].
 pub const BUMPER_MODE_TROT: i32 = 2;
+
+/// `BUMPER_STATUS_*` (bumper.h): [`TickStatus`] as codes.
+pub const BUMPER_STATUS_NOT_STARTED: c_int = 0;
+/// See [`BUMPER_STATUS_NOT_STARTED`].
+pub const BUMPER_STATUS_ARMED: c_int = 1;
+/// See [`BUMPER_STATUS_NOT_STARTED`].
+pub const BUMPER_STATUS_WARMING_UP: c_int = 2;
+/// See [`BUMPER_STATUS_NOT_STARTED`].
+pub const BUMPER_STATUS_BRIDGED: c_int = 3;
+/// See [`BUMPER_STATUS_NOT_STARTED`].
+pub const BUMPER_STATUS_REANCHORED: c_int = 4;
+/// See [`BUMPER_STATUS_NOT_STARTED`].
+pub const BUMPER_STATUS_SKIPPED_TIME: c_int = 5;
+/// See [`BUMPER_STATUS_NOT_STARTED`].
+pub const BUMPER_STATUS_DUPLICATE: c_int = 6;
+/// See [`BUMPER_STATUS_NOT_STARTED`].
+pub const BUMPER_STATUS_SKIPPED_INPUT: c_int = 7;
 
 /// The pipeline behind `bumper_pipeline *`, with the names handed out to C.
 pub struct BumperPipeline {
@@ -632,6 +651,33 @@ pub unsafe extern "C" fn bumper_pipeline_mode(p: *const BumperPipeline) -> c_int
         Mode::ArmMotion => BUMPER_MODE_ARM_MOTION,
         Mode::Trot => BUMPER_MODE_TROT,
     })
+}
+
+/// `bumper_pipeline_status` (bumper.h): the last tick's `BUMPER_STATUS_*`, and the count of
+/// unused ticks in a row into `unused_ticks` when it is not NULL.
+///
+/// # Safety
+/// `p` NULL or live; `unused_ticks` NULL or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn bumper_pipeline_status(p: *const BumperPipeline, unused_ticks: *mut u64) -> c_int {
+    // SAFETY: the caller's contract.
+    let Some(p) = (unsafe { get(p) }) else {
+        return BUMPER_ERR_NULL;
+    };
+    // SAFETY: the caller's contract.
+    if let Some(u) = unsafe { unused_ticks.as_mut() } {
+        *u = p.pipe.unused_ticks();
+    }
+    match p.pipe.status() {
+        TickStatus::NotStarted => BUMPER_STATUS_NOT_STARTED,
+        TickStatus::Armed => BUMPER_STATUS_ARMED,
+        TickStatus::WarmingUp => BUMPER_STATUS_WARMING_UP,
+        TickStatus::Bridged => BUMPER_STATUS_BRIDGED,
+        TickStatus::Reanchored => BUMPER_STATUS_REANCHORED,
+        TickStatus::SkippedTime => BUMPER_STATUS_SKIPPED_TIME,
+        TickStatus::Duplicate => BUMPER_STATUS_DUPLICATE,
+        TickStatus::SkippedInput => BUMPER_STATUS_SKIPPED_INPUT,
+    }
 }
 
 /// `bumper_pipeline_stats` (bumper.h).

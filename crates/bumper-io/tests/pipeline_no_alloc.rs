@@ -87,10 +87,16 @@ fn every_configuration_steps_without_allocating() {
         }
         let before = bumper_alloc_counter::allocations();
         for (k, row) in rows.iter().enumerate().skip(100) {
+            // Three lost ticks: the estimator is stepped through them (the bridge).
+            if (1200..1203).contains(&k) {
+                continue;
+            }
             assert!(step(&mut pipe, row, k), "{label}: non-finite output at tick {k}");
+            assert!(pipe.status().used(), "{label}: tick {k}");
         }
         let allocs = bumper_alloc_counter::allocations() - before;
         assert_eq!(allocs, 0, "{label}: {allocs} allocations");
+        assert_eq!(pipe.stats().bridged, 3, "{label}");
         checked += 1;
     }
     assert_eq!(checked, 58);

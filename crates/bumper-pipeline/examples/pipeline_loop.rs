@@ -6,7 +6,7 @@
 use bumper_dynamics::{Model, RootJoint};
 use bumper_io::config::ConfigFile;
 use bumper_io::demo::DEMO_LOGS;
-use bumper_pipeline::pipeline::{Pipeline, TickInput};
+use bumper_pipeline::pipeline::{Pipeline, TickInput, TickStatus};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     // Once, at start-up: the model, the configuration (the thesis's for the bundled robot; for
@@ -34,6 +34,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         });
         // out[h]: per hypothesis (arm, base) F_ext, F', threshold, detector phase, ε, F_dis, F_c.
         let _eps_arm = out[0].detection.epsilon;
+        // Whether the bumper can detect at this tick: a safety layer slows the robot down when
+        // it cannot (warm-up, inputs rejected for a while: the outputs are then held).
+        let status = pipe.status();
+        if !status.detecting() && status != TickStatus::WarmingUp && pipe.unused_ticks() > 40 {
+            println!("t = {:6.2} s: the bumper has been blind for {} ticks ({status:?})", s.t, pipe.unused_ticks());
+        }
         if let Some(start) = pipe.take_start() {
             // React here (stop, comply, ...): the collision has just been detected.
             println!("t = {:6.2} s: collision detected ({:?} mode)", start.start, pipe.mode());
@@ -51,6 +57,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     let st = pipe.stats();
-    println!("{} ticks, {} collisions, {} ticks skipped (non-finite)", st.ticks, st.collisions, st.skipped_nonfinite);
+    println!(
+        "{} ticks, {} collisions, {} ticks skipped (non-finite), {} missing ticks bridged",
+        st.ticks, st.collisions, st.skipped_nonfinite, st.bridged
+    );
     Ok(())
 }

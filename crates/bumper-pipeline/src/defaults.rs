@@ -15,6 +15,17 @@ use bumper_dynamics::Model;
 /// product or square of the pipeline can overflow.
 pub const INPUT_LIMIT: f64 = 1e9;
 
+/// The longest stretch of missing ticks (s) the pipeline bridges for the torque estimator (50 ms:
+/// 20 ticks at 400 Hz). After lost ticks, or ticks skipped for their state, it steps the
+/// estimator through the missing ones on inputs interpolated linearly between the ticks on
+/// either side, so that the observers' integrals see the momentum change across the hole; after
+/// a longer gap they re-anchor. With ticks dropped every 2 s from the demo logs
+/// (`short_gaps_are_bridged_without_false_detections` in tests/faults.rs), re-anchoring after a
+/// single lost tick leaves 6.3–9.0 N·m of error in `τ̂_ext` (one noisy sample carried forward),
+/// false detections and a missed collision; bridged, 0.17–0.32 N·m after one lost tick and
+/// 1.7–2.9 N·m after 20, with the detections of the complete log.
+pub const BRIDGE_MAX_S: f64 = 0.05;
+
 /// Feet of the bundled anymal-kinova.
 pub const ANYMAL_FEET: [&str; 4] = ["LF_FOOT", "LH_FOOT", "RF_FOOT", "RH_FOOT"];
 /// Arm tip of the bundled anymal-kinova (the thesis's arm hypothesis is the end effector).

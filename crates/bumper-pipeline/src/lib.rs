@@ -34,5 +34,5 @@ pub mod wrench;
 
 pub use error::ConfigError;
 pub use estimate::{EstimatorConfig, EstimatorInput, EstimatorStats, TorqueEstimator};
-pub use pipeline::{CollisionEvent, EventStage, Pipeline, PipelineConfig, TickInput};
+pub use pipeline::{CollisionEvent, EventStage, Pipeline, PipelineConfig, TickInput, TickStatus};
 pub use terms::{DofRoles, Role, RoleValues, Terms, TermsNeed};

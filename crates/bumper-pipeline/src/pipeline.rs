@@ -273,6 +273,48 @@ pub struct CollisionEvent {
     pub peak_observer: f64,
 }
 
+/// What the last [`Pipeline::step`] made of its input, for the loop around the pipeline: a
+/// safety layer has to know when the virtual bumper cannot detect (a skipped tick's outputs are
+/// the last used tick's, held). [`Pipeline::unused_ticks`] counts how long it has been so.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TickStatus {
+    /// No tick yet.
+    #[default]
+    NotStarted,
+    /// Used; a collision that starts now is detected.
+    Armed,
+    /// Used, within the detectors' warm-up after the first tick ([`TimeSpanConfig::warmup`]):
+    /// nothing is detected yet.
+    WarmingUp,
+    /// Used after missing ticks (lost, or skipped for their state) over at most
+    /// [`defaults::BRIDGE_MAX_S`], which the estimator stepped through on inputs interpolated between this tick and
+    /// the last used one: it saw the momentum change across the hole.
+    Bridged,
+    /// Used after a longer time gap, `TickInput::gap` or a jump backwards: the observers
+    /// re-anchored so that `τ̂_ext` continues from its last value. A force that changed while
+    /// ticks were missing is not seen; one that starts from here on is.
+    Reanchored,
+    /// Not used: the time was not finite.
+    SkippedTime,
+    /// Not used: the time equals the last tick's (a duplicated tick).
+    Duplicate,
+    /// Not used: `q`, `v` or `τ` held a non-finite entry or one beyond
+    /// [`defaults::INPUT_LIMIT`], had the wrong length, or the dynamics failed at that state.
+    SkippedInput,
+}
+
+impl TickStatus {
+    /// The tick's input was used (its outputs are fresh).
+    pub fn used(self) -> bool {
+        matches!(self, TickStatus::Armed | TickStatus::WarmingUp | TickStatus::Bridged | TickStatus::Reanchored)
+    }
+
+    /// A collision starting at this tick would be detected: used and past the warm-up.
+    pub fn detecting(self) -> bool {
+        matches!(self, TickStatus::Armed | TickStatus::Bridged | TickStatus::Reanchored)
+    }
+}
+
 /// Counters. `#[repr(C)]`: the C interface hands it out as `bumper_stats` (bumper-ffi).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[repr(C)]
@@ -300,6 +342,9 @@ pub struct PipelineStats {
     /// First peaks taken for the release of the last collision
     /// ([`TimeSpanConfig::release_window`]).
     pub releases: u64,
+    /// Missing ticks the estimator was stepped through on interpolated inputs
+    /// ([`defaults::BRIDGE_MAX_S`]).
+    pub bridged: u64,
 }
 
 impl PipelineStats {
@@ -315,6 +360,7 @@ impl PipelineStats {
             ("contact changes", self.contact_changes),
             ("rank-deficient ticks", self.rank_deficient),
             ("releases taken for second peaks", self.releases),
+            ("missing ticks bridged", self.bridged),
         ] {
             if v > 0 {
                 parts.push(format!("{v} {n}"));
@@ -764,6 +810,15 @@ impl EventStage {
         &self.out
     }
 
+    /// True while a detecting hypothesis is within its detector's warm-up
+    /// ([`TimeSpanConfig::warmup`]): no collision can start yet.
+    pub fn warming_up(&self) -> bool {
+        self.hyps.iter().filter(|h| h.detect).any(|h| match &h.detector {
+            HypDetector::TimeSpan(d) => d.warming_up(),
+            HypDetector::Conventional(d) => d.warming_up(),
+        })
+    }
+
     /// The collision that ended most recently, once.
     pub fn take_event(&mut self) -> Option<CollisionEvent> {
         self.last_event.take()
@@ -786,12 +841,23 @@ pub struct Pipeline {
     mode: Mode,
     ts: f64,
     last_t: Option<f64>,
+    /// The time of the last used tick, its terms and known forces (the left end of a bridge
+    /// across at most `bridge_ticks` missing ticks, [`defaults::BRIDGE_MAX_S`]), and the
+    /// bridge's own buffers.
+    last_used_t: Option<f64>,
+    bridge_ticks: u32,
+    prev_terms: Terms,
+    prev_tau: DVector<f64>,
+    bridge_terms: Terms,
+    bridge_tau: DVector<f64>,
     last_contact: Vec<bool>,
     /// Ticks each foot stays in the contact set after its flag cleared ([`PipelineConfig::contact_hold`]).
     hold_ticks: u32,
     hold_left: Vec<u32>,
     contact_held: Vec<bool>,
     stats: PipelineStats,
+    status: TickStatus,
+    unused_ticks: u64,
 }
 
 impl Pipeline {
@@ -835,8 +901,9 @@ impl Pipeline {
             });
         }
         let nfeet = cfg.wrench.feet.len();
+        let estimator_need = estimator.terms_need();
         Ok(Pipeline {
-            terms: Terms::with_need(model, estimator.terms_need()),
+            terms: Terms::with_need(model, estimator_need),
             estimator,
             ft,
             tau: DVector::zeros(model.nv),
@@ -849,11 +916,19 @@ impl Pipeline {
             mode: Mode::Stance,
             ts: cfg.ts,
             last_t: None,
+            last_used_t: None,
+            bridge_ticks: (defaults::BRIDGE_MAX_S / cfg.ts).round() as u32,
+            prev_terms: Terms::with_need(model, estimator_need),
+            prev_tau: DVector::zeros(model.nv),
+            bridge_terms: Terms::with_need(model, estimator_need),
+            bridge_tau: DVector::zeros(model.nv),
             last_contact: vec![true; nfeet],
             hold_ticks: (cfg.contact_hold / cfg.ts).round() as u32,
             hold_left: vec![0; nfeet],
             contact_held: vec![true; nfeet],
             stats: PipelineStats::default(),
+            status: TickStatus::NotStarted,
+            unused_ticks: 0,
             model: model.clone(),
         })
     }
@@ -876,6 +951,18 @@ impl Pipeline {
     /// Counters.
     pub fn stats(&self) -> PipelineStats {
         PipelineStats { collisions: self.events.collisions, releases: self.events.releases, ..self.stats }
+    }
+
+    /// What the last [`Pipeline::step`] made of its input ([`TickStatus`]).
+    pub fn status(&self) -> TickStatus {
+        self.status
+    }
+
+    /// Consecutive calls of [`Pipeline::step`], up to the last one, whose input was not used
+    /// (0 after a used tick): how long the outputs have been held, in ticks. A safety layer
+    /// stops trusting the bumper when this exceeds its budget.
+    pub fn unused_ticks(&self) -> u64 {
+        self.unused_ticks
     }
 
     /// The torque estimator (its state, e.g. the Kalman covariance).
@@ -917,28 +1004,41 @@ impl Pipeline {
     /// One tick. Returns the per-hypothesis outputs; a collision that ended at this tick is
     /// available from [`Pipeline::take_event`], one that started from [`Pipeline::take_start`].
     pub fn step(&mut self, input: &TickInput) -> &[HypothesisOutput] {
+        self.status = self.step_status(input);
+        if self.status.used() {
+            self.unused_ticks = 0;
+        } else {
+            self.unused_ticks += 1;
+        }
+        self.events.outputs()
+    }
+
+    /// [`Pipeline::step`] but for the status bookkeeping: the tick's status.
+    fn step_status(&mut self, input: &TickInput) -> TickStatus {
         self.stats.ticks += 1;
-        // Time: duplicates are skipped; a jump backwards or a step above 1.5 T_s re-anchors.
+        // Time: duplicates are skipped; a jump backwards re-anchors, and so does a step above
+        // 1.5 T_s unless it is short enough to bridge (below).
         let mut gap = input.gap;
         if !input.t.is_finite() {
             self.stats.skipped_nonfinite += 1;
-            return self.events.outputs();
+            return TickStatus::SkippedTime;
         }
         if let Some(lt) = self.last_t {
             let dt = input.t - lt;
             if dt == 0.0 {
                 self.stats.duplicates += 1;
-                return self.events.outputs();
+                return TickStatus::Duplicate;
             }
             if dt < 0.0 {
                 self.stats.time_backwards += 1;
                 gap = true;
-            } else if dt > 1.5 * self.ts {
-                gap = true;
             }
+            // A time gap, counted here; bridged or re-anchored below.
+            self.stats.gaps += u64::from(dt < 0.0 || dt > 1.5 * self.ts || input.gap);
+        } else {
+            self.stats.gaps += u64::from(input.gap);
         }
         self.last_t = Some(input.t);
-        self.stats.gaps += u64::from(gap);
         if input.contact.len() == self.last_contact.len() && input.contact != self.last_contact.as_slice() {
             self.stats.contact_changes += 1;
             self.last_contact.copy_from_slice(input.contact);
@@ -955,12 +1055,13 @@ impl Pipeline {
             || input.tau.len() != self.model.nv
         {
             self.stats.skipped_nonfinite += 1;
-            return self.events.outputs();
+            return TickStatus::SkippedInput;
         }
         if self.terms.update(&self.model, input.q, input.v).is_err() {
             self.stats.skipped_nonfinite += 1;
-            return self.events.outputs();
+            return TickStatus::SkippedInput;
         }
+
         self.tau.copy_from_slice(input.tau);
         if let (Some(ft), Some(raw)) = (self.ft.as_mut(), input.ft) {
             if all_within(raw, defaults::INPUT_LIMIT) {
@@ -971,6 +1072,33 @@ impl Pipeline {
             }
         }
         self.estimator.use_alternate(self.mode == Mode::Trot);
+        // Ticks missing since the last used one (lost, or skipped for their state): up to
+        // `bridge_ticks` of them (defaults::BRIDGE_MAX_S) the estimator steps through, on
+        // interpolated inputs; more are a gap, where it re-anchors.
+        let mut bridged = false;
+        if let (false, Some(lu)) = (gap, self.last_used_t) {
+            let steps = ((input.t - lu) / self.ts).round();
+            if steps > f64::from(self.bridge_ticks) + 1.0 {
+                gap = true;
+            } else if steps >= 2.0 {
+                let missing = steps as u32 - 1;
+                for i in 1..=missing {
+                    let s = f64::from(i) / f64::from(missing + 1);
+                    self.bridge_terms.lerp_values(&self.prev_terms, &self.terms, s);
+                    for ((o, a), b) in self.bridge_tau.iter_mut().zip(self.prev_tau.iter()).zip(self.tau.iter()) {
+                        *o = a + s * (b - a);
+                    }
+                    let input =
+                        EstimatorInput { terms: &self.bridge_terms, tau: self.bridge_tau.as_slice(), gap: false };
+                    self.estimator.step(&input);
+                }
+                self.stats.bridged += u64::from(missing);
+                bridged = true;
+            }
+        }
+        self.last_used_t = Some(input.t);
+        self.prev_terms.copy_values_from(&self.terms);
+        self.prev_tau.copy_from(&self.tau);
         let tau_hat = self.estimator.step(&EstimatorInput { terms: &self.terms, tau: self.tau.as_slice(), gap });
         // The contact set of Eq. (3): the flags, each foot held for `contact_hold` after it lifts.
         let contact: &[bool] = if input.contact.len() == self.contact_held.len() && self.hold_ticks > 0 {
@@ -998,7 +1126,15 @@ impl Pipeline {
         for (o, r) in self.events.out.iter_mut().zip(&self.rank) {
             o.rank_deficient = *r;
         }
-        self.events.outputs()
+        if self.events.warming_up() {
+            TickStatus::WarmingUp
+        } else if gap {
+            TickStatus::Reanchored
+        } else if bridged {
+            TickStatus::Bridged
+        } else {
+            TickStatus::Armed
+        }
     }
 
     /// The collision that ended most recently, once.

@@ -92,6 +92,37 @@ impl Terms {
         Ok(())
     }
 
+    /// The values of `other` (`m` with [`TermsNeed::Full`], `p`, `n`, `h`, `g`, `v`; not the
+    /// workspace); allocation-free for buffers of the same model.
+    pub fn copy_values_from(&mut self, other: &Terms) {
+        if self.need == TermsNeed::Full {
+            self.m.copy_from(&other.m);
+        }
+        self.p.copy_from(&other.p);
+        self.n.copy_from(&other.n);
+        self.h.copy_from(&other.h);
+        self.g.copy_from(&other.g);
+        self.v.copy_from(&other.v);
+    }
+
+    /// The values `a + s (b - a)` of the terms (as [`Terms::copy_values_from`]): a tick between
+    /// two, by linear interpolation, for the observers across missing ticks.
+    pub fn lerp_values(&mut self, a: &Terms, b: &Terms, s: f64) {
+        fn lerp(out: &mut [f64], a: &[f64], b: &[f64], s: f64) {
+            for ((o, x), y) in out.iter_mut().zip(a).zip(b) {
+                *o = x + s * (y - x);
+            }
+        }
+        if self.need == TermsNeed::Full {
+            lerp(self.m.as_mut_slice(), a.m.as_slice(), b.m.as_slice(), s);
+        }
+        lerp(self.p.as_mut_slice(), a.p.as_slice(), b.p.as_slice(), s);
+        lerp(self.n.as_mut_slice(), a.n.as_slice(), b.n.as_slice(), s);
+        lerp(self.h.as_mut_slice(), a.h.as_slice(), b.h.as_slice(), s);
+        lerp(self.g.as_mut_slice(), a.g.as_slice(), b.g.as_slice(), s);
+        lerp(self.v.as_mut_slice(), a.v.as_slice(), b.v.as_slice(), s);
+    }
+
     /// What this instance computes.
     pub fn need(&self) -> TermsNeed {
         self.need

@@ -287,3 +287,206 @@ fn desired_velocities_are_read_only_where_reads_vdes_says() {
     assert!(trace(given, &[]) == trace(given, &wild), "vdes changed a pipeline that does not read it");
     assert!(trace(None, &[]) != trace(None, &wild), "the mode rule ignored vdes");
 }
+
+/// `Pipeline::status` names what each tick was: the warm-up of the thesis's detector (the
+/// author's 1000 samples), each fault kind, the bridging of a few missing ticks and the
+/// re-anchoring after a longer gap; a skipped tick
+/// holds the outputs bit for bit, `unused_ticks` counts the held stretch, and the bumper detects
+/// again after each fault (the base collision at 11.73 s).
+#[test]
+fn the_tick_status_names_the_warm_up_each_fault_and_the_bridging() {
+    use bumper_pipeline::TickStatus;
+    let model = model();
+    let all = rows(&model);
+    let mut cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
+    cfg.detector.warmup = 1000.0 * 0.0025;
+    let mut pipe = Pipeline::new(&cfg, &model).expect("pipeline");
+    assert_eq!(pipe.status(), TickStatus::NotStarted);
+    let bits = |p: &Pipeline| -> Vec<u64> {
+        p.outputs().iter().flat_map(|o| o.force.iter().chain(&o.filtered).map(|x| x.to_bits())).collect()
+    };
+    // Tick k of the log, with a fault: (k, what was sent, the status expected, unused_ticks after).
+    let mut seen = Vec::new();
+    let mut detected_after_faults = false;
+    let mut k = 0usize;
+    let mut sent = 0usize;
+    while k < all.len() {
+        let r = &all[k];
+        let (mut t, mut q) = (r.t, r.q.clone());
+        let mut gap = false;
+        // The fault schedule (ticks of the 400 Hz log): 4000-4001 NaN in q (two ticks), 4400 a
+        // duplicate of 4399, 4800 a NaN time, 5000-5002 dropped (bridged), 5200-5599 dropped
+        // (1 s: a gap), 5700 flagged as a gap by the caller, 6000 two seconds back in time (then
+        // the log continues 2 s early).
+        let expect = match k {
+            4000 | 4001 => {
+                q[3] = f64::NAN;
+                Some((TickStatus::SkippedInput, (k - 3999) as u64))
+            }
+            4002 => Some((TickStatus::Bridged, 0)),
+            4400 if sent == k => {
+                t = all[k - 1].t;
+                Some((TickStatus::Duplicate, 1))
+            }
+            4800 => {
+                t = f64::NAN;
+                Some((TickStatus::SkippedTime, 1))
+            }
+            4801 => Some((TickStatus::Bridged, 0)),
+            5000 => {
+                k = 5003;
+                continue;
+            }
+            5003 => Some((TickStatus::Bridged, 0)),
+            5200 => {
+                k = 5600;
+                continue;
+            }
+            5600 => Some((TickStatus::Reanchored, 0)),
+            5700 => {
+                gap = true;
+                Some((TickStatus::Reanchored, 0))
+            }
+            k if k >= 6000 => {
+                t -= 2.0;
+                (k == 6000).then_some((TickStatus::Reanchored, 0))
+            }
+            _ => None,
+        };
+        let before = bits(&pipe);
+        pipe.step(&TickInput {
+            t,
+            q: &q,
+            v: &r.v,
+            tau: &r.tau,
+            vdes: &[],
+            contact: &r.contact,
+            mode: Some(Mode::Stance),
+            ft: None,
+            gap,
+        });
+        let st = pipe.status();
+        match expect {
+            Some((want, unused)) => {
+                assert_eq!((st, pipe.unused_ticks()), (want, unused), "tick {k}");
+                if !want.used() {
+                    assert_eq!(bits(&pipe), before, "tick {k}: the outputs are held");
+                }
+                seen.push(want);
+            }
+            // The first 1000 ticks are the warm-up; every other tick is armed.
+            None if k < 1000 => assert_eq!(st, TickStatus::WarmingUp, "tick {k}"),
+            None => assert_eq!((st, pipe.unused_ticks()), (TickStatus::Armed, 0), "tick {k}"),
+        }
+        assert_eq!(st.detecting(), matches!(st, TickStatus::Armed | TickStatus::Bridged | TickStatus::Reanchored));
+        if k > 6000 && pipe.take_start().is_some_and(|e| (9.73..13.28).contains(&e.start)) {
+            detected_after_faults = true;
+        }
+        if k == 4400 && sent == k {
+            // The duplicate was sent in place of tick 4400: send tick 4400 itself next.
+            sent += 1;
+            continue;
+        }
+        sent = k + 1;
+        k += 1;
+    }
+    assert_eq!(seen.len(), 10, "{seen:?}");
+    let st = pipe.stats();
+    // Bridged: 2 (NaN in q) + 1 (NaN time) + 3 (dropped); gaps: the two dropped stretches, the
+    // NaN time's step, the caller's and the jump back.
+    assert_eq!((st.bridged, st.gaps, st.duplicates, st.time_backwards), (6, 5, 1, 1), "{st:?}");
+    assert!(detected_after_faults, "the base collision (11.73 s, sent 2 s early) after all the faults");
+}
+
+/// Lost ticks, up to `defaults::BRIDGE_MAX_S` of them, are bridged: with 1 or 20 ticks dropped
+/// every 2 s from each demo log (stance, arm motion, trot) the pipeline detects the collisions
+/// it detects on the complete log, at the same times, and nothing else, and `τ̂_ext` stays within
+/// 0.5 N·m (1 tick) and 4 N·m (20 ticks) of the complete log's — below every detection
+/// threshold of the thesis (3–6.5 N). Re-anchoring after each hole instead (after 21 lost ticks,
+/// or after one when the caller flags it as a gap, which this also shows) leaves over 4 N·m.
+/// `-- --nocapture` prints each case.
+#[test]
+fn short_gaps_are_bridged_without_false_detections() {
+    let model = model();
+    let cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
+    assert_eq!((bumper_pipeline::defaults::BRIDGE_MAX_S / 0.0025).round(), 20.0);
+    for (log, demo) in bumper_io::demo::DEMO_LOGS.iter().enumerate() {
+        let mut r = demo.reader(&model).expect("reader");
+        let mut s = r.new_sample(&model);
+        let mut all = Vec::new();
+        while r.next_into(&mut s).expect("row") {
+            let mode = match s.mode {
+                bumper_io::Mode::ArmMotion => Mode::ArmMotion,
+                bumper_io::Mode::Trot => Mode::Trot,
+                _ => Mode::Stance,
+            };
+            all.push((
+                Row { t: s.t, q: s.q.clone(), v: s.v.clone(), tau: s.tau.clone(), contact: s.contact.clone() },
+                mode,
+            ));
+        }
+        // Returns the collision starts (s) and the largest |τ̂_ext| difference to the complete log.
+        // With `reanchor`, the tick after each hole is flagged as a gap (`TickInput::gap`): the
+        // observers re-anchor there, as every step above 1.5 T_s did before the bridge.
+        let run = |drop: usize, reanchor: bool| {
+            let (mut p, mut complete) =
+                (Pipeline::new(&cfg, &model).expect("p"), Pipeline::new(&cfg, &model).expect("p"));
+            let (mut starts, mut diff) = (Vec::new(), 0.0f64);
+            let mut after_hole = false;
+            for (k, (r, mode)) in all.iter().enumerate() {
+                let input = TickInput {
+                    t: r.t,
+                    q: &r.q,
+                    v: &r.v,
+                    tau: &r.tau,
+                    vdes: &[],
+                    contact: &r.contact,
+                    mode: Some(*mode),
+                    ft: None,
+                    gap: false,
+                };
+                complete.step(&input);
+                // Holes from 2.5 s on (after the warm-up), every 2 s.
+                if k > 1000 && k % 800 < drop {
+                    after_hole = true;
+                    continue;
+                }
+                p.step(&TickInput { gap: reanchor && std::mem::take(&mut after_hole), ..input });
+                if k > 1000 {
+                    diff = diff.max((p.tau_ext() - complete.tau_ext()).amax());
+                }
+                if let Some(e) = p.take_start() {
+                    starts.push(e.start);
+                }
+            }
+            (starts, diff, p.stats())
+        };
+        let (reference, _, _) = run(0, false);
+        assert!(!reference.is_empty(), "log {log}: the complete log has collisions");
+        let say = |what: &str, drop: usize, diff: f64, starts: &[f64]| {
+            println!(
+                "log {log} ({}), {drop} ticks lost every 2 s, {what}: τ̂_ext off by at most {diff:.2}; starts {starts:.2?} (complete log: {reference:.2?})",
+                demo.name
+            );
+        };
+        for (drop, bound) in [(1, 0.5), (20, 4.0)] {
+            let (starts, diff, stats) = run(drop, false);
+            say("bridged", drop, diff, &starts);
+            assert!(diff < bound, "log {log}, {drop} lost every 2 s: τ̂_ext off by {diff} (bound {bound})");
+            assert_eq!(starts.len(), reference.len(), "log {log}, {drop} lost: {starts:?} vs {reference:?}");
+            for (a, b) in starts.iter().zip(&reference) {
+                assert!((a - b).abs() <= 0.025, "log {log}, {drop} lost: start {a} s vs {b} s");
+            }
+            assert!(stats.bridged > 0 && stats.gaps > 0, "log {log}, {drop} lost: {stats:?}");
+        }
+        // 21 lost ticks are a gap: re-anchored, not bridged, and much further off; so is a
+        // single lost tick re-anchored.
+        let (starts, diff, stats) = run(21, false);
+        say("re-anchored (beyond the bridge)", 21, diff, &starts);
+        assert_eq!(stats.bridged, 0, "log {log}");
+        assert!(diff > 4.0, "log {log}: re-anchoring leaves {diff}");
+        let (starts, diff, _) = run(1, true);
+        say("re-anchored (flagged as gaps)", 1, diff, &starts);
+        assert!(diff > 4.0, "log {log}: re-anchoring leaves {diff}");
+    }
+}

@@ -113,6 +113,11 @@ impl ConventionalDetector {
         Ok(ConventionalDetector { warmup_ticks: (warmup / ts).round() as u64, ticks: 0, active: false })
     }
 
+    /// True while the ticks stepped so far are within the warm-up (no collision can start).
+    pub fn warming_up(&self) -> bool {
+        self.ticks <= self.warmup_ticks
+    }
+
     /// One tick with the filtered force and the threshold.
     pub fn step(&mut self, f: &[f64; 3], b: &[f64; 3]) -> Detection {
         self.ticks += 1;
@@ -204,6 +209,11 @@ impl TimeSpanDetector {
     /// the state and reports the current phase.
     pub fn step(&mut self, f: &[f64; 3], b: &[f64; 3]) -> Detection {
         self.step_guarded(f, b, true)
+    }
+
+    /// True while the ticks stepped so far are within the warm-up (no collision can start).
+    pub fn warming_up(&self) -> bool {
+        self.ticks <= self.warmup_ticks
     }
 
     /// As [`TimeSpanDetector::step`], with the release guard: in phase 1 the opposite crossing
