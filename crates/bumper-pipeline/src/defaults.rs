@@ -23,7 +23,9 @@ pub const INPUT_LIMIT: f64 = 1e9;
 /// (`short_gaps_are_bridged_without_false_detections` in tests/faults.rs), re-anchoring after a
 /// single lost tick leaves 6.3–9.0 N·m of error in `τ̂_ext` (one noisy sample carried forward),
 /// false detections and a missed collision; bridged, 0.17–0.32 N·m after one lost tick and
-/// 1.7–2.9 N·m after 20, with the detections of the complete log.
+/// 1.7–2.9 N·m after 20, with the detections of the complete log. A bridged tick costs one
+/// estimator step more per missing tick (`bumper bench`: ~0.1 us for the momentum observers,
+/// ~10 us for the MBKO), so the tick after 50 ms of holes takes up to 20 of them.
 pub const BRIDGE_MAX_S: f64 = 0.05;
 
 /// Feet of the bundled anymal-kinova.

@@ -292,7 +292,10 @@ pub enum TickStatus {
     Bridged,
     /// Used after a longer time gap, `TickInput::gap` or a jump backwards: the observers
     /// re-anchored so that `τ̂_ext` continues from its last value. A force that changed while
-    /// ticks were missing is not seen; one that starts from here on is.
+    /// ticks were missing is not seen; one that starts from here on is. The observers then
+    /// converge from that value with their own time constants (1/K_O: 25–330 ms with the
+    /// thesis's gains), and a detection in that time can come from the re-anchoring itself
+    /// (test `short_gaps_are_bridged_without_false_detections` shows some after 21 lost ticks).
     Reanchored,
     /// Not used: the time was not finite.
     SkippedTime,
