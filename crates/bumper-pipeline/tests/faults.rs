@@ -16,6 +16,23 @@ struct Row {
     contact: Vec<bool>,
 }
 
+impl Row {
+    /// The row as the pipeline's input in `mode`, no F/T reading, no gap flag.
+    fn input(&self, mode: Mode) -> TickInput<'_> {
+        TickInput {
+            t: self.t,
+            q: &self.q,
+            v: &self.v,
+            tau: &self.tau,
+            vdes: &[],
+            contact: &self.contact,
+            mode: Some(mode),
+            ft: None,
+            gap: false,
+        }
+    }
+}
+
 fn model() -> Model {
     let urdf = include_str!("../../../robots/anymal_kinova/anymal-kinova.urdf");
     Model::from_urdf_str(urdf, "anymal-kinova.urdf", RootJoint::Floating).expect("model")
@@ -50,17 +67,7 @@ fn run(model: &Model, rows: &[Row], mut fault: impl FnMut(usize, &mut Row, &mut 
         if !fault(k, &mut r, &mut ft) {
             continue;
         }
-        let out = pipe.step(&TickInput {
-            t: r.t,
-            q: &r.q,
-            v: &r.v,
-            tau: &r.tau,
-            vdes: &[],
-            contact: &r.contact,
-            mode: Some(Mode::Stance),
-            ft: ft.as_ref(),
-            gap: false,
-        });
+        let out = pipe.step(&TickInput { ft: ft.as_ref(), ..r.input(Mode::Stance) });
         for o in out {
             let id = &o.identification;
             assert!(
@@ -354,17 +361,7 @@ fn the_tick_status_names_the_warm_up_each_fault_and_the_bridging() {
             _ => None,
         };
         let before = bits(&pipe);
-        pipe.step(&TickInput {
-            t,
-            q: &q,
-            v: &r.v,
-            tau: &r.tau,
-            vdes: &[],
-            contact: &r.contact,
-            mode: Some(Mode::Stance),
-            ft: None,
-            gap,
-        });
+        pipe.step(&TickInput { t, q: &q, gap, ..r.input(Mode::Stance) });
         let st = pipe.status();
         match expect {
             Some((want, unused)) => {
@@ -434,17 +431,7 @@ fn short_gaps_are_bridged_without_false_detections() {
             let (mut starts, mut diff) = (Vec::new(), 0.0f64);
             let mut after_hole = false;
             for (k, (r, mode)) in all.iter().enumerate() {
-                let input = TickInput {
-                    t: r.t,
-                    q: &r.q,
-                    v: &r.v,
-                    tau: &r.tau,
-                    vdes: &[],
-                    contact: &r.contact,
-                    mode: Some(*mode),
-                    ft: None,
-                    gap: false,
-                };
+                let input = r.input(*mode);
                 complete.step(&input);
                 // Holes from 2.5 s on (after the warm-up), every 2 s.
                 if k > 1000 && k % 800 < drop {
