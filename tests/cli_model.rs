@@ -285,6 +285,42 @@ fn run_writes_events_and_timeseries_and_reports_bad_files() {
     assert!(String::from_utf8_lossy(&bumper(&["run", "--help"]).stdout).contains("Example"));
 }
 
+/// `bumper run` on a log with one row in 800 missing (a tick lost every 2 s): the pipeline
+/// bridges the holes (the reader's gap flags do not re-anchor it), finds the collisions of the
+/// complete log at the same times, and says how many ticks it bridged.
+#[test]
+fn run_bridges_lost_ticks_of_a_log() {
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/bumper-io/data/demo/stance_noload__r00.csv.gz");
+    let mut text = String::new();
+    std::io::Read::read_to_string(
+        &mut flate2::read::MultiGzDecoder::new(std::fs::File::open(&demo).expect("demo")),
+        &mut text,
+    )
+    .expect("gunzip");
+    // Rows 1601, 2401, ... (after the 2.5 s warm-up) left out.
+    let holed: String =
+        text.lines().enumerate().filter(|(i, _)| *i < 1601 || i % 800 != 1).map(|(_, l)| format!("{l}\n")).collect();
+    let dropped = text.lines().count() - holed.lines().count();
+    assert!(dropped >= 7, "{dropped}");
+    let holed_path = tmp("holed_stance.csv", &holed);
+    let starts = |log: &Path, name: &str| {
+        let dir = fresh_dir(name);
+        let out = bumper(&["run", "--out", dir.to_str().expect("utf8"), log.to_str().expect("utf8")]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let ev: Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("events.json")).expect("events")).expect("json");
+        let s: Vec<f64> = ev.as_array().expect("list").iter().map(|e| e["start"].as_f64().expect("start")).collect();
+        (s, String::from_utf8_lossy(&out.stdout).into_owned())
+    };
+    let (complete, _) = starts(&demo, "bumper-run-complete");
+    let (holed_starts, said) = starts(&holed_path, "bumper-run-holed");
+    assert!(said.contains(&format!("{dropped} missing ticks bridged")), "{said}");
+    assert_eq!(holed_starts.len(), complete.len(), "{holed_starts:?} vs {complete:?}");
+    for (a, b) in holed_starts.iter().zip(&complete) {
+        assert!((a - b).abs() <= 0.025, "{a} vs {b}");
+    }
+}
+
 #[test]
 fn eval_writes_metrics_report_and_figures_and_fails_per_file() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/bumper-io/data/demo");

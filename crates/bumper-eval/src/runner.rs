@@ -373,7 +373,10 @@ pub fn tick_input<'a>(s: &'a bumper_io::Sample, contact: &'a [bool], has_mode_co
         contact,
         mode: log_mode(s.mode, has_mode_column),
         ft: s.ft.as_ref(),
-        gap: s.flags.gap,
+        // The log's gaps (`s.flags.gap`) are seen by the pipeline in `t` itself: it bridges the
+        // short ones and re-anchors after the others. Flagging them here would re-anchor after
+        // every one.
+        gap: false,
     }
 }
 

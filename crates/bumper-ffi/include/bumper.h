@@ -54,7 +54,8 @@ typedef struct bumper_pipeline bumper_pipeline;
 
 /* One tick of input. Arrays are read during bumper_pipeline_step() only. */
 typedef struct {
-    double t;              /* time (s); a repeated time is skipped, a step above 1.5 T_s is a gap */
+    double t;              /* time (s); a repeated time is skipped; a step above 1.5 T_s is a gap,
+                              bridged up to 50 ms (BUMPER_STATUS_BRIDGED), else re-anchored */
     const double *q;       /* configuration (nq) */
     size_t nq;
     const double *v;       /* velocity (nv) */
@@ -68,7 +69,8 @@ typedef struct {
     size_t ncontact;
     const double *ft;      /* raw F/T reading (6: force N, torque N m, sensor frame), or NULL */
     int32_t mode;          /* BUMPER_MODE_* */
-    uint8_t gap;           /* non-zero: ticks were lost before this one */
+    uint8_t gap;           /* non-zero: re-anchor here (the stream was restarted); lost ticks need
+                              no flag, they show in t */
 } bumper_tick_input;
 
 /* The outputs of one collision hypothesis at one tick (Paper 2 steps 1-4). */
@@ -101,7 +103,7 @@ typedef struct {
 typedef struct {
     uint64_t ticks;
     uint64_t skipped_nonfinite; /* ticks skipped for NaN/Inf inputs */
-    uint64_t gaps;              /* ticks after a time gap (the observers re-anchor) */
+    uint64_t gaps;              /* ticks after a time gap (bridged, or the observers re-anchor) */
     uint64_t duplicates;        /* ticks with the previous tick's time (skipped) */
     uint64_t time_backwards;    /* ticks with a time before the previous one */
     uint64_t ft_nonfinite;      /* ticks whose F/T reading was not finite (ignored) */

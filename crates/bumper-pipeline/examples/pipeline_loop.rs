@@ -30,7 +30,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             contact: &s.contact,
             mode: None,
             ft: None,
-            gap: s.flags.gap,
+            // Lost ticks show in `t`: the pipeline bridges up to 50 ms of them and re-anchors
+            // after longer gaps. `gap: true` forces the re-anchoring (a restarted stream).
+            gap: false,
         });
         // out[h]: per hypothesis (arm, base) F_ext, F', threshold, detector phase, ε, F_dis, F_c.
         let _eps_arm = out[0].detection.epsilon;

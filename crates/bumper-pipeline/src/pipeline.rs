@@ -326,8 +326,9 @@ pub struct PipelineStats {
     pub ticks: u64,
     /// Ticks skipped for non-finite inputs (or entries beyond [`defaults::INPUT_LIMIT`]).
     pub skipped_nonfinite: u64,
-    /// Ticks after a time gap (flagged by the caller, or a time step above 1.5 T_s); the
-    /// integrating observers re-anchor there.
+    /// Ticks after a time gap (flagged by the caller, a time step above 1.5 T_s, or backwards):
+    /// bridged up to [`defaults::BRIDGE_MAX_S`] (see `bridged`), else the integrating observers
+    /// re-anchor there.
     pub gaps: u64,
     /// Ticks with the same time as the previous one (skipped).
     pub duplicates: u64,
@@ -392,7 +393,10 @@ pub struct TickInput<'a> {
     pub mode: Option<Mode>,
     /// Raw F/T reading, if any.
     pub ft: Option<&'a [f64; 6]>,
-    /// Ticks were lost before this one.
+    /// Re-anchor the observers at this tick: the caller knows the state stream was interrupted
+    /// (a restart, a replayed segment). Lost ticks need no flag: they show in `t`, and the
+    /// pipeline bridges up to [`defaults::BRIDGE_MAX_S`] of them and re-anchors after longer
+    /// gaps.
     pub gap: bool,
 }
 
