@@ -477,3 +477,70 @@ fn short_gaps_are_bridged_without_false_detections() {
         assert!(diff > 4.0, "log {log}: re-anchoring leaves {diff}");
     }
 }
+
+/// The comparison of `short_gaps_are_bridged_without_false_detections` on the suite's logs
+/// (`tools/results/simulate.sh scenarios/suite.toml DIR 55`; not in the repository), for the trot
+/// and arm-motion ones: `BUMPER_SUITE=DIR cargo test --release -p bumper-pipeline --test faults
+/// -- --ignored --nocapture bridging_on_the_suites_logs`. Prints, per log and per case (1 or 4
+/// ticks lost every 2 s, bridged or re-anchored), the largest differences of `τ̂_ext` and of the
+/// band-passed force F' to the complete log's, and the collision starts.
+#[test]
+#[ignore = "needs the suite's logs: BUMPER_SUITE=DIR"]
+fn bridging_on_the_suites_logs() {
+    let Ok(dir) = std::env::var("BUMPER_SUITE") else { return };
+    let model = model();
+    let cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
+    for name in ["trot__r00", "trot__r01", "armmotion_noload__r01"] {
+        let path = std::path::Path::new(&dir).join(format!("{name}.csv.gz"));
+        let mut r = bumper_io::log::LogReader::open(&path, &model, Default::default()).expect("suite log");
+        let mut s = r.new_sample(&model);
+        let mut all = Vec::new();
+        while r.next_into(&mut s).expect("row") {
+            let mode = match s.mode {
+                bumper_io::Mode::ArmMotion => Mode::ArmMotion,
+                bumper_io::Mode::Trot => Mode::Trot,
+                _ => Mode::Stance,
+            };
+            all.push((
+                Row { t: s.t, q: s.q.clone(), v: s.v.clone(), tau: s.tau.clone(), contact: s.contact.clone() },
+                mode,
+            ));
+        }
+        for (drop, reanchor) in [(0usize, false), (1, false), (1, true), (4, false), (4, true)] {
+            let (mut p, mut complete) =
+                (Pipeline::new(&cfg, &model).expect("p"), Pipeline::new(&cfg, &model).expect("p"));
+            let (mut starts, mut dtau, mut dforce) = (Vec::new(), 0.0f64, 0.0f64);
+            let mut after_hole = false;
+            for (k, (r, mode)) in all.iter().enumerate() {
+                let input = r.input(*mode);
+                complete.step(&input);
+                if k > 1000 && k % 800 < drop {
+                    after_hole = true;
+                    continue;
+                }
+                p.step(&TickInput { gap: reanchor && std::mem::take(&mut after_hole), ..input });
+                if k > 1000 {
+                    dtau = dtau.max((p.tau_ext() - complete.tau_ext()).amax());
+                    for (a, b) in p.outputs().iter().zip(complete.outputs()) {
+                        for j in 0..3 {
+                            dforce = dforce.max((a.filtered[j] - b.filtered[j]).abs());
+                        }
+                    }
+                }
+                if let Some(e) = p.take_start() {
+                    starts.push(e.start);
+                }
+            }
+            let how = if drop == 0 {
+                "complete"
+            } else if reanchor {
+                "re-anchored"
+            } else {
+                "bridged"
+            };
+            println!(
+                "{name}: {drop} lost every 2 s, {how}: τ̂_ext off by {dtau:.2}, F' by {dforce:.2} N; starts {starts:.2?}"
+            );
+        }
+    }
+}
