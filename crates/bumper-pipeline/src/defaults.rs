@@ -28,6 +28,10 @@ pub const INPUT_LIMIT: f64 = 1e9;
 /// ~10 us for the MBKO), so the tick after 50 ms of holes takes up to 20 of them.
 pub const BRIDGE_MAX_S: f64 = 0.05;
 
+/// At most this many missing ticks are bridged, whatever [`BRIDGE_MAX_S`] is at a fast control
+/// rate (32: 32 ms at 1 kHz), which bounds the cost of the tick after a hole.
+pub const BRIDGE_MAX_TICKS: u32 = 32;
+
 /// Feet of the bundled anymal-kinova.
 pub const ANYMAL_FEET: [&str; 4] = ["LF_FOOT", "LH_FOOT", "RF_FOOT", "RH_FOOT"];
 /// Arm tip of the bundled anymal-kinova (the thesis's arm hypothesis is the end effector).

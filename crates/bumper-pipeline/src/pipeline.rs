@@ -287,7 +287,7 @@ pub enum TickStatus {
     /// nothing is detected yet.
     WarmingUp,
     /// Used after missing ticks (lost, or skipped for their state) over at most
-    /// [`defaults::BRIDGE_MAX_S`], which the estimator stepped through on inputs interpolated between this tick and
+    /// [`defaults::BRIDGE_MAX_S`] (and [`defaults::BRIDGE_MAX_TICKS`] of them), which the estimator stepped through on inputs interpolated between this tick and
     /// the last used one: it saw the momentum change across the hole.
     Bridged,
     /// Used after a longer time gap, `TickInput::gap` or a jump backwards: the observers
@@ -924,7 +924,7 @@ impl Pipeline {
             ts: cfg.ts,
             last_t: None,
             last_used_t: None,
-            bridge_ticks: (defaults::BRIDGE_MAX_S / cfg.ts).round() as u32,
+            bridge_ticks: ((defaults::BRIDGE_MAX_S / cfg.ts).round() as u32).min(defaults::BRIDGE_MAX_TICKS),
             prev_terms: Terms::with_need(model, estimator_need),
             prev_tau: DVector::zeros(model.nv),
             bridge_terms: Terms::with_need(model, estimator_need),
