@@ -22,6 +22,13 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     s
 }
 
+/// `out = a + s (b - a)` entry by entry (linear interpolation; all of one length).
+pub(crate) fn lerp(out: &mut [f64], a: &[f64], b: &[f64], s: f64) {
+    for ((o, x), y) in out.iter_mut().zip(a).zip(b) {
+        *o = x + s * (y - x);
+    }
+}
+
 /// Whether every entry of `xs` is finite, without an early exit, so the loop vectorises:
 /// `x · 0` is ±0 for a finite `x` and NaN for ±∞ or NaN, and a NaN anywhere makes the sum NaN.
 #[inline]

@@ -287,8 +287,9 @@ pub enum TickStatus {
     /// nothing is detected yet.
     WarmingUp,
     /// Used after missing ticks (lost, or skipped for their state) over at most
-    /// [`defaults::BRIDGE_MAX_S`] (and [`defaults::BRIDGE_MAX_TICKS`] of them), which the estimator stepped through on inputs interpolated between this tick and
-    /// the last used one: it saw the momentum change across the hole.
+    /// [`defaults::BRIDGE_MAX_S`] (and [`defaults::BRIDGE_MAX_TICKS`] of them), which the
+    /// estimator stepped through on inputs interpolated between this tick and the last used
+    /// one: it saw the momentum change across the hole.
     Bridged,
     /// Used after a longer time gap, `TickInput::gap` or a jump backwards: the observers
     /// re-anchored so that `τ̂_ext` continues from its last value. A force that changed while
@@ -1025,7 +1026,7 @@ impl Pipeline {
         self.stats.ticks += 1;
         // Time: duplicates are skipped; a jump backwards re-anchors, and so does a step above
         // 1.5 T_s unless it is short enough to bridge (below).
-        let mut gap = input.gap;
+        let (mut gap, mut time_gap) = (input.gap, false);
         if !input.t.is_finite() {
             self.stats.skipped_nonfinite += 1;
             return TickStatus::SkippedTime;
@@ -1040,11 +1041,10 @@ impl Pipeline {
                 self.stats.time_backwards += 1;
                 gap = true;
             }
-            // A time gap, counted here; bridged or re-anchored below.
-            self.stats.gaps += u64::from(dt < 0.0 || dt > 1.5 * self.ts || input.gap);
-        } else {
-            self.stats.gaps += u64::from(input.gap);
+            time_gap = dt > 1.5 * self.ts;
         }
+        // A time gap, counted here; bridged or re-anchored below.
+        self.stats.gaps += u64::from(gap || time_gap);
         self.last_t = Some(input.t);
         if input.contact.len() == self.last_contact.len() && input.contact != self.last_contact.as_slice() {
             self.stats.contact_changes += 1;
@@ -1092,9 +1092,12 @@ impl Pipeline {
                 for i in 1..=missing {
                     let s = f64::from(i) / f64::from(missing + 1);
                     self.bridge_terms.lerp_values(&self.prev_terms, &self.terms, s);
-                    for ((o, a), b) in self.bridge_tau.iter_mut().zip(self.prev_tau.iter()).zip(self.tau.iter()) {
-                        *o = a + s * (b - a);
-                    }
+                    crate::linalg::lerp(
+                        self.bridge_tau.as_mut_slice(),
+                        self.prev_tau.as_slice(),
+                        self.tau.as_slice(),
+                        s,
+                    );
                     let input =
                         EstimatorInput { terms: &self.bridge_terms, tau: self.bridge_tau.as_slice(), gap: false };
                     self.estimator.step(&input);

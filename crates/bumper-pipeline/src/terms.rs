@@ -108,11 +108,7 @@ impl Terms {
     /// The values `a + s (b - a)` of the terms (as [`Terms::copy_values_from`]): a tick between
     /// two, by linear interpolation, for the observers across missing ticks.
     pub fn lerp_values(&mut self, a: &Terms, b: &Terms, s: f64) {
-        fn lerp(out: &mut [f64], a: &[f64], b: &[f64], s: f64) {
-            for ((o, x), y) in out.iter_mut().zip(a).zip(b) {
-                *o = x + s * (y - x);
-            }
-        }
+        use crate::linalg::lerp;
         if self.need == TermsNeed::Full {
             lerp(self.m.as_mut_slice(), a.m.as_slice(), b.m.as_slice(), s);
         }

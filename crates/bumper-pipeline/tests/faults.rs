@@ -40,13 +40,66 @@ fn model() -> Model {
 
 /// The stance demo log: collisions at 4.08-5.82 s (arm), 9.08-9.32 s (arm), 11.73-15.28 s (base).
 fn rows(model: &Model) -> Vec<Row> {
-    let mut r = DEMO_LOGS[0].reader(model).expect("reader");
+    rows_with_modes(DEMO_LOGS[0].reader(model).expect("reader"), model).into_iter().map(|(r, _)| r).collect()
+}
+
+/// Every row of a log, with its mode (stance where the log has none).
+fn rows_with_modes(mut r: bumper_io::log::LogReader, model: &Model) -> Vec<(Row, Mode)> {
     let mut s = r.new_sample(model);
     let mut out = Vec::new();
     while r.next_into(&mut s).expect("row") {
-        out.push(Row { t: s.t, q: s.q.clone(), v: s.v.clone(), tau: s.tau.clone(), contact: s.contact.clone() });
+        let mode = match s.mode {
+            bumper_io::Mode::ArmMotion => Mode::ArmMotion,
+            bumper_io::Mode::Trot => Mode::Trot,
+            _ => Mode::Stance,
+        };
+        out.push((
+            Row { t: s.t, q: s.q.clone(), v: s.v.clone(), tau: s.tau.clone(), contact: s.contact.clone() },
+            mode,
+        ));
     }
     out
+}
+
+/// A log run with holes against the same log complete.
+struct Holed {
+    /// Collision starts (s).
+    starts: Vec<f64>,
+    /// The largest |τ̂_ext| and |F'| differences to the complete log's (N·m or N, and N).
+    dtau: f64,
+    dforce: f64,
+    stats: bumper_pipeline::pipeline::PipelineStats,
+}
+
+/// `rows` through the pipeline with `drop` ticks lost every 800 (every 2 s) from tick 1000 on
+/// (after the warm-up), compared tick by tick with a pipeline given every row. With `reanchor`,
+/// the tick after each hole is flagged as a gap (`TickInput::gap`): the observers re-anchor
+/// there, as every step above 1.5 T_s did before the bridge.
+fn run_with_holes(cfg: &PipelineConfig, model: &Model, rows: &[(Row, Mode)], drop: usize, reanchor: bool) -> Holed {
+    let (mut p, mut complete) = (Pipeline::new(cfg, model).expect("p"), Pipeline::new(cfg, model).expect("p"));
+    let (mut starts, mut dtau, mut dforce) = (Vec::new(), 0.0f64, 0.0f64);
+    let mut after_hole = false;
+    for (k, (r, mode)) in rows.iter().enumerate() {
+        let input = r.input(*mode);
+        complete.step(&input);
+        if k > 1000 && k % 800 < drop {
+            after_hole = true;
+            continue;
+        }
+        p.step(&TickInput { gap: reanchor && std::mem::take(&mut after_hole), ..input });
+        if k > 1000 {
+            dtau = dtau.max((p.tau_ext() - complete.tau_ext()).amax());
+            for (a, b) in p.outputs().iter().zip(complete.outputs()) {
+                for j in 0..3 {
+                    dforce = dforce.max((a.filtered[j] - b.filtered[j]).abs());
+                }
+            }
+        }
+        if let Some(e) = p.take_start() {
+            starts.push(e.start);
+        }
+    }
+    Holed { starts, dtau, dforce, stats: p.stats() }
 }
 
 struct Outcome {
@@ -396,7 +449,7 @@ fn the_tick_status_names_the_warm_up_each_fault_and_the_bridging() {
 }
 
 /// Lost ticks, up to `defaults::BRIDGE_MAX_S` of them, are bridged: with 1 or 20 ticks dropped
-/// every 2 s from each demo log (stance, arm motion, trot) the pipeline detects the collisions
+/// every 2 s from each demo log (stance, arm motion, gripper in stance) the pipeline detects the collisions
 /// it detects on the complete log, at the same times, and nothing else, and `τ̂_ext` stays within
 /// 0.5 N·m (1 tick) and 4 N·m (20 ticks) of the complete log's — below every detection
 /// threshold of the thesis (3–6.5 N). Re-anchoring after each hole instead (after 21 lost ticks,
@@ -408,47 +461,9 @@ fn short_gaps_are_bridged_without_false_detections() {
     let cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
     assert_eq!((bumper_pipeline::defaults::BRIDGE_MAX_S / 0.0025).round(), 20.0);
     for (log, demo) in bumper_io::demo::DEMO_LOGS.iter().enumerate() {
-        let mut r = demo.reader(&model).expect("reader");
-        let mut s = r.new_sample(&model);
-        let mut all = Vec::new();
-        while r.next_into(&mut s).expect("row") {
-            let mode = match s.mode {
-                bumper_io::Mode::ArmMotion => Mode::ArmMotion,
-                bumper_io::Mode::Trot => Mode::Trot,
-                _ => Mode::Stance,
-            };
-            all.push((
-                Row { t: s.t, q: s.q.clone(), v: s.v.clone(), tau: s.tau.clone(), contact: s.contact.clone() },
-                mode,
-            ));
-        }
-        // Returns the collision starts (s) and the largest |τ̂_ext| difference to the complete log.
-        // With `reanchor`, the tick after each hole is flagged as a gap (`TickInput::gap`): the
-        // observers re-anchor there, as every step above 1.5 T_s did before the bridge.
-        let run = |drop: usize, reanchor: bool| {
-            let (mut p, mut complete) =
-                (Pipeline::new(&cfg, &model).expect("p"), Pipeline::new(&cfg, &model).expect("p"));
-            let (mut starts, mut diff) = (Vec::new(), 0.0f64);
-            let mut after_hole = false;
-            for (k, (r, mode)) in all.iter().enumerate() {
-                let input = r.input(*mode);
-                complete.step(&input);
-                // Holes from 2.5 s on (after the warm-up), every 2 s.
-                if k > 1000 && k % 800 < drop {
-                    after_hole = true;
-                    continue;
-                }
-                p.step(&TickInput { gap: reanchor && std::mem::take(&mut after_hole), ..input });
-                if k > 1000 {
-                    diff = diff.max((p.tau_ext() - complete.tau_ext()).amax());
-                }
-                if let Some(e) = p.take_start() {
-                    starts.push(e.start);
-                }
-            }
-            (starts, diff, p.stats())
-        };
-        let (reference, _, _) = run(0, false);
+        let all = rows_with_modes(demo.reader(&model).expect("reader"), &model);
+        let run = |drop: usize, reanchor: bool| run_with_holes(&cfg, &model, &all, drop, reanchor);
+        let reference = run(0, false).starts;
         assert!(!reference.is_empty(), "log {log}: the complete log has collisions");
         let say = |what: &str, drop: usize, diff: f64, starts: &[f64]| {
             println!(
@@ -457,7 +472,7 @@ fn short_gaps_are_bridged_without_false_detections() {
             );
         };
         for (drop, bound) in [(1, 0.5), (20, 4.0)] {
-            let (starts, diff, stats) = run(drop, false);
+            let Holed { starts, dtau: diff, stats, .. } = run(drop, false);
             say("bridged", drop, diff, &starts);
             assert!(diff < bound, "log {log}, {drop} lost every 2 s: τ̂_ext off by {diff} (bound {bound})");
             assert_eq!(starts.len(), reference.len(), "log {log}, {drop} lost: {starts:?} vs {reference:?}");
@@ -468,11 +483,11 @@ fn short_gaps_are_bridged_without_false_detections() {
         }
         // 21 lost ticks are a gap: re-anchored, not bridged, and much further off; so is a
         // single lost tick re-anchored.
-        let (starts, diff, stats) = run(21, false);
+        let Holed { starts, dtau: diff, stats, .. } = run(21, false);
         say("re-anchored (beyond the bridge)", 21, diff, &starts);
         assert_eq!(stats.bridged, 0, "log {log}");
         assert!(diff > 4.0, "log {log}: re-anchoring leaves {diff}");
-        let (starts, diff, _) = run(1, true);
+        let Holed { starts, dtau: diff, .. } = run(1, true);
         say("re-anchored (flagged as gaps)", 1, diff, &starts);
         assert!(diff > 4.0, "log {log}: re-anchoring leaves {diff}");
     }
@@ -492,45 +507,10 @@ fn bridging_on_the_suites_logs() {
     let cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
     for name in ["trot__r00", "trot__r01", "armmotion_noload__r01"] {
         let path = std::path::Path::new(&dir).join(format!("{name}.csv.gz"));
-        let mut r = bumper_io::log::LogReader::open(&path, &model, Default::default()).expect("suite log");
-        let mut s = r.new_sample(&model);
-        let mut all = Vec::new();
-        while r.next_into(&mut s).expect("row") {
-            let mode = match s.mode {
-                bumper_io::Mode::ArmMotion => Mode::ArmMotion,
-                bumper_io::Mode::Trot => Mode::Trot,
-                _ => Mode::Stance,
-            };
-            all.push((
-                Row { t: s.t, q: s.q.clone(), v: s.v.clone(), tau: s.tau.clone(), contact: s.contact.clone() },
-                mode,
-            ));
-        }
+        let r = bumper_io::log::LogReader::open(&path, &model, Default::default()).expect("suite log");
+        let all = rows_with_modes(r, &model);
         for (drop, reanchor) in [(0usize, false), (1, false), (1, true), (4, false), (4, true)] {
-            let (mut p, mut complete) =
-                (Pipeline::new(&cfg, &model).expect("p"), Pipeline::new(&cfg, &model).expect("p"));
-            let (mut starts, mut dtau, mut dforce) = (Vec::new(), 0.0f64, 0.0f64);
-            let mut after_hole = false;
-            for (k, (r, mode)) in all.iter().enumerate() {
-                let input = r.input(*mode);
-                complete.step(&input);
-                if k > 1000 && k % 800 < drop {
-                    after_hole = true;
-                    continue;
-                }
-                p.step(&TickInput { gap: reanchor && std::mem::take(&mut after_hole), ..input });
-                if k > 1000 {
-                    dtau = dtau.max((p.tau_ext() - complete.tau_ext()).amax());
-                    for (a, b) in p.outputs().iter().zip(complete.outputs()) {
-                        for j in 0..3 {
-                            dforce = dforce.max((a.filtered[j] - b.filtered[j]).abs());
-                        }
-                    }
-                }
-                if let Some(e) = p.take_start() {
-                    starts.push(e.start);
-                }
-            }
+            let Holed { starts, dtau, dforce, .. } = run_with_holes(&cfg, &model, &all, drop, reanchor);
             let how = if drop == 0 {
                 "complete"
             } else if reanchor {
