@@ -40,6 +40,15 @@ fn fresh_dir(name: &str) -> PathBuf {
     dir
 }
 
+/// The text of a gzip file (every member).
+fn gunzip(path: &Path) -> String {
+    let mut text = String::new();
+    flate2::read::MultiGzDecoder::new(std::fs::File::open(path).expect("gzip file"))
+        .read_to_string(&mut text)
+        .expect("gunzip");
+    text
+}
+
 fn tmp(name: &str, text: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("bumper-cli-test");
     std::fs::create_dir_all(&dir).expect("tmp dir");
@@ -291,12 +300,7 @@ fn run_writes_events_and_timeseries_and_reports_bad_files() {
 #[test]
 fn run_bridges_lost_ticks_of_a_log() {
     let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/bumper-io/data/demo/stance_noload__r00.csv.gz");
-    let mut text = String::new();
-    std::io::Read::read_to_string(
-        &mut flate2::read::MultiGzDecoder::new(std::fs::File::open(&demo).expect("demo")),
-        &mut text,
-    )
-    .expect("gunzip");
+    let text = gunzip(&demo);
     // Rows 1601, 2401, ... (after the 2.5 s warm-up) left out.
     let holed: String =
         text.lines().enumerate().filter(|(i, _)| *i < 1601 || i % 800 != 1).map(|(_, l)| format!("{l}\n")).collect();
@@ -363,9 +367,7 @@ fn eval_writes_metrics_report_and_figures_and_fails_per_file() {
         assert!(out_dir.join(f).exists(), "{f}");
     }
     // A log without ground truth and a missing file: named, exit 1, the rest still evaluated.
-    let mut text = String::new();
-    std::io::Read::read_to_string(&mut flate2::read::GzDecoder::new(std::fs::File::open(&a).expect("demo")), &mut text)
-        .expect("gunzip");
+    let text = gunzip(&a);
     let header: Vec<&str> = text.lines().next().expect("header").split(',').collect();
     let keep: Vec<usize> = (0..header.len()).filter(|&i| !header[i].starts_with("gt.")).collect();
     let stripped: String = text
@@ -504,12 +506,7 @@ fn outputs_are_bit_identical_across_runs_and_thread_counts() {
 #[test]
 fn contact_columns_are_matched_by_name() {
     let log = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/bumper-io/tests/data/mujoco_trot.csv.gz");
-    let mut text = String::new();
-    std::io::Read::read_to_string(
-        &mut flate2::read::GzDecoder::new(std::fs::File::open(&log).expect("log")),
-        &mut text,
-    )
-    .expect("gunzip");
+    let text = gunzip(&log);
     let header: Vec<&str> = text.lines().next().expect("header").split(',').collect();
     let lf = header.iter().position(|c| *c == "contact.LF_FOOT").expect("LF");
     let lh = header.iter().position(|c| *c == "contact.LH_FOOT").expect("LH");
@@ -587,10 +584,7 @@ fn a_foreign_log_gives_the_same_events_through_a_log_section() {
     // The demo log as another recorder would write it (tests/support/foreign_log.rs), read with
     // `[log]`: the same collisions as the original through run, and log info agrees.
     let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/bumper-io/data/demo/stance_noload__r00.csv.gz");
-    let mut text = String::new();
-    flate2::read::MultiGzDecoder::new(std::fs::File::open(&demo).expect("demo"))
-        .read_to_string(&mut text)
-        .expect("gunzip");
+    let text = gunzip(&demo);
     let plain = tmp("foreign_plain.csv", &text);
     let other = tmp("foreign_other.csv", &foreign_log::rewrite(&text));
     let joints: Vec<&str> =
@@ -667,8 +661,7 @@ fn ctrl_c_ends_a_live_run_with_its_events_written() {
     use std::process::Stdio;
     use std::time::{Duration, Instant};
     let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/bumper-io/data/demo/stance_noload__r00.csv.gz");
-    let mut text = String::new();
-    flate2::read::GzDecoder::new(std::fs::File::open(&demo).expect("demo")).read_to_string(&mut text).expect("gunzip");
+    let text = gunzip(&demo);
     let rows: Vec<&str> = text.lines().collect();
     let dir = fresh_dir("bumper-live-interrupt");
     let mut child = Command::new(env!("CARGO_BIN_EXE_bumper"))
