@@ -333,6 +333,16 @@ pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchR
         if let (Estimator::Mbko(k), "estimator.mbko") = (&*e, *name) {
             mbko_kernels = format!("{:?}", k.kernel_level());
         }
+        if kalman {
+            // A tick across lost ticks (inputs interpolated by the pipeline's bridge): the
+            // last measured tick's gain, O(N²).
+            stages.insert(
+                format!("{name} (bridged tick)"),
+                time(ticks, batch, |k| {
+                    black_box(e.step_bridged(&EstimatorInput { terms: &terms, tau: &st.tau[k % n], gap: false })[0]);
+                }),
+            );
+        }
     }
     // Wrench.
     let mut wrench = WrenchEstimator::new(&cfg.wrench, model)?;
@@ -481,6 +491,21 @@ pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchR
         }),
     );
     k0 += apart;
+    // The tick after a hole as long as the pipeline bridges (defaults::BRIDGE_MAX_S): the
+    // estimator steps through every missing tick first, so this is the longest tick of a
+    // stream that loses ticks but not the stream.
+    let hole = ((defaults::BRIDGE_MAX_S / ts).round() as usize).min(defaults::BRIDGE_MAX_TICKS as usize);
+    stages.insert(
+        format!("pipeline (the tick after {hole} lost ticks: bridged)"),
+        time_each(
+            apart,
+            || {},
+            |k| {
+                black_box(pipe.step(&input(k0 + k * (hole + 1))).len());
+            },
+        ),
+    );
+    k0 += apart * (hole + 1);
     // At the control rate: one tick every T_s, as a control loop calls it, with the thread
     // spinning (a real-time loop polling its clock) or sleeping between ticks. The caches, the
     // branch predictors and the vector units' power state then start each tick colder than in

@@ -24,8 +24,11 @@ pub const INPUT_LIMIT: f64 = 1e9;
 /// single lost tick leaves 6.3–9.0 N·m of error in `τ̂_ext` (one noisy sample carried forward),
 /// false detections and a missed collision; bridged, 0.17–0.32 N·m after one lost tick and
 /// 1.7–2.9 N·m after 20, with the detections of the complete log. A bridged tick costs one
-/// estimator step more per missing tick (`bumper bench`: ~0.1 us for the momentum observers,
-/// ~10 us for the MBKO), so the tick after 50 ms of holes takes up to 20 of them.
+/// estimator step more per missing tick, on top of the interpolation of its terms (`bumper
+/// bench`: ~0.1 us for the momentum observers; 0.5 us for the MBKO, which keeps its last gain
+/// across the hole instead of forming a new one in ~10 us), so the tick after 50 ms of holes
+/// takes up to 20 of them (`bumper bench`, row `pipeline (the tick after 20 lost ticks:
+/// bridged)`).
 pub const BRIDGE_MAX_S: f64 = 0.05;
 
 /// At most this many missing ticks are bridged, whatever [`BRIDGE_MAX_S`] is at a fast control

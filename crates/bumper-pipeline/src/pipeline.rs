@@ -1100,7 +1100,7 @@ impl Pipeline {
                     );
                     let input =
                         EstimatorInput { terms: &self.bridge_terms, tau: self.bridge_tau.as_slice(), gap: false };
-                    self.estimator.step(&input);
+                    self.estimator.step_bridged(&input);
                 }
                 self.stats.bridged += u64::from(missing);
                 bridged = true;

@@ -524,3 +524,63 @@ fn bridging_on_the_suites_logs() {
         }
     }
 }
+
+/// The MBKO's bridged tick (`TorqueEstimator::step_bridged`: the state predicted and corrected
+/// with the last measured tick's gain, the covariance held; O(N²)) against full Kalman ticks
+/// (the covariance predicted and corrected, the gain formed anew; O(N³)) on the same inputs
+/// interpolated across the holes, as the pipeline forms them: 1, 4 or 20 ticks lost every 2 s
+/// from each demo log, both covariance forms. `τ̂_ext` at every measured tick agrees to within
+/// 0.01 N·m (0.0012 at most); the holes themselves move it by 0.3–2.7 N·m from the complete log's (test
+/// `short_gaps_are_bridged_without_false_detections` for the MBO). `-- --nocapture` prints each
+/// case.
+#[test]
+fn an_mbko_bridge_keeps_its_gain() {
+    use bumper_pipeline::estimate::{CovarianceUpdate, EstimatorInput, Mbko, MbkoConfig, TorqueEstimator};
+    use bumper_pipeline::terms::{Terms, TermsNeed};
+    let model = model();
+    let roles = bumper_pipeline::defaults::anymal_roles(&model).expect("roles");
+    for (log, demo) in DEMO_LOGS.iter().enumerate() {
+        let rows = rows_with_modes(demo.reader(&model).expect("reader"), &model);
+        for update in [CovarianceUpdate::Joseph, CovarianceUpdate::Downdate] {
+            let cfg = MbkoConfig { covariance_update: update, ..bumper_pipeline::defaults::mbko(&roles, 0.0025) };
+            for drop in [1usize, 4, 20] {
+                let (mut bridged, mut full) =
+                    (Mbko::new(&cfg, model.nv).expect("mbko"), Mbko::new(&cfg, model.nv).expect("mbko"));
+                let mut terms = [(); 3].map(|_| Terms::with_need(&model, TermsNeed::Full));
+                let (mut prev_tau, mut tau) = (vec![0.0; model.nv], vec![0.0; model.nv]);
+                let (mut missing, mut diff, mut steps) = (0usize, 0.0f64, 0u64);
+                for (k, (r, _)) in rows.iter().enumerate() {
+                    if k > 1000 && k % 800 < drop {
+                        missing += 1;
+                        continue;
+                    }
+                    let [prev, cur, between] = &mut terms;
+                    cur.update(&model, &r.q, &r.v).expect("terms");
+                    for i in 1..=missing {
+                        let s = i as f64 / (missing + 1) as f64;
+                        between.lerp_values(prev, cur, s);
+                        for ((t, a), b) in tau.iter_mut().zip(&prev_tau).zip(&r.tau) {
+                            *t = a + s * (b - a);
+                        }
+                        let input = EstimatorInput { terms: between, tau: &tau, gap: false };
+                        bridged.step_bridged(&input);
+                        full.step(&input);
+                        steps += 1;
+                    }
+                    missing = 0;
+                    let input = EstimatorInput { terms: cur, tau: &r.tau, gap: false };
+                    let a = bridged.step(&input).clone();
+                    diff = diff.max((a - full.step(&input)).amax());
+                    prev.copy_values_from(cur);
+                    prev_tau.copy_from_slice(&r.tau);
+                }
+                println!(
+                    "log {log} ({}), {update:?}, {drop} lost every 2 s ({steps} bridged): τ̂_ext of the bridged ticks vs full ones off by at most {diff:.4} N·m",
+                    demo.name
+                );
+                assert!(steps > 0 && bridged.stats().regularised == 0, "log {log}");
+                assert!(diff < 0.01, "log {log}, {update:?}, {drop} lost: {diff} N·m");
+            }
+        }
+    }
+}

@@ -63,6 +63,12 @@ pub struct EstimatorStats {
 pub trait TorqueEstimator {
     /// One tick: returns `τ̂_ext` (nv). Never fails; see the module docs for non-finite inputs.
     fn step(&mut self, input: &EstimatorInput) -> &DVector<f64>;
+    /// One tick across lost ticks (a bridge): `input` is interpolated between the ticks on
+    /// either side of the hole, not measured. Every estimator but the MBKO steps as at a
+    /// measured tick; the MBKO, a Kalman filter, only predicts ([`Mbko`]).
+    fn step_bridged(&mut self, input: &EstimatorInput) -> &DVector<f64> {
+        self.step(input)
+    }
     /// The last estimate.
     fn estimate(&self) -> &DVector<f64>;
     /// Back to the state before the first tick.
@@ -189,6 +195,9 @@ macro_rules! dispatch {
 impl TorqueEstimator for Estimator {
     fn step(&mut self, input: &EstimatorInput) -> &DVector<f64> {
         dispatch!(self, e => e.step(input))
+    }
+    fn step_bridged(&mut self, input: &EstimatorInput) -> &DVector<f64> {
+        dispatch!(self, e => e.step_bridged(input))
     }
     fn estimate(&self) -> &DVector<f64> {
         dispatch!(self, e => e.estimate())
