@@ -497,6 +497,9 @@ impl Hyp {
 /// collision flag is the OR over hypotheses) → isolation on the band-passed joint torques →
 /// identification → collision events. Allocation-free per tick; built by [`EventStage::new`].
 pub struct EventStage {
+    /// Sampling time (s) and the last tick's time: lost ticks count in the detectors' durations.
+    ts: f64,
+    last_t: Option<f64>,
     hyps: Vec<Hyp>,
     out: Vec<HypothesisOutput>,
     thresholds: ModeThresholds,
@@ -610,6 +613,8 @@ impl EventStage {
             collisions: 0,
             release_ticks: (cfg.detector.release_window / cfg.ts).round() as u64,
             ticks: 0,
+            ts: cfg.ts,
+            last_t: None,
             last_end: vec![None; cfg.wrench.hypotheses.len()],
             releases: 0,
         })
@@ -677,8 +682,29 @@ impl EventStage {
 
     /// One tick: `forces[h]` the force of hypothesis h (N, world; as many as configured, extra
     /// ignored, missing ones keep their last value), `tau_hat` = τ̂_ext (nv), `vdes` = q̇_des (nv
-    /// or empty). Returns whether a collision is detected at this tick.
+    /// or empty). Returns whether a collision is detected at this tick. `t` (s) tells lost ticks:
+    /// a step of k T_s since the last call (rounded) lost k - 1, which count in the detectors'
+    /// durations ([`TimeSpanDetector::skip`]) and in the release window.
     pub fn step(&mut self, t: f64, mode: Mode, forces: &[[f64; 3]], tau_hat: &[f64], vdes: &[f64]) -> bool {
+        // Ticks lost since the last step (from the times: a step of k T_s lost k - 1) count in
+        // the detectors' durations and in the release window.
+        if let Some(lt) = self.last_t {
+            let steps = ((t - lt) / self.ts).round();
+            if steps >= 2.0 {
+                // `as` saturates (at u64::MAX for an infinite step, which `t` rules out below).
+                let lost = steps as u64 - 1;
+                for h in self.hyps.iter_mut() {
+                    match &mut h.detector {
+                        HypDetector::TimeSpan(d) => d.skip(lost),
+                        HypDetector::Conventional(d) => d.skip(lost),
+                    }
+                }
+                self.ticks = self.ticks.saturating_add(lost);
+            }
+        }
+        if t.is_finite() {
+            self.last_t = Some(t);
+        }
         let constant = self.thresholds.of(mode);
         let b_vel = match self.velocity.as_mut() {
             Some((v, dofs, buf)) => {

@@ -371,3 +371,53 @@ fn the_release_guard_keeps_a_varying_push_as_one_collision_until_it_is_released(
     assert!(ends[0] < 5.5, "the thesis's detector ends at the dip: {}", ends[0]);
     assert!(ends[1] > 7.0 && ends[1] < 7.6, "the guarded one at the release: {}", ends[1]);
 }
+
+/// Lost ticks (`TimeSpanDetector::skip`): in a collision they count in `T_no2peaks` — the slow
+/// release of `a_missing_second_peak_ends_the_collision_after_t_no2peaks` with 0.5 s lost after
+/// the force fell back inside ends at the same tick as without the hole (stepping it with the
+/// hole but without `skip` would end it 0.5 s later) — and they do not count in `T_rippling`:
+/// after a second peak, 10 quiet ticks and a 0.8 s hole, the detector re-arms only after
+/// `T_rippling` of ticks it has seen inside.
+#[test]
+fn a_hole_counts_in_t_no2peaks_but_not_in_t_rippling() {
+    let fs = filtered(|t| [0.0, 0.0, -push(t, 4.0, 12.0, 0.3, 1.0, 5.0)], 8000);
+    let mut whole = TimeSpanDetector::new(&TimeSpanConfig::thesis(TS)).expect("det");
+    let e = edges(&fs, |f| whole.step(f, &B).edge);
+    let (ks, ke) = (e[0].0, e[1].0);
+    let last_out = (ks..ke).rev().find(|&k| fs[k].iter().zip(&B).any(|(x, b)| x.abs() > *b)).expect("outside");
+    let hole = last_out + 200..last_out + 400;
+    let run = |skip: bool| {
+        let mut d = TimeSpanDetector::new(&TimeSpanConfig::thesis(TS)).expect("det");
+        let mut got = Vec::new();
+        for (k, f) in fs.iter().enumerate() {
+            if hole.contains(&k) {
+                continue;
+            }
+            if skip && k == hole.end {
+                d.skip(hole.len() as u64);
+            }
+            if let Some(edge) = d.step(f, &B).edge {
+                got.push((k, edge));
+            }
+        }
+        got
+    };
+    assert_eq!(run(true), e, "ends as without the hole");
+    assert_eq!(run(false)[1].0, ke + hole.len(), "without skip the hole lengthens the collision");
+
+    // T_rippling: a push with its second peak, then nothing; 0.8 s lost right after the end.
+    let fs = filtered(|t| [0.0, push(t, 4.0, 20.0, 0.3, 2.0, 0.3), 0.0], 6000);
+    let mut d = TimeSpanDetector::new(&TimeSpanConfig::thesis(TS)).expect("det");
+    let end = fs.iter().position(|f| d.step(f, &B).edge == Some(Edge::End)).expect("second peak");
+    assert_eq!(d.phase(), 2);
+    let (rippling, seen) = ((0.6 / TS).round() as usize, 10);
+    let zero = [0.0; 3];
+    for _ in 0..seen {
+        d.step(&zero, &B);
+    }
+    d.skip((0.8 / TS) as u64);
+    for k in seen..rippling {
+        assert_eq!(d.step(&zero, &B).phase, 2, "{k} observed quiet ticks (end at {end}, then the hole)");
+    }
+    assert_eq!(d.step(&zero, &B).phase, 0, "re-armed after T_rippling of observed quiet");
+}

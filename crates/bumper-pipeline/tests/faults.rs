@@ -584,3 +584,101 @@ fn an_mbko_bridge_keeps_its_gain() {
         }
     }
 }
+
+/// The event stage counts lost ticks in the detectors' durations, from the tick times: a push
+/// on every hypothesis whose slow release gives no second peak (12 N in z, 5 s release) ends
+/// `T_no2peaks` after its force fell back inside, at the same tick with 0.5 s of ticks lost in
+/// between as without (before, a hole lengthened every collision it fell in by its own length
+/// and could merge it with the next one).
+#[test]
+fn a_hole_does_not_lengthen_a_collision() {
+    use bumper_pipeline::pipeline::EventStage;
+    let model = model();
+    let cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
+    let nh = cfg.wrench.hypotheses.len();
+    let tau_hat = vec![0.0; model.nv];
+    let force = |k: usize| {
+        let s = k as f64 * 0.0025 - 4.0;
+        let f = if !(0.0..=6.3).contains(&s) {
+            0.0
+        } else if s < 0.3 {
+            12.0 * (0.5 - 0.5 * (std::f64::consts::PI * s / 0.3).cos())
+        } else if s < 1.3 {
+            12.0
+        } else {
+            12.0 * (0.5 + 0.5 * (std::f64::consts::PI * (s - 1.3) / 5.0).cos())
+        };
+        vec![[0.0, 0.0, -f]; nh]
+    };
+    let run = |hole: std::ops::Range<usize>| {
+        let mut ev = EventStage::new(&cfg, &model).expect("stage");
+        let mut events = Vec::new();
+        for k in (0..6000).filter(|k| !hole.contains(k)) {
+            ev.step(k as f64 * 0.0025, Mode::Stance, &force(k), &tau_hat, &[]);
+            events.extend(ev.take_event().map(|e| (e.start, e.end)));
+        }
+        events
+    };
+    let complete = run(0..0);
+    assert_eq!(complete.len(), 1, "{complete:?}");
+    let (start, end) = complete[0];
+    assert!(start > 4.0 && end - start > 3.0, "{complete:?}");
+    // 0.5 s lost from 1.5 s before the end: after the last tick outside the thresholds
+    // (T_no2peaks = 2.5 s before the end).
+    let k_end = (end / 0.0025).round() as usize;
+    let holed = run(k_end - 600..k_end - 400);
+    assert_eq!(holed.len(), 1, "{holed:?}");
+    assert!((holed[0].0 - start).abs() < 1e-9 && (holed[0].1 - end).abs() < 1e-9, "{holed:?} vs {complete:?}");
+}
+
+/// Holes of 4 to 400 ticks (10 ms to 1 s) every 4 s in the demo logs and in the suite's trot,
+/// arm-motion and stance logs (`BUMPER_SUITE=DIR cargo test --release -p bumper-pipeline --test
+/// faults -- --ignored --nocapture holes_every_4_s`; without the variable, the demo logs only):
+/// per log and hole length, how many of the complete log's collisions are still detected
+/// (a start within 50 ms before their start or during them), how many starts match none, and
+/// the mean |end - end of the complete log's| of the detected ones.
+#[test]
+#[ignore = "a report; BUMPER_SUITE=DIR adds the suite's logs"]
+fn holes_every_4_s() {
+    let model = model();
+    let cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
+    let mut logs: Vec<(String, Vec<(Row, Mode)>)> = DEMO_LOGS
+        .iter()
+        .map(|d| (d.name.to_string(), rows_with_modes(d.reader(&model).expect("reader"), &model)))
+        .collect();
+    if let Ok(dir) = std::env::var("BUMPER_SUITE") {
+        for name in ["trot__r00", "trot__r01", "armmotion_noload__r01", "stance_noload__r00"] {
+            let path = std::path::Path::new(&dir).join(format!("{name}.csv.gz"));
+            let r = bumper_io::log::LogReader::open(&path, &model, Default::default()).expect("suite log");
+            logs.push((name.to_string(), rows_with_modes(r, &model)));
+        }
+    }
+    let events = |rows: &[(Row, Mode)], drop: usize| {
+        let mut p = Pipeline::new(&cfg, &model).expect("pipeline");
+        let mut out = Vec::new();
+        for (k, (r, mode)) in rows.iter().enumerate() {
+            if k > 1000 && k % 1600 < drop {
+                continue;
+            }
+            p.step(&r.input(*mode));
+            out.extend(p.take_event().map(|e| (e.start, e.end)));
+        }
+        out
+    };
+    for (name, rows) in &logs {
+        let reference = events(rows, 0);
+        for drop in [4usize, 20, 40, 120, 200, 400] {
+            let got = events(rows, drop);
+            let hit = |s: f64, (a, b): (f64, f64)| s >= a - 0.05 && s <= b;
+            let found: Vec<f64> =
+                reference.iter().filter_map(|&r| got.iter().find(|g| hit(g.0, r)).map(|g| (g.1 - r.1).abs())).collect();
+            let extra = got.iter().filter(|g| !reference.iter().any(|&r| hit(g.0, r))).count();
+            let mean_end = found.iter().sum::<f64>() / found.len().max(1) as f64;
+            println!(
+                "{name}: {drop} ticks lost every 4 s: {} of {} collisions detected, {extra} other starts, ends off by {mean_end:.2} s on average",
+                found.len(),
+                reference.len()
+            );
+        }
+    }
+}

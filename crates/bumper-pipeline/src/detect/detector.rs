@@ -14,6 +14,10 @@
 //! - phase 2: not in collision, and no new collision may start until all components have stayed
 //!   inside for longer than `T_rippling` → phase 0.
 //!
+//! Lost ticks ([`TimeSpanDetector::skip`], called by [`crate::EventStage`] from the tick times)
+//! count in the warm-up and, in a collision, in `T_no2peaks`; `T_rippling` counts only ticks
+//! seen.
+//!
 //! Nothing is detected during a warm-up after start (the author's code: 1000 samples). The
 //! detector starts in phase 2, so that after the warm-up a collision can only start once all
 //! components have been inside their thresholds for `T_rippling` (a start-up transient of the
@@ -118,6 +122,11 @@ impl ConventionalDetector {
         self.ticks <= self.warmup_ticks
     }
 
+    /// `n` ticks lost before the next [`ConventionalDetector::step`]: the warm-up counts them.
+    pub fn skip(&mut self, n: u64) {
+        self.ticks = self.ticks.saturating_add(n);
+    }
+
     /// One tick with the filtered force and the threshold.
     pub fn step(&mut self, f: &[f64; 3], b: &[f64; 3]) -> Detection {
         self.ticks += 1;
@@ -203,6 +212,26 @@ impl TimeSpanDetector {
         self.phase = 2;
         self.inside = 0;
         Detection { collision: false, phase: 2, edge: None, ..d }
+    }
+
+    /// `n` ticks lost before the next step (a time gap in the stream; [`crate::EventStage`]
+    /// calls this from the tick times). The warm-up and `T_no2peaks` are durations: the hole
+    /// counts in the warm-up, and in a collision (phase 1) in the time a component has been
+    /// inside its threshold if it was inside before the hole (the next step sees whether it
+    /// still is). Otherwise a hole would lengthen every collision it falls in by its own length,
+    /// and merge it with the next. `T_rippling` (phase 2) counts only ticks seen: a new collision
+    /// can start only after that long of observed quiet, so that the observers' transient after
+    /// a long gap is not taken for a push.
+    pub fn skip(&mut self, n: u64) {
+        self.ticks = self.ticks.saturating_add(n);
+        if self.phase == 1 {
+            if self.inside > 0 {
+                self.inside = self.inside.saturating_add(n);
+            }
+            if self.inside_axis > 0 {
+                self.inside_axis = self.inside_axis.saturating_add(n);
+            }
+        }
     }
 
     /// One tick with the filtered force `f` and the threshold `b` (N). A non-finite force keeps
