@@ -275,9 +275,7 @@ impl Mbko {
         if !cholesky_k::<FMA>(self.chol.as_mut_slice(), n) {
             return false;
         }
-        for ((e, pi), xi) in self.innov.iter_mut().zip(p).zip(self.xp.iter()) {
-            *e = pi - xi;
-        }
+        self.innovation(p);
         match self.update {
             CovarianceUpdate::Joseph => self.joseph::<FMA, WIDE>(),
             CovarianceUpdate::Downdate => self.downdate::<FMA, WIDE>(),
@@ -293,10 +291,9 @@ impl Mbko {
         let n = self.n;
         let u = self.chol.as_slice();
         chol_forward_rows_k::<FMA>(u, n, self.kc.as_mut_slice(), 2 * n);
-        chol_forward_rows_k::<FMA>(u, n, self.innov.as_mut_slice(), 1);
         // Correction (Eq. (B-27)): x += Zᵀ w with w = U⁻ᵀ e. The products read Z in place: row
         // k of the row-major Z is column k of Z1ᵀ (entries 0..N) and of Z2ᵀ (N..2N).
-        self.correct_state();
+        self.apply_gain::<FMA>();
         let (z1, z2) = halves(self.kc.as_slice(), n);
         gemm_lower::<FMA, WIDE>(self.p11.as_mut_slice(), Addend::Itself, -1.0, z1, z1, n);
         gemm::<FMA, WIDE>(self.p21.as_mut_slice(), Addend::Itself, -1.0, z2, z1, n);
@@ -347,6 +344,33 @@ impl Mbko {
         self.p12.tr_copy_from(&self.p21);
         mirror_lower(self.p11.as_mut_slice(), n);
         mirror_lower(self.p22.as_mut_slice(), n);
+    }
+
+    /// The innovation `e = p - x_p` (Eq. (B-27); the measurement is the momentum) in `innov`.
+    #[inline(always)]
+    fn innovation(&mut self, p: &[f64]) {
+        for ((e, pi), xi) in self.innov.iter_mut().zip(p).zip(self.xp.iter()) {
+            *e = pi - xi;
+        }
+    }
+
+    /// The correction `x += K e` (Eq. (B-27)) with the gain in `kc` and `e` in `innov` (which it
+    /// overwrites): `Kᵀ` for the Joseph form; for the downdate `Z`, with `U` in `chol`, as
+    /// `K e = Zᵀ (U⁻ᵀ e)`.
+    #[inline(always)]
+    fn apply_gain<const FMA: bool>(&mut self) {
+        if self.update == CovarianceUpdate::Downdate {
+            chol_forward_rows_k::<FMA>(self.chol.as_slice(), self.n, self.innov.as_mut_slice(), 1);
+        }
+        self.correct_state();
+    }
+
+    /// `u(k) = Sᵀτ_m + τ_ft - n` of this tick, kept for the next tick's input (Eq. (B-24)).
+    #[inline(always)]
+    fn hold_input(&mut self, tau: &[f64], nn: &[f64]) {
+        for ((u, t), n) in self.u_prev.iter_mut().zip(tau).zip(nn) {
+            *u = t - n;
+        }
     }
 
     /// `x += Mᵀ innov` for the N x 2N row-major `M` in `kc`: `K e` for the Joseph form
@@ -427,9 +451,7 @@ impl TorqueEstimator for Mbko {
                 self.stats.resyncs += 1;
             }
             self.xp.copy_from(&t.p);
-            for i in 0..n {
-                self.u_prev[i] = input.tau[i] - t.n[i];
-            }
+            self.hold_input(input.tau, t.n.as_slice());
             self.started = true;
             return &self.xt;
         }
@@ -442,9 +464,7 @@ impl TorqueEstimator for Mbko {
             // Not positive definite (cannot happen with exact arithmetic): skip the correction.
             self.stats.regularised += 1;
         }
-        for i in 0..n {
-            self.u_prev[i] = input.tau[i] - t.n[i];
-        }
+        self.hold_input(input.tau, t.n.as_slice());
         &self.xt
     }
 
@@ -459,24 +479,16 @@ impl TorqueEstimator for Mbko {
     /// demo logs with 1 to 20 ticks lost every 2 s, `τ̂_ext` agrees with full ticks on the
     /// interpolated inputs to 0.002 N·m (test `an_mbko_bridge_keeps_its_gain`).
     fn step_bridged(&mut self, input: &EstimatorInput) -> &DVector<f64> {
-        let n = self.n;
-        if !self.gain_ready || input.gap || !input.is_finite() || input.tau.len() != n {
+        if !self.gain_ready || input.gap || !input.is_finite() || input.tau.len() != self.n {
             return self.step(input);
         }
         self.stats.ticks += 1;
         let t = input.terms;
         self.predict_state(input.tau, t.n.as_slice());
-        for ((e, pi), xi) in self.innov.iter_mut().zip(t.p.iter()).zip(self.xp.iter()) {
-            *e = pi - xi;
-        }
-        if self.update == CovarianceUpdate::Downdate {
-            // K e = Zᵀ (U⁻ᵀ e) with the last tick's Z (in `kc`) and U.
-            chol_forward_rows_k::<false>(self.chol.as_slice(), n, self.innov.as_mut_slice(), 1);
-        }
-        self.correct_state();
-        for i in 0..n {
-            self.u_prev[i] = input.tau[i] - t.n[i];
-        }
+        self.innovation(t.p.as_slice());
+        // The last measured tick's gain (its Kᵀ, or Z and U, are still in `kc` and `chol`).
+        self.apply_gain::<false>();
+        self.hold_input(input.tau, t.n.as_slice());
         &self.xt
     }
 

@@ -65,7 +65,8 @@ pub trait TorqueEstimator {
     fn step(&mut self, input: &EstimatorInput) -> &DVector<f64>;
     /// One tick across lost ticks (a bridge): `input` is interpolated between the ticks on
     /// either side of the hole, not measured. Every estimator but the MBKO steps as at a
-    /// measured tick; the MBKO, a Kalman filter, only predicts ([`Mbko`]).
+    /// measured tick; the MBKO, a Kalman filter, predicts and corrects with the gain of its last
+    /// measured tick and keeps that tick's covariance (O(N²) instead of O(N³); [`Mbko`]).
     fn step_bridged(&mut self, input: &EstimatorInput) -> &DVector<f64> {
         self.step(input)
     }
