@@ -691,7 +691,7 @@ impl EventStage {
         if let Some(lt) = self.last_t {
             let steps = ((t - lt) / self.ts).round();
             if steps >= 2.0 {
-                // `as` saturates (at u64::MAX for an infinite step, which `t` rules out below).
+                // `as` saturates: an infinite `t` gives u64::MAX - 1, which the counters saturate at.
                 let lost = steps as u64 - 1;
                 for h in self.hyps.iter_mut() {
                     match &mut h.detector {

@@ -5,22 +5,10 @@ use std::f64::consts::PI;
 
 mod common;
 
+use common::push;
+
 const TS: f64 = 0.0025;
 const B: [f64; 3] = [1.8, 1.8, 1.8];
-
-/// A human-like push on the y axis: raised-cosine rise, hold, release (N).
-fn push(t: f64, t0: f64, mag: f64, rise: f64, hold: f64, release: f64) -> f64 {
-    let s = t - t0;
-    if s < 0.0 || s > rise + hold + release {
-        0.0
-    } else if s < rise {
-        mag * (0.5 - 0.5 * (PI * s / rise).cos())
-    } else if s < rise + hold {
-        mag
-    } else {
-        mag * (0.5 + 0.5 * (PI * (s - rise - hold) / release).cos())
-    }
-}
 
 fn filtered(signal: impl Fn(f64) -> [f64; 3], n: usize) -> Vec<[f64; 3]> {
     let mut bp = BandPass::<3>::new(&BandPassConfig::stance(TS)).expect("bpf");

@@ -8,6 +8,8 @@ use bumper_dynamics::{Model, RootJoint};
 use bumper_io::demo::DEMO_LOGS;
 use bumper_pipeline::pipeline::{Mode, Pipeline, PipelineConfig, TickInput};
 
+mod common;
+
 struct Row {
     t: f64,
     q: Vec<f64>,
@@ -31,11 +33,6 @@ impl Row {
             gap: false,
         }
     }
-}
-
-fn model() -> Model {
-    let urdf = include_str!("../../../robots/anymal_kinova/anymal-kinova.urdf");
-    Model::from_urdf_str(urdf, "anymal-kinova.urdf", RootJoint::Floating).expect("model")
 }
 
 /// The stance demo log: collisions at 4.08-5.82 s (arm), 9.08-9.32 s (arm), 11.73-15.28 s (base).
@@ -158,7 +155,7 @@ fn detects_the_later_collisions(o: &Outcome, what: &str) {
 
 #[test]
 fn nan_inf_and_corrupt_bursts_in_every_column_are_skipped_counted_and_survived() {
-    let model = model();
+    let model = common::anymal();
     let all = rows(&model);
     let nq = model.nq;
     let nv = model.nv;
@@ -192,7 +189,7 @@ fn nan_inf_and_corrupt_bursts_in_every_column_are_skipped_counted_and_survived()
 
 #[test]
 fn gaps_duplicates_and_a_jump_back_in_time_are_counted_and_survived() {
-    let model = model();
+    let model = common::anymal();
     let all = rows(&model);
     // Drop 1 s of ticks (6.0-7.0 s).
     let o = run(&model, &all, |_, r, _| !(6.0..7.0).contains(&r.t));
@@ -226,7 +223,7 @@ fn gaps_duplicates_and_a_jump_back_in_time_are_counted_and_survived() {
 
 #[test]
 fn a_sudden_contact_change_is_counted_and_survived() {
-    let model = model();
+    let model = common::anymal();
     let all = rows(&model);
     // The contact flags claim the left-front foot is in the air for 0.5 s while it stands.
     let o = run(&model, &all, |_, r, _| {
@@ -318,7 +315,7 @@ fn a_singular_arm_held_for_seconds_is_flagged_and_survived() {
 /// nothing; without the mode, the mode rule reads them and they do.
 #[test]
 fn desired_velocities_are_read_only_where_reads_vdes_says() {
-    let model = model();
+    let model = common::anymal();
     let rows = rows(&model);
     let cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
     let wild: Vec<f64> = (0..model.nv).map(|k| 3.0 * ((k * 7) as f64).sin()).collect();
@@ -356,7 +353,7 @@ fn desired_velocities_are_read_only_where_reads_vdes_says() {
 #[test]
 fn the_tick_status_names_the_warm_up_each_fault_and_the_bridging() {
     use bumper_pipeline::TickStatus;
-    let model = model();
+    let model = common::anymal();
     let all = rows(&model);
     let mut cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
     cfg.detector.warmup = 1000.0 * 0.0025;
@@ -457,7 +454,7 @@ fn the_tick_status_names_the_warm_up_each_fault_and_the_bridging() {
 /// `-- --nocapture` prints each case.
 #[test]
 fn short_gaps_are_bridged_without_false_detections() {
-    let model = model();
+    let model = common::anymal();
     let cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
     assert_eq!((bumper_pipeline::defaults::BRIDGE_MAX_S / 0.0025).round(), 20.0);
     for (log, demo) in bumper_io::demo::DEMO_LOGS.iter().enumerate() {
@@ -503,7 +500,7 @@ fn short_gaps_are_bridged_without_false_detections() {
 #[ignore = "needs the suite's logs: BUMPER_SUITE=DIR"]
 fn bridging_on_the_suites_logs() {
     let Ok(dir) = std::env::var("BUMPER_SUITE") else { return };
-    let model = model();
+    let model = common::anymal();
     let cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
     for name in ["trot__r00", "trot__r01", "armmotion_noload__r01"] {
         let path = std::path::Path::new(&dir).join(format!("{name}.csv.gz"));
@@ -537,7 +534,7 @@ fn bridging_on_the_suites_logs() {
 fn an_mbko_bridge_keeps_its_gain() {
     use bumper_pipeline::estimate::{CovarianceUpdate, EstimatorInput, Mbko, MbkoConfig, TorqueEstimator};
     use bumper_pipeline::terms::{Terms, TermsNeed};
-    let model = model();
+    let model = common::anymal();
     let roles = bumper_pipeline::defaults::anymal_roles(&model).expect("roles");
     for (log, demo) in DEMO_LOGS.iter().enumerate() {
         let rows = rows_with_modes(demo.reader(&model).expect("reader"), &model);
@@ -593,23 +590,11 @@ fn an_mbko_bridge_keeps_its_gain() {
 #[test]
 fn a_hole_does_not_lengthen_a_collision() {
     use bumper_pipeline::pipeline::EventStage;
-    let model = model();
+    let model = common::anymal();
     let cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
     let nh = cfg.wrench.hypotheses.len();
     let tau_hat = vec![0.0; model.nv];
-    let force = |k: usize| {
-        let s = k as f64 * 0.0025 - 4.0;
-        let f = if !(0.0..=6.3).contains(&s) {
-            0.0
-        } else if s < 0.3 {
-            12.0 * (0.5 - 0.5 * (std::f64::consts::PI * s / 0.3).cos())
-        } else if s < 1.3 {
-            12.0
-        } else {
-            12.0 * (0.5 + 0.5 * (std::f64::consts::PI * (s - 1.3) / 5.0).cos())
-        };
-        vec![[0.0, 0.0, -f]; nh]
-    };
+    let force = |k: usize| vec![[0.0, 0.0, -common::push(k as f64 * 0.0025, 4.0, 12.0, 0.3, 1.0, 5.0)]; nh];
     let run = |hole: std::ops::Range<usize>| {
         let mut ev = EventStage::new(&cfg, &model).expect("stage");
         let mut events = Vec::new();
@@ -640,7 +625,7 @@ fn a_hole_does_not_lengthen_a_collision() {
 #[test]
 #[ignore = "a report; BUMPER_SUITE=DIR adds the suite's logs"]
 fn holes_every_4_s() {
-    let model = model();
+    let model = common::anymal();
     let cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
     let mut logs: Vec<(String, Vec<(Row, Mode)>)> = DEMO_LOGS
         .iter()

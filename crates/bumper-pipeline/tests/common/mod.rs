@@ -4,7 +4,22 @@
 
 use bumper_dynamics::{Data, Model, RootJoint, crba, integrate, nonlinear_effects};
 use nalgebra::DVector;
+use std::f64::consts::PI;
 use std::path::Path;
+
+/// A human-like push starting at `t0` (s): raised-cosine rise, hold, raised-cosine release (N).
+pub fn push(t: f64, t0: f64, mag: f64, rise: f64, hold: f64, release: f64) -> f64 {
+    let s = t - t0;
+    if s < 0.0 || s > rise + hold + release {
+        0.0
+    } else if s < rise {
+        mag * (0.5 - 0.5 * (PI * s / rise).cos())
+    } else if s < rise + hold {
+        mag
+    } else {
+        mag * (0.5 + 0.5 * (PI * (s - rise - hold) / release).cos())
+    }
+}
 
 pub fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR")).parent().and_then(Path::parent).expect("root")
