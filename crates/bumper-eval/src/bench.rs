@@ -219,6 +219,67 @@ fn stream(model: &Model, ts: f64, n: usize) -> Stream {
     s
 }
 
+/// Two rows for the ticks at which the feet's contact set changes, `n` ticks each from tick `k0`
+/// of `input`, or None for a robot with fewer than two feet. The timed tick is a touchdown (from
+/// the first and last foot in contact — a trot's diagonal pair for the bundled quadruped — to
+/// all feet), which changes the wrench's contact set at once; a lift-off changes it only after
+/// [`PipelineConfig::contact_hold`].
+/// - A set seen before: each sample steps the pair untimed until the lifted feet have left the
+///   set, then times the touchdown.
+/// - A set seen the first time: a new pipeline per sample (at most 200 samples) stepped untimed
+///   on the pair, then timed at the touchdown (all feet in contact for the first time).
+fn contact_change_rows<'a>(
+    cfg: &PipelineConfig,
+    model: &Model,
+    input: &dyn Fn(usize) -> TickInput<'a>,
+    k0: usize,
+    n: usize,
+) -> Result<Option<Vec<(String, Timing)>>, ConfigError> {
+    let feet = cfg.wrench.feet.len();
+    if feet < 3 {
+        return Ok(None);
+    }
+    let pair: Vec<bool> = (0..feet).map(|j| j == 0 || j == feet - 1).collect();
+    let all = vec![true; feet];
+    // Ticks on the pair until the lifted feet's hold has run out (and a few more).
+    let lifted = (cfg.contact_hold / cfg.ts).round() as usize + 3;
+    let mut pipe = Pipeline::new(cfg, model)?;
+    let mut k = k0;
+    let step = |pipe: &mut Pipeline, contact: &[bool], k: &mut usize| {
+        black_box(pipe.step(&TickInput { contact, ..input(*k) }).len());
+        *k += 1;
+    };
+    for _ in 0..lifted {
+        step(&mut pipe, &pair, &mut k);
+    }
+    step(&mut pipe, &all, &mut k);
+    let mut seen = Vec::with_capacity(n);
+    for _ in 0..n {
+        for _ in 0..lifted {
+            step(&mut pipe, &pair, &mut k);
+        }
+        let t = Instant::now();
+        step(&mut pipe, &all, &mut k);
+        seen.push(t.elapsed().as_nanos() as f64);
+    }
+    let samples = n.min(200);
+    let mut first = Vec::with_capacity(samples);
+    for s in 0..samples {
+        let mut pipe = Pipeline::new(cfg, model)?;
+        let mut k = k0 + 20 * s;
+        for _ in 0..10 {
+            step(&mut pipe, &pair, &mut k);
+        }
+        let t = Instant::now();
+        step(&mut pipe, &all, &mut k);
+        first.push(t.elapsed().as_nanos() as f64);
+    }
+    Ok(Some(vec![
+        ("pipeline (a touchdown: a contact set seen before)".into(), quantiles(seen)),
+        ("pipeline (a touchdown: a contact set seen the first time)".into(), quantiles(first)),
+    ]))
+}
+
 /// Times every stage for `model` with `cfg` over `ticks` ticks.
 pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchReport, ConfigError> {
     let machine = stalls(1.0);
@@ -506,6 +567,14 @@ pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchR
         ),
     );
     k0 += apart * (hole + 1);
+    // The ticks at which the feet's contact set changes (a trot changes it several times a
+    // second): the wrench's singular-value diagnostics are refreshed by inverse and power
+    // iterations for a set seen before, and by an eigen-decomposition of the stacked Jacobian's
+    // Gram matrix the first time a set is seen — the longest tick a legged robot's stream has.
+    if let Some(rows) = contact_change_rows(cfg, model, &input, k0, apart)? {
+        stages.extend(rows);
+    }
+    k0 += apart * ((cfg.contact_hold / ts).round() as usize + 4);
     // At the control rate: one tick every T_s, as a control loop calls it, with the thread
     // spinning (a real-time loop polling its clock) or sleeping between ticks. The caches, the
     // branch predictors and the vector units' power state then start each tick colder than in

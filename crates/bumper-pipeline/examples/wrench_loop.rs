@@ -1,4 +1,6 @@
-//! Runs the wrench estimate in a loop for profilers: `cargo run --release -p bumper-pipeline --example wrench_loop`.
+//! Runs the wrench estimate in a loop for profilers: `cargo run --release -p bumper-pipeline --example wrench_loop
+//! -- [TICKS] [first]`; with `first`, each timed tick is a new estimator's first tick with all
+//! four feet in contact (after five on two feet): a contact set seen the first time.
 use bumper_dynamics::{Model, RootJoint};
 use bumper_pipeline::wrench::WrenchEstimator;
 use bumper_pipeline::{Terms, defaults};
@@ -25,8 +27,22 @@ fn main() {
     let mut terms = Terms::new(&model);
     terms.update(&model, &q, &vec![0.01; model.nv]).expect("terms");
     let tau: Vec<f64> = (0..model.nv).map(|k| (k as f64 * 0.37).sin()).collect();
-    let mut w = WrenchEstimator::new(&defaults::anymal_wrench(), &model).expect("w");
     let n: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(20000);
+    if std::env::args().nth(2).as_deref() == Some("first") {
+        let (mut total, mut acc) = (0.0, 0.0);
+        for _ in 0..n {
+            let mut w = WrenchEstimator::new(&defaults::anymal_wrench(), &model).expect("w");
+            for _ in 0..5 {
+                acc += w.step(&model, terms.data(), &tau, &[true, false, false, true])[0].force[0];
+            }
+            let t = std::time::Instant::now();
+            acc += w.step(&model, terms.data(), &tau, &[true; 4])[0].force[0];
+            total += t.elapsed().as_secs_f64();
+        }
+        println!("{:.2} us per first tick of a contact set ({acc})", total * 1e6 / n as f64);
+        return;
+    }
+    let mut w = WrenchEstimator::new(&defaults::anymal_wrench(), &model).expect("w");
     let t = std::time::Instant::now();
     let mut acc = 0.0;
     for _ in 0..n {

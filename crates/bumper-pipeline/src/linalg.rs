@@ -321,6 +321,289 @@ fn combine_columns<const V: usize, const FMA: bool>(
     }
 }
 
+/// Eigen-decomposition of the symmetric row-major m x m `a` (its contents are destroyed: its
+/// first m entries are scratch): eigenvalues in `w` (ascending), orthonormal eigenvectors as the
+/// rows of `v` (row k belongs to `w[k]`). Householder reduction to tridiagonal form, then the
+/// implicit QL iteration with Wilkinson-type shifts (EISPACK's `tred2` and `tql2`, as in JAMA).
+/// About 9 m³ operations, against the ~30 m³ of a cyclic Jacobi decomposition's ~8 sweeps, and
+/// unit-stride inner loops: the storage below is `V` column-major, so that the eigenvectors
+/// (`V`'s columns) come out as rows. Each eigenvalue gets at most 64 QL steps (the iteration
+/// converges in 2–3 per eigenvalue; the cap only bounds the time for non-finite input, whose
+/// output is then not finite but is never an infinite loop).
+pub(crate) fn sym_eigen(a: &mut [f64], m: usize, v: &mut [f64], w: &mut [f64]) {
+    if m == 0 {
+        return;
+    }
+    // V(i, j) at v[j * m + i]; A is symmetric, so copying it row-major is the same.
+    v[..m * m].copy_from_slice(&a[..m * m]);
+    let e = &mut a[..m];
+    let d = &mut w[..m];
+    let ix = |i: usize, j: usize| j * m + i;
+    tred2_reduce(v, d, e, m, ix);
+    tred2_accumulate(v, d, e, m, ix);
+    tql::<true>(v, d, e, m, ix);
+}
+
+/// The eigenvalues only of the symmetric row-major m x m `a` (destroyed), ascending in `w`;
+/// `e` (m) is scratch. The reduction of [`sym_eigen`] without accumulating its transformations,
+/// and the QL iteration without eigenvectors: about 1.5 m³ operations instead of 9 m³.
+pub(crate) fn sym_eigenvalues(a: &mut [f64], m: usize, w: &mut [f64], e: &mut [f64]) {
+    if m == 0 {
+        return;
+    }
+    let (d, e) = (&mut w[..m], &mut e[..m]);
+    let ix = |i: usize, j: usize| j * m + i;
+    tred2_reduce(a, d, e, m, ix);
+    // The reduction leaves the tridiagonal matrix's diagonal on V's (step i transforms the
+    // leading i x i block only) and its subdiagonal in e[1..].
+    for (i, x) in d.iter_mut().enumerate() {
+        *x = a[ix(i, i)];
+    }
+    e[0] = 0.0;
+    tql::<false>(a, d, e, m, ix);
+}
+
+/// A unit eigenvector `v` of the symmetric row-major m x m `g` for its smallest (`largest =
+/// false`) or largest eigenvalue `lambda` (from [`sym_eigenvalues`]), by inverse iteration with
+/// the shift `δ = 1e-10 scale` beyond it (`scale` ~ ‖G‖; δ is far above the eigenvalue's
+/// rounding error, ~m ε ‖G‖): `G - (λ - δ) I` (or `(λ + δ) I - G`) is positive
+/// definite with smallest eigenvalue ~δ, so each iteration shrinks the other components by
+/// `δ / (δ + gap)`; four iterations from a fixed start. A cluster of eigenvalues closer than δ
+/// gives a vector of its span. `work` (m²) holds the factor. False when the shifted matrix does
+/// not factor (non-finite input, or `lambda` not the extreme eigenvalue).
+pub(crate) fn extreme_eigenvector(
+    g: &[f64],
+    m: usize,
+    lambda: f64,
+    largest: bool,
+    scale: f64,
+    work: &mut [f64],
+    v: &mut [f64],
+) -> bool {
+    let delta = (1e-10 * scale.abs()).max(f64::MIN_POSITIVE);
+    let (sign, shift) = if largest { (-1.0, lambda + delta) } else { (1.0, lambda - delta) };
+    let work = &mut work[..m * m];
+    for (w, x) in work.iter_mut().zip(&g[..m * m]) {
+        *w = sign * x;
+    }
+    for i in 0..m {
+        work[i * m + i] -= sign * shift;
+    }
+    if !cholesky(work, m) {
+        return false;
+    }
+    let v = &mut v[..m];
+    for (i, x) in v.iter_mut().enumerate() {
+        *x = 1.0 + (i as f64 * 0.618_033_988_749_895).fract();
+    }
+    for _ in 0..4 {
+        chol_solve(work, m, v);
+        let n = dot(v, v).sqrt();
+        if !(n > 0.0 && n.is_finite()) {
+            return false;
+        }
+        let inv = 1.0 / n;
+        for x in v.iter_mut() {
+            *x *= inv;
+        }
+    }
+    true
+}
+
+/// `sqrt(a² + b²)`: the direct formula where its sum is a normal number, else `f64::hypot`
+/// (which scales against overflow and underflow, at ~10x the time: the QL iteration calls it
+/// m² times).
+#[inline(always)]
+fn hypot(a: f64, b: f64) -> f64 {
+    let s = a * a + b * b;
+    if s.is_normal() { s.sqrt() } else { a.hypot(b) }
+}
+
+/// Householder reduction of the symmetric `V` to tridiagonal form (the first half of EISPACK's
+/// `tred2`): the subdiagonal in `e[1..]`, the Householder vectors in `V`, their scalars in `d`.
+#[inline(always)]
+fn tred2_reduce(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize, ix: impl Fn(usize, usize) -> usize) {
+    for j in 0..n {
+        d[j] = v[ix(n - 1, j)];
+    }
+    for i in (1..n).rev() {
+        let scale: f64 = d[..i].iter().map(|x| x.abs()).sum();
+        let mut h = 0.0;
+        if scale == 0.0 {
+            e[i] = d[i - 1];
+            for j in 0..i {
+                d[j] = v[ix(i - 1, j)];
+                v[ix(i, j)] = 0.0;
+                v[ix(j, i)] = 0.0;
+            }
+        } else {
+            let inv = 1.0 / scale;
+            for x in d[..i].iter_mut() {
+                *x *= inv;
+                h += *x * *x;
+            }
+            let mut f = d[i - 1];
+            let mut g = h.sqrt();
+            if f > 0.0 {
+                g = -g;
+            }
+            e[i] = scale * g;
+            h -= f * g;
+            d[i - 1] = f - g;
+            e[..i].fill(0.0);
+            for j in 0..i {
+                f = d[j];
+                v[ix(j, i)] = f;
+                g = e[j] + v[ix(j, j)] * f;
+                for k in j + 1..i {
+                    g += v[ix(k, j)] * d[k];
+                    e[k] += v[ix(k, j)] * f;
+                }
+                e[j] = g;
+            }
+            f = 0.0;
+            let inv = 1.0 / h;
+            for j in 0..i {
+                e[j] *= inv;
+                f += e[j] * d[j];
+            }
+            let hh = f / (h + h);
+            for j in 0..i {
+                e[j] -= hh * d[j];
+            }
+            for j in 0..i {
+                let (f, g) = (d[j], e[j]);
+                for k in j..i {
+                    v[ix(k, j)] -= f * e[k] + g * d[k];
+                }
+                d[j] = v[ix(i - 1, j)];
+                v[ix(i, j)] = 0.0;
+            }
+        }
+        d[i] = h;
+    }
+}
+
+/// The second half of `tred2`: `V` becomes the accumulated orthogonal transformation, the
+/// tridiagonal matrix's diagonal goes to `d`.
+#[inline(always)]
+fn tred2_accumulate(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize, ix: impl Fn(usize, usize) -> usize) {
+    for i in 0..n - 1 {
+        v[ix(n - 1, i)] = v[ix(i, i)];
+        v[ix(i, i)] = 1.0;
+        let h = d[i + 1];
+        if h != 0.0 {
+            for k in 0..=i {
+                d[k] = v[ix(k, i + 1)] / h;
+            }
+            for j in 0..=i {
+                let g: f64 = (0..=i).map(|k| v[ix(k, i + 1)] * v[ix(k, j)]).sum();
+                for k in 0..=i {
+                    v[ix(k, j)] -= g * d[k];
+                }
+            }
+        }
+        for k in 0..=i {
+            v[ix(k, i + 1)] = 0.0;
+        }
+    }
+    for j in 0..n {
+        d[j] = v[ix(n - 1, j)];
+        v[ix(n - 1, j)] = 0.0;
+    }
+    v[ix(n - 1, n - 1)] = 1.0;
+    e[0] = 0.0;
+}
+
+/// Implicit QL on the tridiagonal `d`, `e` (EISPACK's `tql2`; `tql1` without `VECTORS`),
+/// accumulating into `V` when `VECTORS`; then sorted by ascending eigenvalue.
+#[inline(always)]
+fn tql<const VECTORS: bool>(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize, ix: impl Fn(usize, usize) -> usize) {
+    for i in 1..n {
+        e[i - 1] = e[i];
+    }
+    e[n - 1] = 0.0;
+    let mut f = 0.0;
+    let mut tst1: f64 = 0.0;
+    let eps = f64::EPSILON;
+    for l in 0..n {
+        tst1 = tst1.max(d[l].abs() + e[l].abs());
+        // The first negligible subdiagonal entry at or after l (e[n-1] = 0 ends the search).
+        let mut mm = l;
+        while mm + 1 < n && (e[mm].abs() > eps * tst1 || e[mm].is_nan()) {
+            mm += 1;
+        }
+        if mm > l {
+            for _ in 0..64 {
+                let mut g = d[l];
+                let mut p = (d[l + 1] - g) / (2.0 * e[l]);
+                let mut r = hypot(p, 1.0);
+                if p < 0.0 {
+                    r = -r;
+                }
+                d[l] = e[l] / (p + r);
+                d[l + 1] = e[l] * (p + r);
+                let dl1 = d[l + 1];
+                let mut h = g - d[l];
+                for x in d[l + 2..n].iter_mut() {
+                    *x -= h;
+                }
+                f += h;
+                p = d[mm];
+                let (mut c, mut c2, mut c3) = (1.0, 1.0, 1.0);
+                let el1 = e[l + 1];
+                let (mut s, mut s2) = (0.0, 0.0);
+                for i in (l..mm).rev() {
+                    c3 = c2;
+                    c2 = c;
+                    s2 = s;
+                    g = c * e[i];
+                    h = c * p;
+                    r = hypot(p, e[i]);
+                    e[i + 1] = s * r;
+                    let inv = 1.0 / r;
+                    s = e[i] * inv;
+                    c = p * inv;
+                    p = c * d[i] - s * g;
+                    d[i + 1] = h + s * (c * g + s * d[i]);
+                    if !VECTORS {
+                        continue;
+                    }
+                    let (ci, ci1) = (ix(0, i), ix(0, i + 1));
+                    for k in 0..n {
+                        let h = v[ci1 + k];
+                        v[ci1 + k] = s * v[ci + k] + c * h;
+                        v[ci + k] = c * v[ci + k] - s * h;
+                    }
+                }
+                p = -s * s2 * c3 * el1 * e[l] / dl1;
+                e[l] = s * p;
+                d[l] = c * p;
+                if e[l].abs() <= eps * tst1 || e[l].is_nan() {
+                    break;
+                }
+            }
+        }
+        d[l] += f;
+        e[l] = 0.0;
+    }
+    // Selection sort of the eigenpairs (V's columns are contiguous).
+    for i in 0..n.saturating_sub(1) {
+        let mut k = i;
+        for j in i + 1..n {
+            if d[j] < d[k] {
+                k = j;
+            }
+        }
+        if k != i {
+            d.swap(i, k);
+            for r in (0..n).filter(|_| VECTORS) {
+                v.swap(ix(r, i), ix(r, k));
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
@@ -447,6 +730,94 @@ pub(crate) mod tests {
                     }
                 }
             }
+        }
+    }
+    /// A symmetric m x m matrix `Q diag(λ) Qᵀ` with given eigenvalues (Q from the QR of a random
+    /// matrix: nalgebra's), row-major.
+    fn with_eigenvalues(lambda: &[f64], seed: u64) -> Vec<f64> {
+        let m = lambda.len();
+        let mut r = numbers(seed);
+        let q = nalgebra::DMatrix::<f64>::from_fn(m, m, |_, _| r()).qr().q();
+        let a = &q * nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(lambda)) * q.transpose();
+        let a = (&a + a.transpose()) * 0.5;
+        (0..m * m).map(|k| a[(k / m, k % m)]).collect()
+    }
+
+    #[test]
+    fn sym_eigen_agrees_with_nalgebra_and_decomposes_the_matrix() {
+        let mut cases: Vec<Vec<f64>> = Vec::new();
+        for m in 1..=20 {
+            cases.push(spd(m, 7 + m as u64));
+            let mut r = numbers(99 + m as u64);
+            let b: Vec<f64> = (0..m * m).map(|_| r()).collect();
+            cases.push((0..m * m).map(|k| b[k] + b[(k % m) * m + k / m]).collect()); // indefinite
+        }
+        // Rank-deficient PSD (the stacked Jacobian's Gram matrix at a singularity), repeated
+        // eigenvalues, a spread of 1e12, diagonal, zero.
+        cases.push(with_eigenvalues(&[0.0, 0.0, 1.0, 2.0, 2.0, 2.0, 5.0, 1e-9, 3.0, 3.0, 0.0, 4.0], 5));
+        cases.push(with_eigenvalues(
+            &[1e-6, 1.0, 1e6, 1e3, 1e-3, 10.0, 0.1, 1e2, 1e5, 1e-5, 7.0, 1e4, 1e-4, 1.0, 1.0, 2.0, 3e5, 1e6],
+            6,
+        ));
+        cases.push((0..36).map(|k| if k % 7 == 0 { (k / 7) as f64 - 2.0 } else { 0.0 }).collect());
+        cases.push(vec![0.0; 81]);
+        for a in &cases {
+            let m = (a.len() as f64).sqrt().round() as usize;
+            let (mut work, mut v, mut w) = (a.clone(), vec![f64::NAN; m * m], vec![f64::NAN; m]);
+            sym_eigen(&mut work, m, &mut v, &mut w);
+            let am = nalgebra::DMatrix::from_row_slice(m, m, a);
+            let mut truth = am.clone().symmetric_eigen().eigenvalues.as_slice().to_vec();
+            truth.sort_by(f64::total_cmp);
+            let norm = am.norm().max(1e-300);
+            let (mut work2, mut w2, mut e2) = (a.clone(), vec![f64::NAN; m], vec![f64::NAN; m]);
+            sym_eigenvalues(&mut work2, m, &mut w2, &mut e2);
+            for k in 0..m {
+                assert!(
+                    (w2[k] - truth[k]).abs() <= 1e-13 * norm,
+                    "m {m} eigenvalue {k} alone: {} vs {}",
+                    w2[k],
+                    truth[k]
+                );
+            }
+            // The extreme eigenvectors by shifted inverse iteration: the residual of the pair is
+            // far below the shift (δ = 1e-10 ‖A‖; at most 2e-11 ‖A‖ here, for the cases whose
+            // extreme eigenvalues are closer than δ, where the vector is one of their span).
+            for (largest, lambda) in [(false, w2[0]), (true, w2[m - 1])] {
+                let mut x = vec![f64::NAN; m];
+                if extreme_eigenvector(a, m, lambda, largest, norm, &mut vec![0.0; m * m], &mut x) {
+                    let xv = nalgebra::DVector::from_column_slice(&x);
+                    assert!((xv.norm() - 1.0).abs() < 1e-14, "m {m}: not unit");
+                    let res = (&am * &xv - &xv * lambda).norm();
+                    assert!(res <= 1e-10 * norm, "m {m} largest {largest}: residual {res} (norm {norm})");
+                } else {
+                    assert!(norm == 1e-300, "m {m} largest {largest}: the shifted matrix did not factor");
+                }
+            }
+            for k in 0..m {
+                assert!((w[k] - truth[k]).abs() <= 1e-13 * norm, "m {m} eigenvalue {k}: {} vs {}", w[k], truth[k]);
+                if k > 0 {
+                    assert!(w[k] >= w[k - 1], "m {m}: not ascending");
+                }
+                let vk = nalgebra::DVector::from_column_slice(&v[k * m..(k + 1) * m]);
+                let res = (&am * &vk - &vk * w[k]).norm();
+                assert!(res <= 1e-13 * norm || (norm == 1e-300 && res == 0.0), "m {m} pair {k}: residual {res}");
+                for j in 0..m {
+                    let vj = nalgebra::DVector::from_column_slice(&v[j * m..(j + 1) * m]);
+                    let want = if j == k { 1.0 } else { 0.0 };
+                    assert!((vk.dot(&vj) - want).abs() <= 1e-13, "m {m}: rows {k}, {j} not orthonormal");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn sym_eigen_ends_on_non_finite_input() {
+        for bad in [f64::NAN, f64::INFINITY] {
+            let mut a = spd(12, 3);
+            a[5] = bad;
+            a[5 * 12] = bad;
+            let (mut v, mut w) = (vec![0.0; 144], vec![0.0; 12]);
+            sym_eigen(&mut a, 12, &mut v, &mut w);
         }
     }
 }

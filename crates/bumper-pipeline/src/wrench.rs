@@ -25,18 +25,20 @@
 //!   σ²), dropping `σ_i < rank_tolerance · σ_max`;
 //! - with `damping λ > 0`, damped least squares `(G + λ² I)⁻¹ Aᵀ τ̂` instead.
 //!
-//! Diagnostics per tick: σ_min and σ_max of A (exact from an eigen-decomposition of G the first
-//! time a contact set is seen; then inverse and power iteration on G's blocks, warm-started from
-//! that set's last vectors, refreshed every 4th tick and whenever the set changes, which tracks a
-//! robot moving at control rate; in between, every Cholesky pivot — an upper bound of λ_min(G) —
-//! is checked at every tick, so a collapse of the smallest singular value is flagged at once),
-//! condition number, rank (m unless flagged, else the exact count of σ_i above the tolerance from
-//! the eigen-decomposition).
+//! Diagnostics per tick: σ_min and σ_max of A (exact the first time a contact set is seen, from
+//! G's eigenvalues — Householder tridiagonalisation and QL, `linalg::sym_eigenvalues` — with the
+//! two extreme eigenvectors by inverse iteration shifted to them; then inverse and power
+//! iteration on G's blocks, warm-started from that set's last vectors, refreshed every 4th tick
+//! and whenever the set changes, which tracks a robot moving at control rate; in between, every
+//! Cholesky pivot — an upper bound of λ_min(G) — is checked at every tick, so a collapse of the
+//! smallest singular value is flagged at once), condition number, rank (m unless flagged, else
+//! the exact count of σ_i above the tolerance from the whole eigen-decomposition,
+//! `linalg::sym_eigen`).
 
 mod legs;
 
 use crate::error::ConfigError;
-use crate::linalg::{chol_solve, chol_solve_rows, cholesky, dot};
+use crate::linalg::{chol_solve, chol_solve_rows, cholesky, dot, extreme_eigenvector, sym_eigen, sym_eigenvalues};
 use bumper_dynamics::{Data, Matrix6xX, Model, ReferenceFrame, Se3, jacobian_columns_at};
 use nalgebra::Vector3;
 
@@ -510,7 +512,7 @@ impl WrenchEstimator {
 
     /// One hypothesis by leg elimination, after `Legs::prepare` succeeded this tick. False
     /// (nothing changed) when the block factor must take it: a contact set seen the first time
-    /// (exact σ from an eigen-decomposition), `S` not positive definite, a rank-deficient stack,
+    /// (exact σ from the eigenvalues of G), `S` not positive definite, a rank-deficient stack,
     /// or a leg whose σ_min bound comes within 10x of the rank tolerance (the block factor's
     /// feet pivots watch that).
     #[inline(always)]
@@ -630,7 +632,7 @@ impl WrenchEstimator {
         }
         // σ² are refreshed every DIAGNOSTICS_EVERY ticks and whenever the contact set changes
         // (warm-started from the estimates of the last tick with the same set); the first time a
-        // set is seen they come exact from an eigen-decomposition. Between refreshes the factor's
+        // set is seen they come exact from the eigenvalues of G. Between refreshes the factor's
         // pivots still flag a collapse at every tick.
         let (slot, mm) = (self.slot, self.m_max);
         let h = &mut self.hyps[hi];
@@ -661,22 +663,29 @@ impl WrenchEstimator {
             ls: &self.ls,
         });
         let h = &mut self.hyps[hi];
+        // `evec`, `eval` hold this tick's whole eigen-decomposition of G.
+        let mut pairs = false;
         if cold {
+            // σ exact from G's eigenvalues; the two eigenvectors the refreshes start from by
+            // inverse iteration shifted to them (the whole decomposition, ~6x the time, only
+            // when the stack is rank-deficient and its truncated pseudo-inverse needs it).
             self.l[..m * m].copy_from_slice(&self.g[..m * m]);
-            jacobi_eigen(&mut self.l[..m * m], m, &mut self.evec[..m * m], &mut self.eval[..m]);
-            let (mut kmin, mut kmax) = (0, 0);
-            for k in 0..m {
-                if self.eval[k] < self.eval[kmin] {
-                    kmin = k;
-                }
-                if self.eval[k] > self.eval[kmax] {
-                    kmax = k;
-                }
+            sym_eigenvalues(&mut self.l[..m * m], m, &mut self.eval[..m], &mut self.y[..m]);
+            let (lo, hi) = (self.eval[0], self.eval[m - 1]);
+            h.lmin = lo.max(0.0);
+            h.lmax = hi.max(0.0);
+            let g = &self.g[..m * m];
+            let found = blocks.is_some()
+                && lo >= (self.tol * self.tol) * hi
+                && extreme_eigenvector(g, m, lo, false, hi, &mut self.l, &mut h.v_min[vs.clone()])
+                && extreme_eigenvector(g, m, hi, true, hi, &mut self.l, &mut h.v_max[vs.clone()]);
+            if !found {
+                self.l[..m * m].copy_from_slice(g);
+                sym_eigen(&mut self.l[..m * m], m, &mut self.evec[..m * m], &mut self.eval[..m]);
+                h.v_min[vs.clone()].copy_from_slice(&self.evec[..m]);
+                h.v_max[vs.clone()].copy_from_slice(&self.evec[(m - 1) * m..m * m]);
+                pairs = true;
             }
-            h.lmin = self.eval[kmin].max(0.0);
-            h.lmax = self.eval[kmax].max(0.0);
-            h.v_min[vs.clone()].copy_from_slice(&self.evec[kmin * m..(kmin + 1) * m]);
-            h.v_max[vs.clone()].copy_from_slice(&self.evec[kmax * m..(kmax + 1) * m]);
         } else if refresh {
             let v = &mut h.v_max[vs.clone()];
             h.lmax = match &blocks {
@@ -728,13 +737,13 @@ impl WrenchEstimator {
         }
         if deficient {
             // Eigen-decomposition of G: exact rank and σ_min; truncated pseudo-inverse (on the
-            // first tick of a contact set it was computed above already).
-            if !cold {
+            // first tick of a contact set it may have been computed above already).
+            if !pairs {
                 if !assembled {
                     self.assemble_g(f);
                 }
                 self.l[..m * m].copy_from_slice(&self.g[..m * m]);
-                jacobi_eigen(&mut self.l[..m * m], m, &mut self.evec[..m * m], &mut self.eval[..m]);
+                sym_eigen(&mut self.l[..m * m], m, &mut self.evec[..m * m], &mut self.eval[..m]);
             }
             let emax = self.eval[..m].iter().cloned().fold(0.0, f64::max);
             lmin = self.eval[..m].iter().cloned().fold(f64::INFINITY, f64::min).max(0.0);
@@ -936,57 +945,4 @@ fn inverse_iteration(mut solve: impl FnMut(&mut [f64]), v: &mut [f64], y: &mut [
         lam = new;
     }
     lam
-}
-
-/// Cyclic Jacobi eigen-decomposition of the symmetric row-major `a` (destroyed): eigenvalues in
-/// `w`, eigenvectors as rows of `v` (row k belongs to w[k]).
-fn jacobi_eigen(a: &mut [f64], m: usize, v: &mut [f64], w: &mut [f64]) {
-    v.fill(0.0);
-    for i in 0..m {
-        v[i * m + i] = 1.0;
-    }
-    for _sweep in 0..60 {
-        let off: f64 = (0..m)
-            .flat_map(|i| (0..m).filter(move |&j| j != i).map(move |j| (i, j)))
-            .map(|(i, j)| a[i * m + j].powi(2))
-            .sum();
-        let diag: f64 = (0..m).map(|i| a[i * m + i].powi(2)).sum();
-        if off <= 1e-30 * diag.max(1e-300) {
-            break;
-        }
-        for p in 0..m {
-            for q in p + 1..m {
-                let apq = a[p * m + q];
-                if apq.abs() < 1e-300 {
-                    continue;
-                }
-                let theta = (a[q * m + q] - a[p * m + p]) / (2.0 * apq);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for k in 0..m {
-                    let akp = a[k * m + p];
-                    let akq = a[k * m + q];
-                    a[k * m + p] = c * akp - s * akq;
-                    a[k * m + q] = s * akp + c * akq;
-                }
-                for k in 0..m {
-                    let apk = a[p * m + k];
-                    let aqk = a[q * m + k];
-                    a[p * m + k] = c * apk - s * aqk;
-                    a[q * m + k] = s * apk + c * aqk;
-                }
-                for k in 0..m {
-                    let vpk = v[p * m + k];
-                    let vqk = v[q * m + k];
-                    v[p * m + k] = c * vpk - s * vqk;
-                    v[q * m + k] = s * vpk + c * vqk;
-                }
-            }
-        }
-    }
-    for i in 0..m {
-        w[i] = a[i * m + i];
-    }
 }

@@ -144,7 +144,7 @@ fn the_composed_pipeline_does_not_allocate() {
     for (t, x) in tau.iter_mut().enumerate().skip(6) {
         *x = (t as f64 * 0.3).sin();
     }
-    let contact = [true; 4];
+    let mut contact = [true; 4];
     for k in 0..50 {
         pipe.step(&TickInput {
             t: k as f64 * 0.0025,
@@ -163,6 +163,12 @@ fn the_composed_pipeline_does_not_allocate() {
         q[7] += 1e-5;
         tau[20] = if (1200..1800).contains(&k) { 30.0 } else { 0.0 };
         let mode = if k > 2500 { Mode::Trot } else { Mode::Stance };
+        // Contact sets change as in a trot, every set (all 16, flight phase included) is seen
+        // for the first time inside the counted ticks, then again.
+        if k >= 300 && k % 37 == 0 {
+            let set = (k / 37) % 16;
+            contact = std::array::from_fn(|j| (set >> j) & 1 == 1);
+        }
         let out = pipe.step(&TickInput {
             t: k as f64 * 0.0025,
             q: &q,

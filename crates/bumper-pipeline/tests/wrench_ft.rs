@@ -771,3 +771,58 @@ fn singular_values_track_a_moving_robot() {
     println!("worst relative error over 800 ticks: sigma_min {worst_min:.2e}, sigma_max {worst_max:.2e}");
     assert!(worst_min < 1e-3 && worst_max < 1e-3, "sigma_min {worst_min:e}, sigma_max {worst_max:e}");
 }
+
+/// σ_min and σ_max on the tick a contact set changes: on a set's first tick they come from the
+/// exact eigenvalues of G (here within 1e-10 of nalgebra's SVD of the stacked matrix; 7e-14
+/// measured), on a return to a set seen before from six iterations warm-started from its last
+/// vectors (3.0e-3 measured here, where every joint moves at up to 1.7 rad/s and a set returns
+/// after up to 0.1 s away; within 1e-2 asserted). Every one of the 16 sets, including the empty
+/// one, is entered first from a trot-like cycle of the others.
+#[test]
+fn singular_values_on_a_contact_change_match_the_svd() {
+    let model = anymal();
+    let stand = anymal_stand(&model);
+    let cfg = defaults::anymal_wrench();
+    let feet: Vec<usize> = defaults::ANYMAL_FEET.iter().map(|f| model.frame_id(f).expect("foot")).collect();
+    let mut w = WrenchEstimator::new(&cfg, &model).expect("wrench");
+    let mut terms = Terms::new(&model);
+    let tau = vec![1.0; model.nv];
+    let (mut first, mut again) = (0.0f64, 0.0f64);
+    let mut seen = [false; 16];
+    let mut k = 0usize;
+    // Sets in an order that returns to earlier ones: 15, 9, 6, 15, 9, ... mixed with all others.
+    let order: Vec<usize> = (0..48).map(|i| if i % 3 == 0 { (i / 3) % 16 } else { [9, 6][i % 2] }).collect();
+    for set in order {
+        let contact: Vec<bool> = (0..4).map(|j| (set >> j) & 1 == 1).collect();
+        for tick in 0..3 {
+            let t = k as f64 * 0.0025;
+            k += 1;
+            let mut q = stand.clone();
+            q[2] += 0.02 * (2.0 * t).sin();
+            let h = 0.1 * (1.5 * t).sin();
+            q[3..7].copy_from_slice(&[h.sin(), 0.0, 0.0, h.cos()]);
+            for (i, x) in q.iter_mut().enumerate().skip(7) {
+                *x += 0.3 * (t * (1.0 + 0.2 * i as f64)).sin();
+            }
+            terms.update(&model, &q, &vec![0.0; model.nv]).expect("terms");
+            let est = w.step(&model, terms.data(), &tau, &contact).to_vec();
+            if tick > 0 {
+                continue;
+            }
+            let in_contact: Vec<usize> = (0..4).filter(|&j| contact[j]).map(|j| feet[j]).collect();
+            for (hc, e) in cfg.hypotheses.iter().zip(&est) {
+                let a = stacked(&model, &terms, &in_contact, model.frame_id(&hc.frame).expect("frame"));
+                let sv = a.svd(false, false).singular_values;
+                let err = ((e.diag.sigma_min - sv.min()).abs() / sv.min())
+                    .max((e.diag.sigma_max - sv.max()).abs() / sv.max());
+                let worst = if seen[set] { &mut again } else { &mut first };
+                *worst = worst.max(err);
+            }
+            seen[set] = true;
+        }
+    }
+    println!("worst relative error of sigma_min, sigma_max: first ticks {first:.2e}, returns {again:.2e}");
+    assert!(seen.iter().all(|&s| s));
+    assert!(first < 1e-10, "first ticks: {first:e}");
+    assert!(again < 1e-2, "returns: {again:e}");
+}
