@@ -1029,9 +1029,10 @@ fn cmd_tune(args: &TuneArgs) -> Result<ExitCode> {
         for (label, e) in [("before", &before), ("after", &after)] {
             let o = &e.overall;
             notes.push(format!(
-                "{what} logs, {label}: {} collisions, success {:.1} %, precision {:.1} %, {} false positives, delay median {:.0} ms, isolation {:.1} %",
+                "{what} logs, {label}: {} collisions, success {:.1} % (at onset {:.1} %), precision {:.1} %, {} false positives, delay median {:.0} ms, isolation {:.1} %",
                 o.collisions,
                 100.0 * o.success_rate.unwrap_or(0.0),
+                100.0 * o.onset_success_rate.unwrap_or(0.0),
                 100.0 * o.precision.unwrap_or(0.0),
                 o.false_positives,
                 o.delay_ms.median.unwrap_or(f64::NAN),
@@ -1119,9 +1120,10 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
         let ev = bumper_eval::evaluate(&res, &bumper_eval::BodyMap::new(&model, &cfg.isolation));
         res.clear();
         println!(
-            "{:<34} success {:5.1} %  precision {:5.1} %  delay {:6.1} ms  id. error {:5.1} % (raw {:5.1} %)  ({:.1} s)",
+            "{:<34} success {:5.1} % (onset {:5.1} %)  precision {:5.1} %  delay {:6.1} ms  id. error {:5.1} % (raw {:5.1} %)  ({:.1} s)",
             v.name,
             100.0 * ev.overall.success_rate.unwrap_or(0.0),
+            100.0 * ev.overall.onset_success_rate.unwrap_or(0.0),
             100.0 * ev.overall.precision.unwrap_or(0.0),
             ev.overall.delay_ms.median.unwrap_or(f64::NAN),
             ev.overall.force_error_pct.median.unwrap_or(f64::NAN),
@@ -1155,9 +1157,10 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
         {
             let ev = bumper_eval::evaluate(res, &bodies);
             println!(
-                "{:<44} success {:5.1} %  precision {:5.1} %  delay {:6.1} ms",
+                "{:<44} success {:5.1} % (onset {:5.1} %)  precision {:5.1} %  delay {:6.1} ms",
                 name,
                 100.0 * ev.overall.success_rate.unwrap_or(0.0),
+                100.0 * ev.overall.onset_success_rate.unwrap_or(0.0),
                 100.0 * ev.overall.precision.unwrap_or(0.0),
                 ev.overall.delay_ms.median.unwrap_or(f64::NAN)
             );

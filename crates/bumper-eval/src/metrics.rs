@@ -15,6 +15,11 @@
 //!
 //! Success rate = (N − N_FN) / N; precision = N / (N + N_FP) (the thesis's definition) and
 //! precision_tp = TP / (TP + FP) with TP the matched events.
+//!
+//! Matching by overlap counts a collision as detected when an event that started before it
+//! (an earlier collision's, still running, or a false start's) lasts into it; such a collision
+//! is *carried*, and the onset success rate = (N − N_FN − N_carried) / N counts only the
+//! collisions an event started for (bumper's addition: the thesis does not say how it matched).
 
 use crate::runner::LogResult;
 use crate::stats::{Summary, Welford};
@@ -88,6 +93,9 @@ pub struct CollisionRecord {
     pub link: String,
     /// Detected.
     pub detected: bool,
+    /// Detected only by events that started before the collision did (its delay is negative):
+    /// an event still running from earlier lasted into it.
+    pub carried: bool,
     /// Delay (ms).
     pub delay_ms: Option<f64>,
     /// Identified peak error (%).
@@ -138,6 +146,10 @@ pub struct Metrics {
     pub false_negatives: usize,
     /// (N − N_FN) / N.
     pub success_rate: Option<f64>,
+    /// Detected collisions that are [`CollisionRecord::carried`].
+    pub carried: usize,
+    /// (N − N_FN − N_carried) / N: the collisions an event started for.
+    pub onset_success_rate: Option<f64>,
     /// N / (N + N_FP) (Paper 2 Sec. IV).
     pub precision: Option<f64>,
     /// TP / (TP + FP).
@@ -232,6 +244,8 @@ impl Acc {
             false_positives: self.fp,
             false_negatives: n - nd,
             success_rate: ratio(nd, n),
+            carried: det.iter().filter(|r| r.carried).count(),
+            onset_success_rate: ratio(det.iter().filter(|r| !r.carried).count(), n),
             precision: ratio(n, n + self.fp),
             precision_tp: ratio(self.tp_events, self.tp_events + self.fp),
             delay_ms: col(|r| r.delay_ms),
@@ -291,6 +305,7 @@ pub fn evaluate(results: &[LogResult], bodies: &BodyMap) -> Evaluation {
                 peak: g.peak,
                 link: g.link.clone(),
                 detected: first.is_some(),
+                carried: !hits.is_empty() && hits.iter().all(|&i| r.events[i].event.start < g.start),
                 delay_ms: first.map(|e| 1e3 * (e.event.start - g.start)),
                 force_error_pct: first.and(pct(peak)),
                 raw_force_error_pct: first.and(pct(raw)),

@@ -16,14 +16,15 @@ fn med(s: &Summary, unit: &str) -> String {
     num(s.median, unit)
 }
 
-/// The cells both tables share: N, FP, success, precision, and the medians of delay,
+/// The cells both tables share: N, FP, success, success at onset, precision, and the medians of delay,
 /// time-span error, identification error, raw observer error (like for like) and the thesis's
 /// baseline's error (the observer force unfiltered but while trotting).
-fn cells(m: &Metrics) -> [String; 9] {
+fn cells(m: &Metrics) -> [String; 10] {
     [
         m.collisions.to_string(),
         m.false_positives.to_string(),
         pct(m.success_rate),
+        pct(m.onset_success_rate),
         pct(m.precision),
         med(&m.delay_ms, " ms"),
         med(&m.time_span_error_pct, " %"),
@@ -46,8 +47,8 @@ fn row(name: &str, m: &Metrics) -> String {
     )
 }
 
-const HEADER: &str = "| scenario | N | FP | success | precision | delay (median) | time-span error | identification error | raw observer error | thesis's baseline error | force rise at detection | isolation | false-alarm time | noise x/y/z (N) | static offset (N) |\n\
-|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|";
+const HEADER: &str = "| scenario | N | FP | success | success at onset | precision | delay (median) | time-span error | identification error | raw observer error | thesis's baseline error | force rise at detection | isolation | false-alarm time | noise x/y/z (N) | static offset (N) |\n\
+|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|";
 
 /// `report.md` of an evaluation: what was run, the metrics per scenario, every missed collision
 /// and every false positive.
@@ -81,7 +82,9 @@ pub fn eval_report(ev: &Evaluation, title: &str, context: &[String]) -> String {
     );
     let _ = writeln!(
         s,
-        "Definitions: success = (N − N_FN)/N; precision = N/(N + N_FP); delay = detected − true start; \
+        "Definitions: success = (N − N_FN)/N, a collision detected when an event overlaps it; success at onset: \
+         the same without the collisions whose every overlapping event started before them (an event still running \
+         from earlier); precision = N/(N + N_FP); delay = detected − true start; \
          identification error = |peak |F_c| − true peak| / true peak; raw observer error: the same with the \
          wrench estimate's |F_ext|; time-span error = |span/true span − 1|; force rise = |F_gt| at detection / \
          true peak; noise = std of the arm hypothesis's force between collisions; static offset = per log the magnitude \
@@ -114,11 +117,12 @@ pub fn text_table(ev: &Evaluation) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{:<20} {:>4} {:>4} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "{:<20} {:>4} {:>4} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
         "scenario",
         "N",
         "FP",
         "success",
+        "onset",
         "precision",
         "delay",
         "span err",
@@ -131,7 +135,7 @@ pub fn text_table(ev: &Evaluation) -> String {
     let line = |name: &str, m: &Metrics| {
         let c = cells(m);
         format!(
-            "{:<20} {:>4} {:>4} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+            "{:<20} {:>4} {:>4} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
             name,
             c[0],
             c[1],
@@ -142,6 +146,7 @@ pub fn text_table(ev: &Evaluation) -> String {
             c[6],
             c[7],
             c[8],
+            c[9],
             pct(m.isolation_accuracy),
             pct(m.false_alarm_time)
         )
@@ -171,14 +176,14 @@ pub fn compare_report(methods: &[MethodResult], context: &[String]) -> String {
     let _ = writeln!(s, "\n## All collisions (layout of Paper 1 Table II)\n");
     let _ = writeln!(
         s,
-        "| method | noise x/y/z (N) | delay median (ms) | delay p90 (ms) | identification error median | raw error median | thesis's baseline error median | time-span error median | success | precision | FP | CPU per tick |\n\
-         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+        "| method | noise x/y/z (N) | delay median (ms) | delay p90 (ms) | identification error median | raw error median | thesis's baseline error median | time-span error median | success | success at onset | precision | FP | CPU per tick |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     );
     for m in methods {
         let o = &m.eval.overall;
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             m.name,
             o.noise_n.iter().map(|x| num(*x, "")).collect::<Vec<_>>().join(" / "),
             num(o.delay_ms.median, ""),
@@ -188,6 +193,7 @@ pub fn compare_report(methods: &[MethodResult], context: &[String]) -> String {
             med(&o.observer_force_error_pct, " %"),
             med(&o.time_span_error_pct, " %"),
             pct(o.success_rate),
+            pct(o.onset_success_rate),
             pct(o.precision),
             o.false_positives,
             num(o.cpu_us_per_tick, " µs"),
@@ -216,7 +222,7 @@ pub fn collisions_csv(ev: &Evaluation) -> (String, String) {
     let opt = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v:.3}"));
     let mut c = String::from(
         "file,scenario,label,link,body_true,start_s,end_s,peak_n,detected,delay_ms,force_error_pct,\
-         raw_force_error_pct,time_span_error_pct,force_rise_pct,body,observer_force_error_pct\n",
+         raw_force_error_pct,time_span_error_pct,force_rise_pct,body,observer_force_error_pct,carried\n",
     );
     for r in &ev.collisions {
         let fields = [
@@ -236,6 +242,7 @@ pub fn collisions_csv(ev: &Evaluation) -> (String, String) {
             opt(r.force_rise_pct),
             csv_field(r.body.as_deref().unwrap_or("")),
             opt(r.observer_force_error_pct),
+            u8::from(r.carried).to_string(),
         ];
         c.push_str(&fields.join(","));
         c.push('\n');
@@ -272,6 +279,7 @@ mod csv_tests {
             peak: 30.0,
             link: "base".into(),
             detected: true,
+            carried: false,
             delay_ms: Some(100.0),
             force_error_pct: Some(12.5),
             raw_force_error_pct: None,
@@ -293,10 +301,10 @@ mod csv_tests {
         let (c, f) = collisions_csv(&ev);
         let lines: Vec<&str> = c.lines().collect();
         assert_eq!(lines.len(), 3);
-        assert_eq!(lines[0].split(',').count(), 16);
+        assert_eq!(lines[0].split(',').count(), 17);
         assert_eq!(
             lines[1],
-            "a.csv,stance,\"stance/push, \"\"hard\"\"\",base,base,1.0000,2.5000,30.000,1,100.000,12.500,,3.000,40.000,base,20.000"
+            "a.csv,stance,\"stance/push, \"\"hard\"\"\",base,base,1.0000,2.5000,30.000,1,100.000,12.500,,3.000,40.000,base,20.000,0"
         );
         assert_eq!(f.lines().nth(1), Some("a.csv,stance,5.0000,6.0000,arm,9.000"));
     }

@@ -82,6 +82,28 @@ fn matching_and_metrics_by_hand() {
     );
     // Another scenario with one missed collision and nothing detected.
     let mut b = log("trot__r00.csv.gz", vec![], vec![gt(1.0, 2.0, 80.0, "base", "trot/r00-c0")]);
+    // Carried: one event from 1.2 to 4.5 s overlaps collisions at 1.0-2.0 s and 3.0-4.0 s; the
+    // second counts as detected (by overlap, delay -1.8 s) but not at its onset. A third
+    // collision (6.0-7.0 s) gets an event of its own that starts with it (delay 0: not carried).
+    let c = evaluate(
+        &[log(
+            "arm__r00.csv.gz",
+            vec![ev(1.2, 4.5, 30.0, 30.0, "base", 5.0), ev(6.0, 6.5, 30.0, 30.0, "base", 1.0)],
+            vec![
+                gt(1.0, 2.0, 30.0, "base", "arm/r00-c0"),
+                gt(3.0, 4.0, 30.0, "base", "arm/r00-c1"),
+                gt(6.0, 7.0, 30.0, "base", "arm/r00-c2"),
+            ],
+        )],
+        &bodies,
+    );
+    let carried: Vec<bool> = c.collisions.iter().map(|r| r.carried).collect();
+    assert_eq!(carried, [false, true, false]);
+    assert!(c.collisions.iter().all(|r| r.detected));
+    assert!((c.collisions[1].delay_ms.expect("delay") + 1800.0).abs() < 1e-9);
+    assert_eq!((c.overall.detected, c.overall.carried), (3, 1));
+    assert_eq!(c.overall.success_rate, Some(1.0));
+    assert_eq!(c.overall.onset_success_rate, Some(2.0 / 3.0));
     // False-alarm time: 100 of 400 collision-free ticks flagged in one log, none of 200 in the other.
     (a.quiet_ticks, a.quiet_alarm_ticks, b.quiet_ticks, b.quiet_alarm_ticks) = (400, 100, 200, 0);
     let e = evaluate(&[a, b], &bodies);
@@ -91,6 +113,7 @@ fn matching_and_metrics_by_hand() {
     let s = &e.scenarios["stance"];
     assert_eq!((s.collisions, s.detected, s.false_positives, s.false_negatives), (2, 2, 1, 0));
     assert_eq!(s.success_rate, Some(1.0));
+    assert_eq!((s.carried, s.onset_success_rate), (0, Some(1.0)));
     assert_eq!(s.precision, Some(2.0 / 3.0));
     assert_eq!(s.precision_tp, Some(3.0 / 4.0));
     let close = |x: Option<f64>, y: f64| assert!((x.expect("value") - y).abs() < 1e-9, "{x:?} vs {y}");
