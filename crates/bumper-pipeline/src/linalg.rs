@@ -341,73 +341,181 @@ pub(crate) fn sym_eigen(a: &mut [f64], m: usize, v: &mut [f64], w: &mut [f64]) {
     let ix = |i: usize, j: usize| j * m + i;
     tred2_reduce(v, d, e, m, ix);
     tred2_accumulate(v, d, e, m, ix);
-    tql::<true>(v, d, e, m, ix);
+    tql(v, d, e, m, ix);
 }
 
-/// The eigenvalues only of the symmetric row-major m x m `a` (destroyed), ascending in `w`;
-/// `e` (m) is scratch. The reduction of [`sym_eigen`] without accumulating its transformations,
-/// and the QL iteration without eigenvectors: about 1.5 m³ operations instead of 9 m³.
-pub(crate) fn sym_eigenvalues(a: &mut [f64], m: usize, w: &mut [f64], e: &mut [f64]) {
-    if m == 0 {
-        return;
+/// The smallest and the largest eigenvalue of the symmetric row-major m x m `a` (destroyed) and a
+/// unit eigenvector of each (`v_lo`, `v_hi`); `work` (at least 5 m) is scratch.
+/// - The Householder reduction of [`sym_eigen`] to a tridiagonal `T = Qᵀ A Q`, scaled to norm ~1
+///   (no overflow below).
+/// - The eigenvalues: Laguerre's iteration on T's characteristic polynomial (its three-term
+///   recurrence, with the first and second derivatives) from outside T's Gershgorin interval.
+///   For a polynomial whose roots are all real it converges monotonically to the adjacent root,
+///   cubically for a simple one: a few steps of O(m) multiply-adds each instead of the QL
+///   iteration's m² rotations (two dependent divisions and a square root each). T is split where
+///   a subdiagonal entry is negligible (a repeated eigenvalue makes it reducible).
+/// - The vectors: inverse iteration on T shifted `δ = 1e-10` (relative) beyond each eigenvalue, so
+///   that `T - (λ - δ) I` (or `(λ + δ) I - T`) is positive definite: its LDLᵀ needs no pivoting,
+///   and each iteration shrinks the other components by `δ / (δ + gap)` (three iterations from a
+///   fixed start; a cluster closer than δ gives a vector of its span); then `x = Q y` from the
+///   stored Householder vectors, O(m²).
+///
+/// Returns NaNs for non-finite input (and the first unit vectors).
+pub(crate) fn sym_extremes(
+    a: &mut [f64],
+    m: usize,
+    work: &mut [f64],
+    v_lo: &mut [f64],
+    v_hi: &mut [f64],
+) -> (f64, f64) {
+    if m == 0 || work.len() < 5 * m || v_lo.len() < m || v_hi.len() < m || a.len() < m * m {
+        return (f64::NAN, f64::NAN);
     }
-    let (d, e) = (&mut w[..m], &mut e[..m]);
+    let (d, rest) = work.split_at_mut(m);
+    let (e, rest) = rest.split_at_mut(m);
+    let (hs, rest) = rest.split_at_mut(m);
+    let (piv, rest) = rest.split_at_mut(m);
+    let mult = &mut rest[..m];
     let ix = |i: usize, j: usize| j * m + i;
     tred2_reduce(a, d, e, m, ix);
-    // The reduction leaves the tridiagonal matrix's diagonal on V's (step i transforms the
-    // leading i x i block only) and its subdiagonal in e[1..].
+    // The reflectors' scalars (d[i] = h_i after step i), then T's diagonal (left on V's: step i
+    // transforms the leading i x i block only).
+    hs.copy_from_slice(d);
     for (i, x) in d.iter_mut().enumerate() {
         *x = a[ix(i, i)];
     }
     e[0] = 0.0;
-    tql::<false>(a, d, e, m, ix);
+    let scale = (0..m).map(|i| d[i].abs() + e[i].abs() + e.get(i + 1).map_or(0.0, |x| x.abs())).fold(0.0, f64::max);
+    if !(scale > 0.0 && scale.is_finite()) {
+        for (k, (l, h)) in v_lo[..m].iter_mut().zip(v_hi[..m].iter_mut()).enumerate() {
+            (*l, *h) = if k == 0 { (1.0, 1.0) } else { (0.0, 0.0) };
+        }
+        let x = if scale == 0.0 { 0.0 } else { f64::NAN };
+        return (x, x);
+    }
+    let inv = 1.0 / scale;
+    for x in d.iter_mut().chain(e.iter_mut()) {
+        *x *= inv;
+    }
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut start = 0;
+    for i in 1..=m {
+        if i < m && e[i].abs() > f64::EPSILON * (d[i - 1].abs() + d[i].abs()).max(f64::EPSILON) {
+            continue;
+        }
+        // The unreduced block start..i (its e[start] couples it to nothing).
+        let (bd, be) = (&d[start..i], &e[start..i]);
+        let (glo, ghi) = (0..bd.len()).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), k| {
+            let r = if k > 0 { be[k].abs() } else { 0.0 } + be.get(k + 1).map_or(0.0, |x| x.abs());
+            (l.min(bd[k] - r), h.max(bd[k] + r))
+        });
+        lo = lo.min(laguerre(bd, be, glo));
+        hi = hi.max(laguerre(bd, be, ghi));
+        start = i;
+    }
+    for (v, shift, sign) in [(&mut *v_lo, lo - 1e-10, 1.0), (&mut *v_hi, hi + 1e-10, -1.0)] {
+        let v = &mut v[..m];
+        // B = sign (T - shift I) = L D Lᵀ: pivots D_k, multipliers l_k = c_k / D_{k-1}.
+        piv[0] = sign * (d[0] - shift);
+        mult[0] = 0.0;
+        for k in 1..m {
+            let c = sign * e[k];
+            mult[k] = c / piv[k - 1];
+            piv[k] = sign * (d[k] - shift) - mult[k] * c;
+        }
+        for (i, x) in v.iter_mut().enumerate() {
+            *x = 1.0 + (i as f64 * 0.618_033_988_749_895).fract();
+        }
+        for _ in 0..3 {
+            for k in 1..m {
+                v[k] -= mult[k] * v[k - 1];
+            }
+            for (x, p) in v.iter_mut().zip(piv.iter()) {
+                *x /= p;
+            }
+            for k in (0..m - 1).rev() {
+                v[k] -= mult[k + 1] * v[k + 1];
+            }
+            normalize(v);
+        }
+        // x = Q y, Q = P_{m-1} ⋯ P_1, P_i = I - u_i u_iᵀ / h_i with u_i in V's column i (rows < i).
+        for i in 1..m {
+            let h = hs[i];
+            if h != 0.0 {
+                let u = &a[ix(0, i)..ix(0, i) + i];
+                let g = dot(u, &v[..i]) / h;
+                for (x, u) in v[..i].iter_mut().zip(u) {
+                    *x -= g * u;
+                }
+            }
+        }
+        normalize(v);
+    }
+    (lo * scale, hi * scale)
 }
 
-/// A unit eigenvector `v` of the symmetric row-major m x m `g` for its smallest (`largest =
-/// false`) or largest eigenvalue `lambda` (from [`sym_eigenvalues`]), by inverse iteration with
-/// the shift `δ = 1e-10 scale` beyond it (`scale` ~ ‖G‖; δ is far above the eigenvalue's
-/// rounding error, ~m ε ‖G‖): `G - (λ - δ) I` (or `(λ + δ) I - G`) is positive
-/// definite with smallest eigenvalue ~δ, so each iteration shrinks the other components by
-/// `δ / (δ + gap)`; four iterations from a fixed start. A cluster of eigenvalues closer than δ
-/// gives a vector of its span. `work` (m²) holds the factor. False when the shifted matrix does
-/// not factor (non-finite input, or `lambda` not the extreme eigenvalue).
-pub(crate) fn extreme_eigenvector(
-    g: &[f64],
-    m: usize,
-    lambda: f64,
-    largest: bool,
-    scale: f64,
-    work: &mut [f64],
-    v: &mut [f64],
-) -> bool {
-    let delta = (1e-10 * scale.abs()).max(f64::MIN_POSITIVE);
-    let (sign, shift) = if largest { (-1.0, lambda + delta) } else { (1.0, lambda - delta) };
-    let work = &mut work[..m * m];
-    for (w, x) in work.iter_mut().zip(&g[..m * m]) {
-        *w = sign * x;
-    }
-    for i in 0..m {
-        work[i * m + i] -= sign * shift;
-    }
-    if !cholesky(work, m) {
-        return false;
-    }
-    let v = &mut v[..m];
-    for (i, x) in v.iter_mut().enumerate() {
-        *x = 1.0 + (i as f64 * 0.618_033_988_749_895).fract();
-    }
-    for _ in 0..4 {
-        chol_solve(work, m, v);
-        let n = dot(v, v).sqrt();
-        if !(n > 0.0 && n.is_finite()) {
-            return false;
-        }
+/// `v / ‖v‖` in place, or the first unit vector when the norm is zero or not finite; returns the
+/// norm. One division, then multiplications (a division per entry costs as much as the rest).
+#[inline(always)]
+pub(crate) fn normalize(v: &mut [f64]) -> f64 {
+    let n = dot(v, v).sqrt();
+    if n > 0.0 && n.is_finite() {
         let inv = 1.0 / n;
         for x in v.iter_mut() {
             *x *= inv;
         }
+    } else {
+        v.fill(0.0);
+        v[0] = 1.0;
     }
-    true
+    n
+}
+
+/// `det(T - x I)` and its first two derivatives for the symmetric tridiagonal `T` (diagonal `d`,
+/// subdiagonal `e[1..]`), by the three-term recurrence.
+#[inline(always)]
+fn char_poly(d: &[f64], e: &[f64], x: f64) -> (f64, f64, f64) {
+    let (mut p0, mut p1) = (1.0, d[0] - x);
+    let (mut q0, mut q1) = (0.0, -1.0);
+    let (mut r0, mut r1) = (0.0, 0.0);
+    for k in 1..d.len() {
+        let (a, b) = (d[k] - x, e[k] * e[k]);
+        let p2 = a * p1 - b * p0;
+        let q2 = a * q1 - p1 - b * q0;
+        let r2 = a * r1 - 2.0 * q1 - b * r0;
+        (p0, p1, q0, q1, r0, r1) = (p1, p2, q1, q2, r1, r2);
+    }
+    (p1, q1, r1)
+}
+
+/// The eigenvalue of `T` ([`char_poly`]) adjacent to `x0`, for `x0` outside the spectrum:
+/// Laguerre's iteration, at most 64 steps, until a step is below 2 ε (T has norm ~1).
+#[inline(always)]
+fn laguerre(d: &[f64], e: &[f64], x0: f64) -> f64 {
+    if d.len() == 1 {
+        return d[0];
+    }
+    let n = d.len() as f64;
+    let mut x = x0;
+    for _ in 0..64 {
+        let (p, dp, ddp) = char_poly(d, e, x);
+        if p == 0.0 || !p.is_finite() {
+            break;
+        }
+        let g = dp / p;
+        let h = g * g - ddp / p;
+        let disc = ((n - 1.0) * (n * h - g * g)).max(0.0).sqrt();
+        let den = if g >= 0.0 { g + disc } else { g - disc };
+        if den == 0.0 || !den.is_finite() {
+            break;
+        }
+        let step = n / den;
+        x -= step;
+        if step.abs() <= 2.0 * f64::EPSILON {
+            break;
+        }
+    }
+    x
 }
 
 /// `sqrt(a² + b²)`: the direct formula where its sum is a normal number, else `f64::hypot`
@@ -515,10 +623,10 @@ fn tred2_accumulate(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize, ix: i
     e[0] = 0.0;
 }
 
-/// Implicit QL on the tridiagonal `d`, `e` (EISPACK's `tql2`; `tql1` without `VECTORS`),
-/// accumulating into `V` when `VECTORS`; then sorted by ascending eigenvalue.
+/// Implicit QL on the tridiagonal `d`, `e` (EISPACK's `tql2`), accumulating into `V`; then
+/// sorted by ascending eigenvalue.
 #[inline(always)]
-fn tql<const VECTORS: bool>(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize, ix: impl Fn(usize, usize) -> usize) {
+fn tql(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize, ix: impl Fn(usize, usize) -> usize) {
     for i in 1..n {
         e[i - 1] = e[i];
     }
@@ -566,9 +674,6 @@ fn tql<const VECTORS: bool>(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usiz
                     c = p * inv;
                     p = c * d[i] - s * g;
                     d[i + 1] = h + s * (c * g + s * d[i]);
-                    if !VECTORS {
-                        continue;
-                    }
                     let (ci, ci1) = (ix(0, i), ix(0, i + 1));
                     for k in 0..n {
                         let h = v[ci1 + k];
@@ -597,7 +702,7 @@ fn tql<const VECTORS: bool>(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usiz
         }
         if k != i {
             d.swap(i, k);
-            for r in (0..n).filter(|_| VECTORS) {
+            for r in 0..n {
                 v.swap(ix(r, i), ix(r, k));
             }
         }
@@ -769,29 +874,20 @@ pub(crate) mod tests {
             let mut truth = am.clone().symmetric_eigen().eigenvalues.as_slice().to_vec();
             truth.sort_by(f64::total_cmp);
             let norm = am.norm().max(1e-300);
-            let (mut work2, mut w2, mut e2) = (a.clone(), vec![f64::NAN; m], vec![f64::NAN; m]);
-            sym_eigenvalues(&mut work2, m, &mut w2, &mut e2);
-            for k in 0..m {
-                assert!(
-                    (w2[k] - truth[k]).abs() <= 1e-13 * norm,
-                    "m {m} eigenvalue {k} alone: {} vs {}",
-                    w2[k],
-                    truth[k]
-                );
-            }
-            // The extreme eigenvectors by shifted inverse iteration: the residual of the pair is
-            // far below the shift (δ = 1e-10 ‖A‖; at most 2e-11 ‖A‖ here, for the cases whose
-            // extreme eigenvalues are closer than δ, where the vector is one of their span).
-            for (largest, lambda) in [(false, w2[0]), (true, w2[m - 1])] {
-                let mut x = vec![f64::NAN; m];
-                if extreme_eigenvector(a, m, lambda, largest, norm, &mut vec![0.0; m * m], &mut x) {
-                    let xv = nalgebra::DVector::from_column_slice(&x);
-                    assert!((xv.norm() - 1.0).abs() < 1e-14, "m {m}: not unit");
-                    let res = (&am * &xv - &xv * lambda).norm();
-                    assert!(res <= 1e-10 * norm, "m {m} largest {largest}: residual {res} (norm {norm})");
-                } else {
-                    assert!(norm == 1e-300, "m {m} largest {largest}: the shifted matrix did not factor");
-                }
+            // The extreme pairs alone: the eigenvalues within 1e-13 ‖A‖ (1.3e-15 measured); the
+            // vectors' residuals far below the shift (δ = 1e-10 ‖A‖; at most 2e-11 ‖A‖ here, for
+            // the cases whose extreme eigenvalues are closer than δ, where the vector is one of
+            // their span).
+            let (mut work3, mut scratch) = (a.clone(), vec![f64::NAN; 5 * m]);
+            let (mut v_lo, mut v_hi) = (vec![f64::NAN; m], vec![f64::NAN; m]);
+            let (lo, hi) = sym_extremes(&mut work3, m, &mut scratch, &mut v_lo, &mut v_hi);
+            assert!((lo - truth[0]).abs() <= 1e-13 * norm, "m {m} smallest: {lo} vs {}", truth[0]);
+            assert!((hi - truth[m - 1]).abs() <= 1e-13 * norm, "m {m} largest: {hi} vs {}", truth[m - 1]);
+            for (x, lambda) in [(&v_lo, lo), (&v_hi, hi)] {
+                let xv = nalgebra::DVector::from_column_slice(x);
+                assert!((xv.norm() - 1.0).abs() < 1e-14, "m {m}: not unit");
+                let res = (&am * &xv - &xv * lambda).norm();
+                assert!(res <= 1e-10 * norm, "m {m}: residual {res} (norm {norm})");
             }
             for k in 0..m {
                 assert!((w[k] - truth[k]).abs() <= 1e-13 * norm, "m {m} eigenvalue {k}: {} vs {}", w[k], truth[k]);
@@ -808,6 +904,42 @@ pub(crate) mod tests {
                 }
             }
         }
+    }
+
+    /// Gram matrices `AᵀA` as the wrench stage forms them (A: 24 x m, columns scaled over eight
+    /// decades, some columns nearly dependent), 400 of them: the extreme eigenpairs of
+    /// [`sym_extremes`] against nalgebra's eigenvalues.
+    #[test]
+    fn sym_extremes_agree_with_nalgebra_on_gram_matrices() {
+        let mut r = numbers(2024);
+        let mut worst = 0.0f64;
+        for case in 0..400 {
+            let m = 1 + case % 18;
+            let mut a = nalgebra::DMatrix::<f64>::from_fn(24, m, |_, _| r());
+            for j in 0..m {
+                let s = 10f64.powf(4.0 * r());
+                a.column_mut(j).scale_mut(s);
+            }
+            if m > 2 && case % 5 == 0 {
+                // A nearly dependent column (a stack near a singularity).
+                let c = a.column(0) * 0.7 + a.column(1) * 0.3 + a.column(2) * 1e-7;
+                a.set_column(m - 1, &c);
+            }
+            let g = a.transpose() * &a;
+            let flat: Vec<f64> = (0..m * m).map(|k| g[(k / m, k % m)]).collect();
+            let mut truth = g.clone().symmetric_eigen().eigenvalues.as_slice().to_vec();
+            truth.sort_by(f64::total_cmp);
+            let norm = g.norm();
+            let (mut work, mut scratch) = (flat, vec![0.0; 5 * m]);
+            let (mut v_lo, mut v_hi) = (vec![0.0; m], vec![0.0; m]);
+            let (lo, hi) = sym_extremes(&mut work, m, &mut scratch, &mut v_lo, &mut v_hi);
+            let err = ((lo - truth[0]).abs()).max((hi - truth[m - 1]).abs()) / norm;
+            worst = worst.max(err);
+            assert!(err <= 1e-13, "case {case} (m {m}): {lo}, {hi} vs {}, {}", truth[0], truth[m - 1]);
+            let vh = nalgebra::DVector::from_column_slice(&v_hi);
+            assert!((&g * &vh - &vh * hi).norm() <= 1e-10 * norm, "case {case}: largest vector");
+        }
+        println!("worst extreme eigenvalue error {worst:.2e} of the norm");
     }
 
     #[test]

@@ -26,8 +26,9 @@
 //! - with `damping λ > 0`, damped least squares `(G + λ² I)⁻¹ Aᵀ τ̂` instead.
 //!
 //! Diagnostics per tick: σ_min and σ_max of A (exact the first time a contact set is seen, from
-//! G's eigenvalues — Householder tridiagonalisation and QL, `linalg::sym_eigenvalues` — with the
-//! two extreme eigenvectors by inverse iteration shifted to them; then inverse and power
+//! G's extreme eigenvalues — Householder tridiagonalisation, then Laguerre's iteration on the
+//! tridiagonal matrix's characteristic polynomial, `linalg::sym_extremes` — with the two extreme
+//! eigenvectors by inverse iteration on it shifted to them; then inverse and power
 //! iteration on G's blocks, warm-started from that set's last vectors, refreshed every 4th tick
 //! and whenever the set changes, which tracks a robot moving at control rate; in between, every
 //! Cholesky pivot — an upper bound of λ_min(G) — is checked at every tick, so a collapse of the
@@ -38,7 +39,7 @@
 mod legs;
 
 use crate::error::ConfigError;
-use crate::linalg::{chol_solve, chol_solve_rows, cholesky, dot, extreme_eigenvector, sym_eigen, sym_eigenvalues};
+use crate::linalg::{chol_solve, chol_solve_rows, cholesky, dot, normalize, sym_eigen, sym_extremes};
 use bumper_dynamics::{Data, Matrix6xX, Model, ReferenceFrame, Se3, jacobian_columns_at};
 use nalgebra::Vector3;
 
@@ -666,21 +667,21 @@ impl WrenchEstimator {
         // `evec`, `eval` hold this tick's whole eigen-decomposition of G.
         let mut pairs = false;
         if cold {
-            // σ exact from G's eigenvalues; the two eigenvectors the refreshes start from by
-            // inverse iteration shifted to them (the whole decomposition, ~6x the time, only
-            // when the stack is rank-deficient and its truncated pseudo-inverse needs it).
+            // σ exact from G's extreme eigenvalues, with the two eigenvectors the refreshes start
+            // from (the whole decomposition, several times the time, only when the stack is
+            // rank-deficient and its truncated pseudo-inverse needs it).
             self.l[..m * m].copy_from_slice(&self.g[..m * m]);
-            sym_eigenvalues(&mut self.l[..m * m], m, &mut self.eval[..m], &mut self.y[..m]);
-            let (lo, hi) = (self.eval[0], self.eval[m - 1]);
+            let (lo, hi) = sym_extremes(
+                &mut self.l[..m * m],
+                m,
+                &mut self.evec,
+                &mut h.v_min[vs.clone()],
+                &mut h.v_max[vs.clone()],
+            );
             h.lmin = lo.max(0.0);
             h.lmax = hi.max(0.0);
-            let g = &self.g[..m * m];
-            let found = blocks.is_some()
-                && lo >= (self.tol * self.tol) * hi
-                && extreme_eigenvector(g, m, lo, false, hi, &mut self.l, &mut h.v_min[vs.clone()])
-                && extreme_eigenvector(g, m, hi, true, hi, &mut self.l, &mut h.v_max[vs.clone()]);
-            if !found {
-                self.l[..m * m].copy_from_slice(g);
+            if blocks.is_none() || lo < (self.tol * self.tol) * hi {
+                self.l[..m * m].copy_from_slice(&self.g[..m * m]);
                 sym_eigen(&mut self.l[..m * m], m, &mut self.evec[..m * m], &mut self.eval[..m]);
                 h.v_min[vs.clone()].copy_from_slice(&self.evec[..m]);
                 h.v_max[vs.clone()].copy_from_slice(&self.evec[(m - 1) * m..m * m]);
@@ -882,22 +883,6 @@ const SWITCH_ITERATIONS: usize = 6;
 /// 6e-4 for σ_max with one iteration, 7e-5 and 6e-4 with two: the staleness between refreshes
 /// dominates; one iteration takes a tenth off the stage's time).
 const WARM_ITERATIONS: usize = 1;
-
-#[inline(always)]
-fn normalize(v: &mut [f64]) -> f64 {
-    let n = dot(v, v).sqrt();
-    if n > 0.0 && n.is_finite() {
-        // One division, then multiplications (a division per entry costs as much as the rest).
-        let inv = 1.0 / n;
-        for x in v.iter_mut() {
-            *x *= inv;
-        }
-    } else {
-        v.fill(0.0);
-        v[0] = 1.0;
-    }
-    n
-}
 
 /// `y = G x` for the row-major m x m `g`.
 #[inline(always)]
