@@ -385,12 +385,14 @@ pub(crate) fn sym_extremes(
         *x = a[ix(i, i)];
     }
     e[0] = 0.0;
+    // (`f64::max` drops NaN: a non-finite entry is looked for first.)
+    let finite = all_finite(d) && all_finite(e);
     let scale = (0..m).map(|i| d[i].abs() + e[i].abs() + e.get(i + 1).map_or(0.0, |x| x.abs())).fold(0.0, f64::max);
-    if !(scale > 0.0 && scale.is_finite()) {
+    if !(finite && scale > 0.0 && scale.is_finite()) {
         for (k, (l, h)) in v_lo[..m].iter_mut().zip(v_hi[..m].iter_mut()).enumerate() {
             (*l, *h) = if k == 0 { (1.0, 1.0) } else { (0.0, 0.0) };
         }
-        let x = if scale == 0.0 { 0.0 } else { f64::NAN };
+        let x = if finite && scale == 0.0 { 0.0 } else { f64::NAN };
         return (x, x);
     }
     let inv = 1.0 / scale;
@@ -944,12 +946,24 @@ pub(crate) mod tests {
 
     #[test]
     fn sym_eigen_ends_on_non_finite_input() {
-        for bad in [f64::NAN, f64::INFINITY] {
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
             let mut a = spd(12, 3);
             a[5] = bad;
             a[5 * 12] = bad;
             let (mut v, mut w) = (vec![0.0; 144], vec![0.0; 12]);
-            sym_eigen(&mut a, 12, &mut v, &mut w);
+            sym_eigen(&mut a.clone(), 12, &mut v, &mut w);
+            // The extreme pairs: NaN eigenvalues (the caller's checks then flag the stack), and
+            // unit vectors all the same.
+            let (mut scratch, mut lo_v, mut hi_v) = (vec![0.0; 60], vec![0.0; 12], vec![0.0; 12]);
+            let (lo, hi) = sym_extremes(&mut a, 12, &mut scratch, &mut lo_v, &mut hi_v);
+            assert!(lo.is_nan() && hi.is_nan(), "{bad}: {lo}, {hi}");
+            for v in [&lo_v, &hi_v] {
+                assert!((dot(v, v) - 1.0).abs() < 1e-12, "{bad}: not a unit vector");
+            }
         }
+        // Too little scratch: NaN, no panic.
+        let mut a = spd(4, 1);
+        let (lo, hi) = sym_extremes(&mut a, 4, &mut [0.0; 19], &mut [0.0; 4], &mut [0.0; 4]);
+        assert!(lo.is_nan() && hi.is_nan());
     }
 }
