@@ -220,7 +220,8 @@ fn stream(model: &Model, ts: f64, n: usize) -> Stream {
 }
 
 /// Two rows for the ticks at which the feet's contact set changes, `n` ticks each from tick `k0`
-/// of `input`, or None for a robot with fewer than two feet. The timed tick is a touchdown (from
+/// of `input`, and the tick after the last one stepped; no rows for a robot with fewer than three
+/// feet (with two, the pair below is all of them). The timed tick is a touchdown (from
 /// the first and last foot in contact — a trot's diagonal pair for the bundled quadruped — to
 /// all feet), which changes the wrench's contact set at once; a lift-off changes it only after
 /// [`PipelineConfig::contact_hold`].
@@ -234,10 +235,10 @@ fn contact_change_rows<'a>(
     input: &dyn Fn(usize) -> TickInput<'a>,
     k0: usize,
     n: usize,
-) -> Result<Option<Vec<(String, Timing)>>, ConfigError> {
+) -> Result<(Vec<(String, Timing)>, usize), ConfigError> {
     let feet = cfg.wrench.feet.len();
     if feet < 3 {
-        return Ok(None);
+        return Ok((Vec::new(), k0));
     }
     let pair: Vec<bool> = (0..feet).map(|j| j == 0 || j == feet - 1).collect();
     let all = vec![true; feet];
@@ -274,10 +275,11 @@ fn contact_change_rows<'a>(
         step(&mut pipe, &all, &mut k);
         first.push(t.elapsed().as_nanos() as f64);
     }
-    Ok(Some(vec![
+    let rows = vec![
         ("pipeline (a touchdown: a contact set seen before)".into(), quantiles(seen)),
         ("pipeline (a touchdown: a contact set seen the first time)".into(), quantiles(first)),
-    ]))
+    ];
+    Ok((rows, k))
 }
 
 /// Times every stage for `model` with `cfg` over `ticks` ticks.
@@ -569,12 +571,11 @@ pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchR
     k0 += apart * (hole + 1);
     // The ticks at which the feet's contact set changes (a trot changes it several times a
     // second): the wrench's singular-value diagnostics are refreshed by inverse and power
-    // iterations for a set seen before, and by an eigen-decomposition of the stacked Jacobian's
-    // Gram matrix the first time a set is seen — the longest tick a legged robot's stream has.
-    if let Some(rows) = contact_change_rows(cfg, model, &input, k0, apart)? {
-        stages.extend(rows);
-    }
-    k0 += apart * ((cfg.contact_hold / ts).round() as usize + 4);
+    // iterations for a set seen before, and computed exactly from the extreme eigenpairs of the
+    // stacked Jacobian's Gram matrix the first time a set is seen.
+    let (rows, next) = contact_change_rows(cfg, model, &input, k0, apart)?;
+    stages.extend(rows);
+    k0 = next;
     // At the control rate: one tick every T_s, as a control loop calls it, with the thread
     // spinning (a real-time loop polling its clock) or sleeping between ticks. The caches, the
     // branch predictors and the vector units' power state then start each tick colder than in

@@ -389,8 +389,9 @@ pub(crate) fn sym_extremes(
     let finite = all_finite(d) && all_finite(e);
     let scale = (0..m).map(|i| d[i].abs() + e[i].abs() + e.get(i + 1).map_or(0.0, |x| x.abs())).fold(0.0, f64::max);
     if !(finite && scale > 0.0 && scale.is_finite()) {
-        for (k, (l, h)) in v_lo[..m].iter_mut().zip(v_hi[..m].iter_mut()).enumerate() {
-            (*l, *h) = if k == 0 { (1.0, 1.0) } else { (0.0, 0.0) };
+        for v in [&mut v_lo[..m], &mut v_hi[..m]] {
+            v.fill(0.0);
+            v[0] = 1.0;
         }
         let x = if finite && scale == 0.0 { 0.0 } else { f64::NAN };
         return (x, x);
