@@ -282,6 +282,59 @@ fn contact_change_rows<'a>(
     Ok((rows, k))
 }
 
+/// A pose with a stance leg at its singularity (for a robot with feet): the first foot's
+/// supporting one-DoF joints each scanned over [-π, π] (2,000 steps, then two finer scans about
+/// the best) from the neutral pose for the smallest σ_min / σ_max of any hypothesis's stacked
+/// Jacobian with every foot in contact (exact: a new estimator per pose). `Some` when that ratio
+/// is below the configured rank tolerance, so that the stack is rank-deficient at every tick
+/// there (the thesis's quadruped: a straight knee makes the base hypothesis lose a rank).
+fn singular_leg_pose(cfg: &PipelineConfig, model: &Model) -> Result<Option<Vec<f64>>, ConfigError> {
+    let Some(foot) = cfg.wrench.feet.first().and_then(|f| model.frame_id(f)) else {
+        return Ok(None);
+    };
+    let mut chain = Vec::new();
+    let mut j = model.frames[foot].parent_joint;
+    while j > 0 && j < model.joints.len() {
+        let jm = &model.joints[j];
+        if jm.nq == 1 && jm.nv == 1 {
+            chain.push(jm.idx_q);
+        }
+        j = jm.parent;
+    }
+    let contact = vec![true; cfg.wrench.feet.len()];
+    let zero = vec![0.0; model.nv];
+    let mut terms = Terms::new(model);
+    let mut ratio = |q: &[f64]| -> Result<f64, ConfigError> {
+        if terms.update(model, q, &zero).is_err() {
+            return Ok(f64::INFINITY);
+        }
+        let mut w = WrenchEstimator::new(&cfg.wrench, model)?;
+        let est = w.step(model, terms.data(), &zero, &contact);
+        Ok(est.iter().map(|e| e.diag.sigma_min / e.diag.sigma_max).fold(f64::INFINITY, f64::min))
+    };
+    let mut best = (f64::INFINITY, model.neutral());
+    for &iq in &chain {
+        let mut q = model.neutral();
+        let (mut centre, mut width, mut steps) = (0.0, std::f64::consts::PI, 2000);
+        for _ in 0..3 {
+            let mut local = (f64::INFINITY, centre);
+            for s in 0..=steps {
+                q[iq] = centre - width + 2.0 * width * s as f64 / steps as f64;
+                let r = ratio(&q)?;
+                if r < local.0 {
+                    local = (r, q[iq]);
+                }
+            }
+            (centre, width, steps) = (local.1, 4.0 * width / steps as f64, 200);
+            q[iq] = centre;
+            if local.0 < best.0 {
+                best = (local.0, q.clone());
+            }
+        }
+    }
+    Ok((best.0 < cfg.wrench.rank_tolerance).then_some(best.1))
+}
+
 /// Times every stage for `model` with `cfg` over `ticks` ticks.
 pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchReport, ConfigError> {
     let machine = stalls(1.0);
@@ -576,6 +629,20 @@ pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchR
     let (rows, next) = contact_change_rows(cfg, model, &input, k0, apart)?;
     stages.extend(rows);
     k0 = next;
+    // A stance leg held at its singularity (a straight knee): a hypothesis's stack is
+    // rank-deficient at every tick, and its truncated pseudo-inverse needs the eigenvalues of the
+    // Gram matrix below the cut and their subspace.
+    if let Some(q) = singular_leg_pose(cfg, model)? {
+        let zero = vec![0.0; model.nv];
+        let mut pipe = Pipeline::new(cfg, model)?;
+        stages.insert(
+            "pipeline (a stance leg at its singularity: a rank-deficient stack)".into(),
+            time(apart, 1, |k| {
+                black_box(pipe.step(&TickInput { q: &q, v: &zero, ..input(k0 + k) }).len());
+            }),
+        );
+        k0 += apart;
+    }
     // At the control rate: one tick every T_s, as a control loop calls it, with the thread
     // spinning (a real-time loop polling its clock) or sleeping between ticks. The caches, the
     // branch predictors and the vector units' power state then start each tick colder than in

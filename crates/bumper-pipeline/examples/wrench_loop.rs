@@ -1,6 +1,8 @@
 //! Runs the wrench estimate in a loop for profilers: `cargo run --release -p bumper-pipeline --example wrench_loop
-//! -- [TICKS] [first]`; with `first`, each timed tick is a new estimator's first tick with all
-//! four feet in contact (after five on two feet): a contact set seen the first time.
+//! -- [TICKS] [first|stretched]`; with `first`, each timed tick is a new estimator's first tick with all
+//! four feet in contact (after five on two feet): a contact set seen the first time; with
+//! `stretched`, the LF knee is straight (σ_min / σ_max of the base hypothesis's stack 5.6e-7, below
+//! the rank tolerance: the angle from a scan of the knee), so every tick solves a rank-deficient stack.
 use bumper_dynamics::{Model, RootJoint};
 use bumper_pipeline::wrench::WrenchEstimator;
 use bumper_pipeline::{Terms, defaults};
@@ -23,6 +25,9 @@ fn main() {
         ("j2s6s200_joint_5", 2.094),
     ] {
         q[model.joints[model.joint_id(name).expect("j")].idx_q] = x;
+    }
+    if std::env::args().nth(2).as_deref() == Some("stretched") {
+        q[model.joints[model.joint_id("LF_KFE").expect("j")].idx_q] = 0.30176;
     }
     let mut terms = Terms::new(&model);
     terms.update(&model, &q, &vec![0.01; model.nv]).expect("terms");
@@ -51,7 +56,7 @@ fn main() {
     println!(
         "{:.2} us/tick ({acc}) {:?} {:?}",
         t.elapsed().as_secs_f64() * 1e6 / n as f64,
-        w.estimates()[0].diag,
+        w.estimates().iter().map(|e| e.diag).collect::<Vec<_>>(),
         w.stats()
     );
 }

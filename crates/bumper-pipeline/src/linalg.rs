@@ -62,13 +62,15 @@ pub(crate) fn all_within(xs: &[f64], limit: f64) -> bool {
 /// row is formed whole in registers from the rows above it ([`cholesky_k`]); the strict lower
 /// triangle is left as it was. Only [`chol_solve`] and [`chol_solve_rows`] read the factor.
 pub(crate) fn cholesky(a: &mut [f64], m: usize) -> bool {
-    // The wrench estimate's sizes (feet blocks of 1..4 feet, the 6 x 6 Schur complement) with
-    // the size a compile-time constant: the loops unrolled.
+    // The wrench estimate's sizes (feet blocks of 1..4 feet, the 6 x 6 Schur complement, the
+    // whole G of 3 or 4 feet) with the size a compile-time constant: the loops unrolled.
     match m {
         3 => cholesky_n::<3>(a),
         6 => cholesky_n::<6>(a),
         9 => cholesky_n::<9>(a),
         12 => cholesky_n::<12>(a),
+        15 => cholesky_n::<15>(a),
+        18 => cholesky_n::<18>(a),
         _ => cholesky_k::<false>(a, m),
     }
 }
@@ -108,13 +110,16 @@ pub(crate) fn cholesky_k<const FMA: bool>(a: &mut [f64], m: usize) -> bool {
 
 /// Solves `A x = b` in place with the factor of [`cholesky`].
 pub(crate) fn chol_solve(u: &[f64], m: usize, x: &mut [f64]) {
-    // The sizes of the wrench estimate (feet blocks of 1..4 feet, the 6 x 6 Schur complement)
-    // with the size known at compile time: unrolled, the vector held in registers.
+    // The sizes of the wrench estimate (feet blocks of 1..4 feet, the 6 x 6 Schur complement,
+    // the whole G of 3 or 4 feet) with the size known at compile time: unrolled, the vector
+    // held in registers.
     match m {
         3 => chol_solve_n::<3>(u, x),
         6 => chol_solve_n::<6>(u, x),
         9 => chol_solve_n::<9>(u, x),
         12 => chol_solve_n::<12>(u, x),
+        15 => chol_solve_n::<15>(u, x),
+        18 => chol_solve_n::<18>(u, x),
         _ => chol_solve_dyn(u, m, x),
     }
 }
@@ -371,90 +376,372 @@ pub(crate) fn sym_extremes(
     if m == 0 || work.len() < 5 * m || v_lo.len() < m || v_hi.len() < m || a.len() < m * m {
         return (f64::NAN, f64::NAN);
     }
-    let (d, rest) = work.split_at_mut(m);
-    let (e, rest) = rest.split_at_mut(m);
-    let (hs, rest) = rest.split_at_mut(m);
+    let (t, rest) = work.split_at_mut(3 * m);
     let (piv, rest) = rest.split_at_mut(m);
     let mult = &mut rest[..m];
-    let ix = |i: usize, j: usize| j * m + i;
-    tred2_reduce(a, d, e, m, ix);
-    // The reflectors' scalars (d[i] = h_i after step i), then T's diagonal (left on V's: step i
-    // transforms the leading i x i block only).
-    hs.copy_from_slice(d);
-    for (i, x) in d.iter_mut().enumerate() {
-        *x = a[ix(i, i)];
-    }
-    e[0] = 0.0;
-    // (`f64::max` drops NaN: a non-finite entry is looked for first.)
-    let finite = all_finite(d) && all_finite(e);
-    let scale = (0..m).map(|i| d[i].abs() + e[i].abs() + e.get(i + 1).map_or(0.0, |x| x.abs())).fold(0.0, f64::max);
-    if !(finite && scale > 0.0 && scale.is_finite()) {
-        for v in [&mut v_lo[..m], &mut v_hi[..m]] {
-            v.fill(0.0);
-            v[0] = 1.0;
+    let scale = match Tridiagonal::reduce(a, m, t) {
+        Ok(scale) => scale,
+        Err(x) => {
+            for v in [&mut v_lo[..m], &mut v_hi[..m]] {
+                unit(v);
+            }
+            return (x, x);
         }
-        let x = if finite && scale == 0.0 { 0.0 } else { f64::NAN };
-        return (x, x);
-    }
-    let inv = 1.0 / scale;
-    for x in d.iter_mut().chain(e.iter_mut()) {
-        *x *= inv;
-    }
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    let mut start = 0;
-    for i in 1..=m {
-        if i < m && e[i].abs() > f64::EPSILON * (d[i - 1].abs() + d[i].abs()).max(f64::EPSILON) {
-            continue;
-        }
-        // The unreduced block start..i (its e[start] couples it to nothing).
-        let (bd, be) = (&d[start..i], &e[start..i]);
-        let (glo, ghi) = (0..bd.len()).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), k| {
-            let r = if k > 0 { be[k].abs() } else { 0.0 } + be.get(k + 1).map_or(0.0, |x| x.abs());
-            (l.min(bd[k] - r), h.max(bd[k] + r))
-        });
-        lo = lo.min(laguerre(bd, be, glo));
-        hi = hi.max(laguerre(bd, be, ghi));
-        start = i;
-    }
+    };
+    let tri = Tridiagonal::of(t, m);
+    let (lo, hi) = tri.extreme_eigenvalues();
     for (v, shift, sign) in [(&mut *v_lo, lo - 1e-10, 1.0), (&mut *v_hi, hi + 1e-10, -1.0)] {
         let v = &mut v[..m];
-        // B = sign (T - shift I) = L D Lᵀ: pivots D_k, multipliers l_k = c_k / D_{k-1}.
-        piv[0] = sign * (d[0] - shift);
-        mult[0] = 0.0;
-        for k in 1..m {
-            let c = sign * e[k];
-            mult[k] = c / piv[k - 1];
-            piv[k] = sign * (d[k] - shift) - mult[k] * c;
-        }
+        tri.factor_shifted(shift, sign, piv, mult);
         for (i, x) in v.iter_mut().enumerate() {
             *x = 1.0 + (i as f64 * 0.618_033_988_749_895).fract();
         }
         for _ in 0..3 {
-            for k in 1..m {
-                v[k] -= mult[k] * v[k - 1];
-            }
-            for (x, p) in v.iter_mut().zip(piv.iter()) {
-                *x /= p;
-            }
-            for k in (0..m - 1).rev() {
-                v[k] -= mult[k + 1] * v[k + 1];
-            }
+            solve_shifted(piv, mult, v);
             normalize(v);
         }
-        // x = Q y, Q = P_{m-1} ⋯ P_1, P_i = I - u_i u_iᵀ / h_i with u_i in V's column i (rows < i).
+        tri.back_transform(a, v);
+        normalize(v);
+    }
+    (lo * scale, hi * scale)
+}
+
+/// What [`sym_low_space`] found.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Truncation {
+    /// `k` eigenvalues below the cut, an orthonormal basis of their invariant subspace in the
+    /// first k rows of `basis`; λ_min and λ_max.
+    Low { lo: f64, hi: f64, k: usize },
+    /// The whole eigen-decomposition, as [`sym_eigen`] gives it: the eigenvalues ascending in
+    /// `eval`, the eigenvectors as the rows of `basis` (m x m).
+    Whole,
+    /// Non-finite or zero input, or too little scratch: nothing computed.
+    Failed,
+}
+
+/// Eigenvalues of the symmetric row-major m x m `a` (destroyed) below `rel_cut` times the
+/// largest, and an orthonormal basis of their invariant subspace ([`Truncation::Low`]); `work`
+/// (at least 6 m) is scratch. This is what a truncated pseudo-inverse needs,
+/// `A⁺ = (A + λ_max V Vᵀ)⁻¹ (I - V Vᵀ)` ([`deflated_solve`]: the eigenvalues below the cut moved
+/// above all the others, their directions projected out), without the whole eigen-decomposition
+/// of [`sym_eigen`]:
+/// - the reduction and the extreme eigenvalues of [`sym_extremes`];
+/// - k by the Sturm sequence of T at the cut (the signs of the pivots of `T - cut I = L D Lᵀ`,
+///   Sylvester's law of inertia);
+/// - the subspace by inverse iteration on k vectors at once with T shifted just below its
+///   spectrum (`T - (λ_min - 1e-12) I`, positive definite: LDLᵀ without pivoting), orthonormalised
+///   after each step, until its invariance residual `‖T W - W Wᵀ T W‖` stops shrinking below
+///   1e-14 (T scaled to norm ~1; the angle to the invariant subspace is about residual / gap):
+///   each step shrinks the components outside it by `(λ_k - λ_min + δ) / (λ_{k+1} - λ_min + δ)`,
+///   so a structural lack of rank (λ ≈ 0) takes two or three steps;
+/// - `W` transformed back by the Householder vectors.
+///
+/// When an eigenvalue lies within 4x above the cut, or the iteration would not converge within
+/// [`LOW_SPACE_STEPS`] steps (the two sides barely separate), or more than half the eigenvalues
+/// are below the cut, the same reduction is carried on to the whole decomposition (`tred2`'s accumulation
+/// and `tql2`: [`Truncation::Whole`], `eval` at least m).
+pub(crate) fn sym_low_space(
+    a: &mut [f64],
+    m: usize,
+    rel_cut: f64,
+    work: &mut [f64],
+    basis: &mut [f64],
+    eval: &mut [f64],
+) -> Truncation {
+    if m == 0
+        || work.len() < 6 * m
+        || a.len() < m * m
+        || basis.len() < m * m
+        || eval.len() < m
+        || rel_cut.is_nan()
+        || rel_cut < 0.0
+    {
+        return Truncation::Failed;
+    }
+    let (t, rest) = work.split_at_mut(3 * m);
+    let (piv, rest) = rest.split_at_mut(m);
+    let (mult, rest) = rest.split_at_mut(m);
+    let tw = &mut rest[..m];
+    let Ok(scale) = Tridiagonal::reduce(a, m, t) else {
+        return Truncation::Failed;
+    };
+    let tri = Tridiagonal::of(t, m);
+    let (lo, hi) = tri.extreme_eigenvalues();
+    let k = tri.count_below(rel_cut * hi);
+    if k == 0 {
+        return Truncation::Low { lo: lo * scale, hi: hi * scale, k: 0 };
+    }
+    // More than half below, or an eigenvalue within 4x above the cut (each step would shrink
+    // the rest by 1/4 at best): the whole decomposition at once.
+    if 2 * k > m || tri.count_below(4.0 * rel_cut * hi) > k {
+        whole_from_reduced(a, m, t, scale, basis, eval);
+        return Truncation::Whole;
+    }
+    let w = &mut basis[..k * m];
+    tri.factor_shifted(lo - 1e-12, 1.0, piv, mult);
+    for (j, row) in w.chunks_exact_mut(m).enumerate() {
+        for (i, x) in row.iter_mut().enumerate() {
+            *x = 1.0 + ((i + 7 * j) as f64 * 0.618_033_988_749_895).fract();
+        }
+    }
+    orthonormalize(w, m);
+    let (mut converged, mut prev) = (false, f64::INFINITY);
+    for step in 0..LOW_SPACE_STEPS {
+        for row in w.chunks_exact_mut(m) {
+            solve_shifted(piv, mult, row);
+        }
+        orthonormalize(w, m);
+        // ‖T W - W Wᵀ T W‖_F² column by column.
+        let mut res = 0.0;
+        for j in 0..k {
+            tri.mul(&w[j * m..(j + 1) * m], tw);
+            for l in 0..k {
+                let c = dot(&w[l * m..(l + 1) * m], tw);
+                for (y, x) in tw.iter_mut().zip(&w[l * m..(l + 1) * m]) {
+                    *y -= c * x;
+                }
+            }
+            res += dot(tw, tw);
+        }
+        // Until the residual stops shrinking (rounding's floor, ~1e-15) below 1e-14: the
+        // subspace's angle to the invariant one is about residual / gap.
+        converged = res <= 1e-28;
+        if converged && (res == 0.0 || res > 0.25 * prev) {
+            break;
+        }
+        // Shrinking too slowly to get there (an eigenvalue close above the cut): give up early,
+        // the caller's whole decomposition then costs the same as without this attempt.
+        if !converged && step >= 1 && res > 1e-28 * (prev / res).powi((LOW_SPACE_STEPS - 1 - step) as i32) {
+            break;
+        }
+        prev = res;
+    }
+    if !converged {
+        whole_from_reduced(a, m, t, scale, basis, eval);
+        return Truncation::Whole;
+    }
+    for row in w.chunks_exact_mut(m) {
+        tri.back_transform(a, row);
+    }
+    orthonormalize(w, m);
+    Truncation::Low { lo: lo * scale, hi: hi * scale, k }
+}
+
+/// [`sym_eigen`]'s result from the reduction of [`Tridiagonal::reduce`] (`a` reduced, `t` its
+/// `[d | e | hs]` scaled by 1 / `scale`): `tred2`'s accumulation and `tql2`, vectors as the rows
+/// of `v`, eigenvalues ascending in `w`.
+fn whole_from_reduced(a: &[f64], m: usize, t: &mut [f64], scale: f64, v: &mut [f64], w: &mut [f64]) {
+    let ix = |i: usize, j: usize| j * m + i;
+    let (d, rest) = t.split_at_mut(m);
+    let (e, hs) = rest.split_at_mut(m);
+    v[..m * m].copy_from_slice(&a[..m * m]);
+    d.copy_from_slice(&hs[..m]);
+    for x in e.iter_mut() {
+        *x *= scale;
+    }
+    tred2_accumulate(v, d, e, m, ix);
+    tql(v, d, e, m, ix);
+    w[..m].copy_from_slice(d);
+}
+
+/// The truncated pseudo-inverse's solution `x = G⁺ b` of the symmetric positive semi-definite
+/// row-major m x m `g` from the basis `V` (k rows of length m, orthonormal) of its eigenvalues
+/// below the cut ([`sym_low_space`]): `x = (G + c V Vᵀ)⁻¹ (I - V Vᵀ) b` with `c` = λ_max, so that
+/// the matrix factored has its eigenvalues in `[cut, 2 λ_max]` (condition at most 2 / rel_cut);
+/// `x` holds `b` on entry. `l` (m x m) is scratch. False (x unspecified) if that matrix is not
+/// positive definite, which `V` from [`sym_low_space`] rules out but for rounding.
+pub(crate) fn deflated_solve(g: &[f64], m: usize, c: f64, basis: &[f64], l: &mut [f64], x: &mut [f64]) -> bool {
+    let l = &mut l[..m * m];
+    l.copy_from_slice(&g[..m * m]);
+    let x = &mut x[..m];
+    for v in basis.chunks_exact(m) {
+        for (i, &vi) in v.iter().enumerate() {
+            let cv = c * vi;
+            for (y, &vj) in l[i * m..(i + 1) * m].iter_mut().zip(v) {
+                *y += cv * vj;
+            }
+        }
+        let p = dot(v, x);
+        for (y, &vi) in x.iter_mut().zip(v) {
+            *y -= p * vi;
+        }
+    }
+    if !cholesky(l, m) {
+        return false;
+    }
+    chol_solve(l, m, x);
+    all_finite(x)
+}
+
+/// Steps of the subspace iteration of [`sym_low_space`] before it gives up.
+pub(crate) const LOW_SPACE_STEPS: usize = 16;
+
+/// The first unit vector.
+fn unit(v: &mut [f64]) {
+    v.fill(0.0);
+    if let Some(x) = v.first_mut() {
+        *x = 1.0;
+    }
+}
+
+/// Modified Gram–Schmidt on the rows (length m) of `w`, in order.
+fn orthonormalize(w: &mut [f64], m: usize) {
+    for j in 0..w.len() / m {
+        let (done, rest) = w.split_at_mut(j * m);
+        let row = &mut rest[..m];
+        for prev in done.chunks_exact(m) {
+            let c = dot(prev, row);
+            for (x, p) in row.iter_mut().zip(prev) {
+                *x -= c * p;
+            }
+        }
+        normalize(row);
+    }
+}
+
+/// Solves `L D Lᵀ v = v` in place for the factor of [`Tridiagonal::factor_shifted`].
+#[inline(always)]
+fn solve_shifted(piv: &[f64], mult: &[f64], v: &mut [f64]) {
+    let m = v.len();
+    for k in 1..m {
+        v[k] -= mult[k] * v[k - 1];
+    }
+    for (x, p) in v.iter_mut().zip(piv.iter()) {
+        *x /= p;
+    }
+    for k in (0..m.saturating_sub(1)).rev() {
+        v[k] -= mult[k + 1] * v[k + 1];
+    }
+}
+
+/// The symmetric tridiagonal `T = Qᵀ A Q / scale` of the Householder reduction of
+/// [`sym_extremes`] and [`sym_low_space`]: diagonal `d`, subdiagonal `e[1..]` (`e[0] = 0`), and
+/// the reflectors' scalars `hs` (their vectors stay in the reduced matrix's storage).
+struct Tridiagonal<'t> {
+    d: &'t [f64],
+    e: &'t [f64],
+    hs: &'t [f64],
+}
+
+impl<'t> Tridiagonal<'t> {
+    /// Reduces the symmetric row-major m x m `a` in place, into `t = [d | e | hs]` (3 m), and
+    /// scales T to norm ~1 (its largest Gershgorin row sum); the scale, or `Err` with the value
+    /// of every eigenvalue when there is nothing to scale: 0 for a zero matrix, NaN for
+    /// non-finite input.
+    fn reduce(a: &mut [f64], m: usize, t: &mut [f64]) -> Result<f64, f64> {
+        let (d, rest) = t.split_at_mut(m);
+        let (e, hs) = rest.split_at_mut(m);
+        let hs = &mut hs[..m];
+        let ix = |i: usize, j: usize| j * m + i;
+        tred2_reduce(a, d, e, m, ix);
+        // The reflectors' scalars (d[i] = h_i after step i), then T's diagonal (left on V's: step
+        // i transforms the leading i x i block only).
+        hs.copy_from_slice(d);
+        for (i, x) in d.iter_mut().enumerate() {
+            *x = a[ix(i, i)];
+        }
+        e[0] = 0.0;
+        // (`f64::max` drops NaN: a non-finite entry is looked for first.)
+        let finite = all_finite(d) && all_finite(e);
+        let scale = (0..m).map(|i| d[i].abs() + e[i].abs() + e.get(i + 1).map_or(0.0, |x| x.abs())).fold(0.0, f64::max);
+        if !(finite && scale > 0.0 && scale.is_finite()) {
+            return Err(if finite && scale == 0.0 { 0.0 } else { f64::NAN });
+        }
+        let inv = 1.0 / scale;
+        for x in d.iter_mut().chain(e.iter_mut()) {
+            *x *= inv;
+        }
+        Ok(scale)
+    }
+
+    /// The reduction's result in `t` ([`Tridiagonal::reduce`]).
+    fn of(t: &'t [f64], m: usize) -> Self {
+        Tridiagonal { d: &t[..m], e: &t[m..2 * m], hs: &t[2 * m..3 * m] }
+    }
+
+    /// The smallest and the largest eigenvalue (Laguerre's iteration per unreduced block).
+    fn extreme_eigenvalues(&self) -> (f64, f64) {
+        let (d, e, m) = (self.d, self.e, self.d.len());
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut start = 0;
+        for i in 1..=m {
+            if i < m && e[i].abs() > f64::EPSILON * (d[i - 1].abs() + d[i].abs()).max(f64::EPSILON) {
+                continue;
+            }
+            // The unreduced block start..i (its e[start] couples it to nothing).
+            let (bd, be) = (&d[start..i], &e[start..i]);
+            let (glo, ghi) = (0..bd.len()).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), k| {
+                let r = if k > 0 { be[k].abs() } else { 0.0 } + be.get(k + 1).map_or(0.0, |x| x.abs());
+                (l.min(bd[k] - r), h.max(bd[k] + r))
+            });
+            lo = lo.min(laguerre(bd, be, glo));
+            hi = hi.max(laguerre(bd, be, ghi));
+            start = i;
+        }
+        (lo, hi)
+    }
+
+    /// The number of eigenvalues below `x`: the negative pivots of `T - x I = L D Lᵀ` (a zero
+    /// pivot replaced by a tiny negative one, as in LAPACK's `dstebz`).
+    fn count_below(&self, x: f64) -> usize {
+        let (d, e) = (self.d, self.e);
+        let pivmin = f64::MIN_POSITIVE / f64::EPSILON;
+        let mut count = 0;
+        let mut q = 1.0;
+        for (k, &dk) in d.iter().enumerate() {
+            let c = if k > 0 { e[k] * e[k] / q } else { 0.0 };
+            q = dk - x - c;
+            if q.abs() < pivmin {
+                q = -pivmin;
+            }
+            count += usize::from(q < 0.0);
+        }
+        count
+    }
+
+    /// `B = sign (T - shift I) = L D Lᵀ` (no pivoting: the caller shifts B to be positive
+    /// definite): pivots `D_k` in `piv`, multipliers `l_k = c_k / D_{k-1}` in `mult`.
+    fn factor_shifted(&self, shift: f64, sign: f64, piv: &mut [f64], mult: &mut [f64]) {
+        let (d, e) = (self.d, self.e);
+        piv[0] = sign * (d[0] - shift);
+        mult[0] = 0.0;
+        for k in 1..d.len() {
+            let c = sign * e[k];
+            mult[k] = c / piv[k - 1];
+            piv[k] = sign * (d[k] - shift) - mult[k] * c;
+        }
+    }
+
+    /// `y = T x`.
+    fn mul(&self, x: &[f64], y: &mut [f64]) {
+        let (d, e, m) = (self.d, self.e, self.d.len());
+        for k in 0..m {
+            let mut s = d[k] * x[k];
+            if k > 0 {
+                s += e[k] * x[k - 1];
+            }
+            if k + 1 < m {
+                s += e[k + 1] * x[k + 1];
+            }
+            y[k] = s;
+        }
+    }
+
+    /// `x = Q y` in place, `Q = P_{m-1} ⋯ P_1`, `P_i = I - u_i u_iᵀ / h_i` with `u_i` in column i
+    /// (rows < i) of the reduced `a`.
+    fn back_transform(&self, a: &[f64], v: &mut [f64]) {
+        let m = self.d.len();
         for i in 1..m {
-            let h = hs[i];
+            let h = self.hs[i];
             if h != 0.0 {
-                let u = &a[ix(0, i)..ix(0, i) + i];
+                let u = &a[i * m..i * m + i];
                 let g = dot(u, &v[..i]) / h;
                 for (x, u) in v[..i].iter_mut().zip(u) {
                     *x -= g * u;
                 }
             }
         }
-        normalize(v);
     }
-    (lo * scale, hi * scale)
 }
 
 /// `v / ‖v‖` in place, or the first unit vector when the norm is zero or not finite; returns the
@@ -945,6 +1232,116 @@ pub(crate) mod tests {
         println!("worst extreme eigenvalue error {worst:.2e} of the norm");
     }
 
+    /// The truncated pseudo-inverse's solution of [`sym_low_space`] and [`deflated_solve`]
+    /// against the one from A's planted SVD (A = U Σ Vᵀ, 24 x m), for stacks with 1 to 4 singular values below the
+    /// tolerance (structurally zero, or small: 1e-9 to 0.5 of it), the others from just above it
+    /// (4x, where the subspace iteration needs its most steps) up to σ_max: the solution, the
+    /// rank and the extreme eigenvalues; and the cases it declines (a value within 2x of the
+    /// cut, more than half below) left to the whole decomposition.
+    #[test]
+    fn truncated_solutions_match_the_svd() {
+        let mut r = numbers(77);
+        let tol: f64 = 1e-4;
+        let (mut worst, mut worst_whole, mut declined, mut declined_near, mut cases) = (0.0f64, 0.0f64, 0, 0, 0);
+        for case in 0..900 {
+            // The smallest singular value kept: 4x the tolerance, or for a third of the cases
+            // 1.1x (where the subspace iteration may give up).
+            let (floor, bound) = if case >= 600 { (1.1, 1e-7) } else { (4.0, 1e-8) };
+            let m = 6 + case % 13;
+            let k = 1 + case % 4;
+            let u = nalgebra::DMatrix::<f64>::from_fn(24, m, |_, _| r()).qr().q();
+            let v = nalgebra::DMatrix::<f64>::from_fn(m, m, |_, _| r()).qr().q();
+            let smax = 10f64.powf(3.0 * r());
+            let mut sv: Vec<f64> = (0..m)
+                .map(|i| {
+                    if i == 0 {
+                        smax
+                    } else if i < k {
+                        // Below the tolerance: zero (structural) or a fraction of it.
+                        if case % 3 == 0 { 0.0 } else { tol * smax * 10f64.powf(-9.0 * (r() + 1.0) / 2.0).min(0.5) }
+                    } else {
+                        // Above it: from 4x the tolerance to σ_max.
+                        tol * smax * 10f64.powf(4.0 * (r() + 1.0) / 2.0).max(floor).min(1.0 / tol)
+                    }
+                })
+                .collect();
+            let deficient = k > 1;
+            sv.sort_by(|a, b| b.total_cmp(a));
+            let s = nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&sv));
+            let a = &u * s * v.transpose();
+            let tau = nalgebra::DVector::<f64>::from_fn(24, |_, _| r());
+            // The truth from the planted factors (nalgebra's SVD of A was off by 1e-4 in some
+            // small singular values here).
+            let mut want = nalgebra::DVector::<f64>::zeros(m);
+            let mut rank = 0;
+            for (i, &si) in sv.iter().enumerate() {
+                if si >= tol * smax {
+                    rank += 1;
+                    want += v.column(i) * (u.column(i).dot(&tau) / si);
+                }
+            }
+            assert_eq!(rank, m - (k - 1), "case {case}: planted rank");
+            let g = a.transpose() * &a;
+            let flat: Vec<f64> = (0..m * m).map(|q| g[(q / m, q % m)]).collect();
+            let b = a.transpose() * &tau;
+            let (mut work, mut scratch, mut basis) = (flat.clone(), vec![0.0; 6 * m], vec![0.0; m * m]);
+            cases += usize::from(case < 600);
+            let mut eval = vec![0.0; m];
+            let (lo, hi, below) = match sym_low_space(&mut work, m, tol * tol, &mut scratch, &mut basis, &mut eval) {
+                Truncation::Low { lo, hi, k } => (lo, hi, k),
+                Truncation::Whole => {
+                    declined += usize::from(case < 600);
+                    declined_near += usize::from(case >= 600);
+                    // The whole decomposition instead: sym_eigen's eigenvalues, orthonormal
+                    // eigenvectors.
+                    let (mut wq, mut vq, mut eq) = (flat.clone(), vec![0.0; m * m], vec![0.0; m]);
+                    sym_eigen(&mut wq, m, &mut vq, &mut eq);
+                    for j in 0..m {
+                        assert!((eval[j] - eq[j]).abs() <= 1e-14 * eq[m - 1], "case {case}: eigenvalue {j}");
+                        let x = nalgebra::DVector::from_column_slice(&basis[j * m..(j + 1) * m]);
+                        assert!((&g * &x - &x * eval[j]).norm() <= 1e-13 * eq[m - 1], "case {case}: eigenvector {j}");
+                        for l in 0..m {
+                            let want = if l == j { 1.0 } else { 0.0 };
+                            assert!((dot(&basis[l * m..(l + 1) * m], x.as_slice()) - want).abs() <= 1e-13);
+                        }
+                    }
+                    continue;
+                }
+                Truncation::Failed => panic!("case {case}: failed"),
+            };
+            assert_eq!(m - below, rank, "case {case} (m {m}): rank");
+            assert!((hi - smax * smax).abs() <= 1e-13 * smax * smax, "case {case}: λ_max {hi}");
+            let smin = sv[m - 1];
+            assert!((lo - smin * smin).abs() <= 1e-13 * smax * smax, "case {case}: λ_min {lo}");
+            let (mut l, mut x) = (vec![0.0; m * m], b.as_slice().to_vec());
+            assert!(deflated_solve(&flat, m, hi, &basis[..below * m], &mut l, &mut x), "case {case}: not definite");
+            let err = (nalgebra::DVector::from_column_slice(&x) - &want).norm() / want.norm();
+            worst = worst.max(err);
+            // The whole decomposition's truncated sum (the wrench stage's route before), for scale.
+            let (mut wq, mut vq, mut eq) = (flat.clone(), vec![0.0; m * m], vec![0.0; m]);
+            sym_eigen(&mut wq, m, &mut vq, &mut eq);
+            let mut xq = nalgebra::DVector::<f64>::zeros(m);
+            for (j, &lam) in eq.iter().enumerate() {
+                if lam > tol * tol * eq[m - 1] {
+                    let vj = nalgebra::DVector::from_column_slice(&vq[j * m..(j + 1) * m]);
+                    xq += &vj * (vj.dot(&b) / lam);
+                }
+            }
+            worst_whole = worst_whole.max((xq - &want).norm() / want.norm());
+            // The normal equations' own error: ε κ(G) = ε / (floor tol)².
+            assert!(
+                err <= bound,
+                "case {case} (m {m}, {} below, deficient {deficient}): relative error {err:.2e}",
+                k - 1
+            );
+        }
+        println!(
+            "truncated solutions: worst relative error {worst:.2e} (the whole decomposition's: {worst_whole:.2e}); \
+             {declined} of {cases} declined, and {declined_near} of 300 with a σ at 1.1x the tolerance"
+        );
+        assert!(declined * 20 <= cases, "{declined} of {cases} left to the whole decomposition");
+    }
+
     #[test]
     fn sym_eigen_ends_on_non_finite_input() {
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
@@ -956,6 +1353,9 @@ pub(crate) mod tests {
             // The extreme pairs: NaN eigenvalues (the caller's checks then flag the stack), and
             // unit vectors all the same.
             let (mut scratch, mut lo_v, mut hi_v) = (vec![0.0; 60], vec![0.0; 12], vec![0.0; 12]);
+            let (mut b, mut basis, mut eval) = (a.clone(), vec![0.0; 144], vec![0.0; 12]);
+            let found = sym_low_space(&mut b, 12, 1e-8, &mut [0.0; 72], &mut basis, &mut eval);
+            assert_eq!(found, Truncation::Failed, "{bad}");
             let (lo, hi) = sym_extremes(&mut a, 12, &mut scratch, &mut lo_v, &mut hi_v);
             assert!(lo.is_nan() && hi.is_nan(), "{bad}: {lo}, {hi}");
             for v in [&lo_v, &hi_v] {

@@ -19,10 +19,13 @@
 //!   and each hypothesis to its 6 x 6 normal equations (`WrenchStats::eliminated` counts these
 //!   solves). The block factor above takes a contact set's first tick, rank-deficient stacks,
 //!   near-singular legs and damping;
-//! - otherwise (a singular arm, a force in the null space) the stacked Jacobian is flagged
-//!   rank-deficient and the solution is the truncated pseudo-inverse `V Σ⁺² Vᵀ Aᵀ τ̂` from the
-//!   eigen-decomposition of `G` (its eigenvectors are A's right singular vectors, its eigenvalues
-//!   σ²), dropping `σ_i < rank_tolerance · σ_max`;
+//! - otherwise (a singular arm, a straight stance leg, a force in the null space) the stacked
+//!   Jacobian is flagged rank-deficient and the solution is the truncated pseudo-inverse
+//!   `V Σ⁺² Vᵀ Aᵀ τ̂` (G's eigenvectors are A's right singular vectors, its eigenvalues σ²),
+//!   dropping `σ_i < rank_tolerance · σ_max`: from the eigenvalues of G below the cut and an
+//!   orthonormal basis `V_s` of their subspace (`linalg::sym_low_space`) as
+//!   `(G + λ_max V_s V_sᵀ)⁻¹ (I - V_s V_sᵀ) b` (`linalg::deflated_solve`), or from the whole
+//!   eigen-decomposition when the two sides of the cut barely separate;
 //! - with `damping λ > 0`, damped least squares `(G + λ² I)⁻¹ Aᵀ τ̂` instead.
 //!
 //! Diagnostics per tick: σ_min and σ_max of A (exact the first time a contact set is seen, from
@@ -33,13 +36,15 @@
 //! and whenever the set changes, which tracks a robot moving at control rate; in between, every
 //! Cholesky pivot — an upper bound of λ_min(G) — is checked at every tick, so a collapse of the
 //! smallest singular value is flagged at once), condition number, rank (m unless flagged, else
-//! the exact count of σ_i above the tolerance from the whole eigen-decomposition,
-//! `linalg::sym_eigen`).
+//! the exact count of σ_i above the tolerance, by the Sturm sequence of G's tridiagonal form).
 
 mod legs;
 
 use crate::error::ConfigError;
-use crate::linalg::{chol_solve, chol_solve_rows, cholesky, dot, normalize, sym_eigen, sym_extremes};
+use crate::linalg::{
+    Truncation, chol_solve, chol_solve_rows, cholesky, deflated_solve, dot, normalize, sym_eigen, sym_extremes,
+    sym_low_space,
+};
 use bumper_dynamics::{Data, Matrix6xX, Model, ReferenceFrame, Se3, jacobian_columns_at};
 use nalgebra::Vector3;
 
@@ -190,6 +195,8 @@ pub struct WrenchEstimator {
     y2: Vec<f64>,
     evec: Vec<f64>,
     eval: Vec<f64>,
+    /// Scratch of `linalg::sym_low_space` (6 m_max).
+    work: Vec<f64>,
     cols: Vec<usize>,
     out: Vec<WrenchEstimate>,
     stats: WrenchStats,
@@ -321,6 +328,7 @@ impl WrenchEstimator {
             y2: vec![0.0; nr + 6],
             evec: vec![0.0; m_max * m_max],
             eval: vec![0.0; m_max],
+            work: vec![0.0; 6 * m_max],
             cols: Vec::with_capacity(m_max),
             out,
             stats: WrenchStats::default(),
@@ -664,12 +672,9 @@ impl WrenchEstimator {
             ls: &self.ls,
         });
         let h = &mut self.hyps[hi];
-        // `evec`, `eval` hold this tick's whole eigen-decomposition of G.
-        let mut pairs = false;
         if cold {
             // σ exact from G's extreme eigenvalues, with the two eigenvectors the refreshes start
-            // from (the whole decomposition, several times the time, only when the stack is
-            // rank-deficient and its truncated pseudo-inverse needs it).
+            // from.
             self.l[..m * m].copy_from_slice(&self.g[..m * m]);
             let (lo, hi) = sym_extremes(
                 &mut self.l[..m * m],
@@ -680,13 +685,6 @@ impl WrenchEstimator {
             );
             h.lmin = lo.max(0.0);
             h.lmax = hi.max(0.0);
-            if blocks.is_none() || lo < (self.tol * self.tol) * hi {
-                self.l[..m * m].copy_from_slice(&self.g[..m * m]);
-                sym_eigen(&mut self.l[..m * m], m, &mut self.evec[..m * m], &mut self.eval[..m]);
-                h.v_min[vs.clone()].copy_from_slice(&self.evec[..m]);
-                h.v_max[vs.clone()].copy_from_slice(&self.evec[(m - 1) * m..m * m]);
-                pairs = true;
-            }
         } else if refresh {
             let v = &mut h.v_max[vs.clone()];
             h.lmax = match &blocks {
@@ -737,27 +735,42 @@ impl WrenchEstimator {
             chol_solve(&self.l[..m * m], m, &mut self.x[..m]);
         }
         if deficient {
-            // Eigen-decomposition of G: exact rank and σ_min; truncated pseudo-inverse (on the
-            // first tick of a contact set it may have been computed above already).
-            if !pairs {
-                if !assembled {
-                    self.assemble_g(f);
-                }
-                self.l[..m * m].copy_from_slice(&self.g[..m * m]);
-                sym_eigen(&mut self.l[..m * m], m, &mut self.evec[..m * m], &mut self.eval[..m]);
+            // The truncated pseudo-inverse: the exact rank, σ_min and the solution from the
+            // eigenvalues of G below the cut and their subspace (`linalg::sym_low_space`), or
+            // from the whole eigen-decomposition when that declines.
+            if !assembled {
+                self.assemble_g(f);
             }
-            let emax = self.eval[..m].iter().cloned().fold(0.0, f64::max);
-            lmin = self.eval[..m].iter().cloned().fold(f64::INFINITY, f64::min).max(0.0);
-            let cut = self.tol * self.tol * emax;
-            rank = self.eval[..m].iter().filter(|&&e| e > cut).count();
-            if lambda2 == 0.0 {
-                self.x[..m].fill(0.0);
-                for k in 0..m {
-                    if self.eval[k] > cut {
-                        let vk = &self.evec[k * m..(k + 1) * m];
-                        let coef = vk.iter().zip(&self.b[..m]).map(|(v, b)| v * b).sum::<f64>() / self.eval[k];
-                        for (xi, vi) in self.x[..m].iter_mut().zip(vk) {
-                            *xi += coef * vi;
+            let cut = self.tol * self.tol;
+            self.l[..m * m].copy_from_slice(&self.g[..m * m]);
+            let found = sym_low_space(&mut self.l[..m * m], m, cut, &mut self.work, &mut self.evec, &mut self.eval);
+            let mut solved = false;
+            if let Truncation::Low { lo, hi, k } = found {
+                lmin = lo.max(0.0);
+                rank = m - k;
+                solved = lambda2 > 0.0 || {
+                    self.x[..m].copy_from_slice(&self.b[..m]);
+                    deflated_solve(&self.g[..m * m], m, hi, &self.evec[..k * m], &mut self.l, &mut self.x)
+                };
+            }
+            if !solved {
+                if found != Truncation::Whole {
+                    self.l[..m * m].copy_from_slice(&self.g[..m * m]);
+                    sym_eigen(&mut self.l[..m * m], m, &mut self.evec[..m * m], &mut self.eval[..m]);
+                }
+                let emax = self.eval[..m].iter().cloned().fold(0.0, f64::max);
+                lmin = self.eval[..m].iter().cloned().fold(f64::INFINITY, f64::min).max(0.0);
+                let cut = cut * emax;
+                rank = self.eval[..m].iter().filter(|&&e| e > cut).count();
+                if lambda2 == 0.0 {
+                    self.x[..m].fill(0.0);
+                    for k in 0..m {
+                        if self.eval[k] > cut {
+                            let vk = &self.evec[k * m..(k + 1) * m];
+                            let coef = vk.iter().zip(&self.b[..m]).map(|(v, b)| v * b).sum::<f64>() / self.eval[k];
+                            for (xi, vi) in self.x[..m].iter_mut().zip(vk) {
+                                *xi += coef * vi;
+                            }
                         }
                     }
                 }

@@ -44,8 +44,44 @@ fn step_one_stages_do_not_allocate() {
             e.step(&EstimatorInput { terms: &terms, tau: &tau, gap: false });
         }
     }
+    // Rank-deficient stacks: the LF knee straight (the base hypothesis loses a rank: the
+    // truncated pseudo-inverse from the Gram matrix's eigenvalues below the cut), and a rank
+    // tolerance so high that most eigenvalues are below it (the whole eigen-decomposition).
+    let kfe = model.joints[model.joint_id("LF_KFE").expect("kfe")].idx_q;
+    let ratio = |terms: &mut Terms, qs: &[f64]| {
+        terms.update(&model, qs, &v).expect("terms");
+        let mut w = WrenchEstimator::new(&defaults::anymal_wrench(), &model).expect("w");
+        let e = w.step(&model, terms.data(), &tau, &[true; 4]);
+        e[1].diag.sigma_min / e[1].diag.sigma_max
+    };
+    let mut straight = (f64::INFINITY, q.clone());
+    for (lo, width) in [(-3.2, 6.4), (-0.004, 0.008)] {
+        let mut qs = straight.1.clone();
+        let start = if lo < 0.0 && straight.0.is_finite() { straight.1[kfe] + lo } else { lo };
+        for i in 0..=2000 {
+            qs[kfe] = start + width * i as f64 / 2000.0;
+            let r = ratio(&mut terms, &qs);
+            if r < straight.0 {
+                straight = (r, qs.clone());
+            }
+        }
+    }
+    assert!(straight.0 < 1e-4, "no straight knee: σ_min / σ_max {}", straight.0);
+    let mut deficient = WrenchEstimator::new(&defaults::anymal_wrench(), &model).expect("w");
+    let mut whole_cfg = defaults::anymal_wrench();
+    whole_cfg.rank_tolerance = 0.9;
+    let mut whole = WrenchEstimator::new(&whole_cfg, &model).expect("w");
+    let mut straight_terms = Terms::new(&model);
+    straight_terms.update(&model, &straight.1, &v).expect("terms");
+    for w in [&mut deficient, &mut whole] {
+        w.step(&model, straight_terms.data(), &tau, &[true; 4]);
+    }
     let before = bumper_alloc_counter::allocations();
     for k in 0..200 {
+        for w in [&mut deficient, &mut whole] {
+            let e = w.step(&model, straight_terms.data(), &tau, &[true; 4]);
+            assert!(e[1].diag.rank_deficient && e[1].force.iter().all(|x| x.is_finite()), "tick {k}");
+        }
         q[7] += 1e-4;
         terms.update(&model, &q, &v).expect("terms");
         let tau_ft = ft.step(&model, terms.data(), &raw);
