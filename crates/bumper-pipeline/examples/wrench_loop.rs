@@ -1,8 +1,11 @@
 //! Runs the wrench estimate in a loop for profilers: `cargo run --release -p bumper-pipeline --example wrench_loop
-//! -- [TICKS] [first|stretched]`; with `first`, each timed tick is a new estimator's first tick with all
+//! -- [TICKS] [first|stretched|dense-cut]`; with `first`, each timed tick is a new estimator's first tick with all
 //! four feet in contact (after five on two feet): a contact set seen the first time; with
 //! `stretched`, the LF knee is straight (σ_min / σ_max of the base hypothesis's stack 5.6e-7, below
-//! the rank tolerance: the angle from a scan of the knee), so every tick solves a rank-deficient stack.
+//! the rank tolerance: the angle from a scan of the knee), so every tick solves a rank-deficient stack;
+//! with `dense-cut`, the rank tolerance is raised to 1.2x the largest σ_min / σ_max of the pose, so
+//! the cut falls inside a dense part of the spectrum (the case the truncation hands on to the whole
+//! eigen-decomposition).
 use bumper_dynamics::{Model, RootJoint};
 use bumper_pipeline::wrench::WrenchEstimator;
 use bumper_pipeline::{Terms, defaults};
@@ -47,7 +50,13 @@ fn main() {
         println!("{:.2} us per first tick of a contact set ({acc})", total * 1e6 / n as f64);
         return;
     }
-    let mut w = WrenchEstimator::new(&defaults::anymal_wrench(), &model).expect("w");
+    let mut wc = defaults::anymal_wrench();
+    if std::env::args().nth(2).as_deref() == Some("dense-cut") {
+        let mut w = WrenchEstimator::new(&wc, &model).expect("w");
+        let est = w.step(&model, terms.data(), &tau, &[true; 4]);
+        wc.rank_tolerance = 1.2 * est.iter().map(|e| e.diag.sigma_min / e.diag.sigma_max).fold(0.0, f64::max);
+    }
+    let mut w = WrenchEstimator::new(&wc, &model).expect("w");
     let t = std::time::Instant::now();
     let mut acc = 0.0;
     for _ in 0..n {

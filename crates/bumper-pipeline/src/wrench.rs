@@ -741,9 +741,9 @@ impl WrenchEstimator {
             if !assembled {
                 self.assemble_g(f);
             }
-            let cut = self.tol * self.tol;
+            let rel_cut = self.tol * self.tol;
             self.l[..m * m].copy_from_slice(&self.g[..m * m]);
-            let found = sym_low_space(&mut self.l[..m * m], m, cut, &mut self.work, &mut self.evec, &mut self.eval);
+            let found = sym_low_space(&mut self.l[..m * m], m, rel_cut, &mut self.work, &mut self.evec, &mut self.eval);
             let mut solved = false;
             if let Truncation::Low { lo, hi, k } = found {
                 lmin = lo.max(0.0);
@@ -760,7 +760,7 @@ impl WrenchEstimator {
                 }
                 let emax = self.eval[..m].iter().cloned().fold(0.0, f64::max);
                 lmin = self.eval[..m].iter().cloned().fold(f64::INFINITY, f64::min).max(0.0);
-                let cut = cut * emax;
+                let cut = rel_cut * emax;
                 rank = self.eval[..m].iter().filter(|&&e| e > cut).count();
                 if lambda2 == 0.0 {
                     self.x[..m].fill(0.0);
