@@ -344,13 +344,13 @@ pub(crate) fn sym_eigen(a: &mut [f64], m: usize, v: &mut [f64], w: &mut [f64]) {
     let e = &mut a[..m];
     let d = &mut w[..m];
     let ix = |i: usize, j: usize| j * m + i;
-    tred2_reduce(v, d, e, m, ix);
+    tred2_reduce(v, d, e, m);
     tred2_accumulate(v, d, e, m, ix);
     tql(v, d, e, m, ix);
 }
 
 /// The smallest and the largest eigenvalue of the symmetric row-major m x m `a` (destroyed) and a
-/// unit eigenvector of each (`v_lo`, `v_hi`); `work` (at least 5 m) is scratch.
+/// unit eigenvector of each (`v_lo`, `v_hi`); `work` (at least 7 m) is scratch.
 /// - The Householder reduction of [`sym_eigen`] to a tridiagonal `T = Qᵀ A Q`, scaled to norm ~1
 ///   (no overflow below).
 /// - The eigenvalues: Laguerre's iteration on T's characteristic polynomial (its three-term
@@ -373,12 +373,14 @@ pub(crate) fn sym_extremes(
     v_lo: &mut [f64],
     v_hi: &mut [f64],
 ) -> (f64, f64) {
-    if m == 0 || work.len() < 5 * m || v_lo.len() < m || v_hi.len() < m || a.len() < m * m {
+    if m == 0 || work.len() < 7 * m || v_lo.len() < m || v_hi.len() < m || a.len() < m * m {
         return (f64::NAN, f64::NAN);
     }
     let (t, rest) = work.split_at_mut(3 * m);
-    let (piv, rest) = rest.split_at_mut(m);
-    let mult = &mut rest[..m];
+    let (piv_lo, rest) = rest.split_at_mut(m);
+    let (piv_hi, rest) = rest.split_at_mut(m);
+    let (mult_lo, rest) = rest.split_at_mut(m);
+    let mult_hi = &mut rest[..m];
     let scale = match Tridiagonal::reduce(a, m, t) {
         Ok(scale) => scale,
         Err(x) => {
@@ -390,19 +392,23 @@ pub(crate) fn sym_extremes(
     };
     let tri = Tridiagonal::of(t, m);
     let (lo, hi) = tri.extreme_eigenvalues();
-    for (v, shift, sign) in [(&mut *v_lo, lo - 1e-10, 1.0), (&mut *v_hi, hi + 1e-10, -1.0)] {
-        let v = &mut v[..m];
-        tri.factor_shifted(shift, sign, piv, mult);
-        for (i, x) in v.iter_mut().enumerate() {
-            *x = 1.0 + (i as f64 * 0.618_033_988_749_895).fract();
-        }
-        for _ in 0..3 {
-            solve_shifted(piv, mult, v);
-            normalize(v);
-        }
-        tri.back_transform(a, v);
-        normalize(v);
+    // The two vectors side by side (each a chain of dependent operations, so two take about the
+    // time of one; each gets the operations it would alone).
+    tri.factor_shifted(lo - 1e-10, 1.0, piv_lo, mult_lo);
+    tri.factor_shifted(hi + 1e-10, -1.0, piv_hi, mult_hi);
+    let (v_lo, v_hi) = (&mut v_lo[..m], &mut v_hi[..m]);
+    for (i, (x, y)) in v_lo.iter_mut().zip(v_hi.iter_mut()).enumerate() {
+        *x = 1.0 + (i as f64 * 0.618_033_988_749_895).fract();
+        *y = *x;
     }
+    for _ in 0..3 {
+        solve_shifted_pair([piv_lo, piv_hi], [mult_lo, mult_hi], [v_lo, v_hi]);
+        normalize(v_lo);
+        normalize(v_hi);
+    }
+    tri.back_transform_pair(a, [v_lo, v_hi]);
+    normalize(v_lo);
+    normalize(v_hi);
     (lo * scale, hi * scale)
 }
 
@@ -599,6 +605,29 @@ fn orthonormalize(w: &mut [f64], m: usize) {
     }
 }
 
+/// [`solve_shifted`] for two factors and two vectors, interleaved (the same operations for each).
+#[inline(always)]
+fn solve_shifted_pair(piv: [&[f64]; 2], mult: [&[f64]; 2], v: [&mut [f64]; 2]) {
+    let [v0, v1] = v;
+    let m = v0.len();
+    let ([p0, p1], [l0, l1]) = (piv, mult);
+    if v1.len() != m || [p0.len(), p1.len(), l0.len(), l1.len()].iter().any(|&l| l < m) {
+        return;
+    }
+    for k in 1..m {
+        v0[k] -= l0[k] * v0[k - 1];
+        v1[k] -= l1[k] * v1[k - 1];
+    }
+    for k in 0..m {
+        v0[k] /= p0[k];
+        v1[k] /= p1[k];
+    }
+    for k in (0..m.saturating_sub(1)).rev() {
+        v0[k] -= l0[k + 1] * v0[k + 1];
+        v1[k] -= l1[k + 1] * v1[k + 1];
+    }
+}
+
 /// Solves `L D Lᵀ v = v` in place for the factor of [`Tridiagonal::factor_shifted`].
 #[inline(always)]
 fn solve_shifted(piv: &[f64], mult: &[f64], v: &mut [f64]) {
@@ -633,7 +662,7 @@ impl<'t> Tridiagonal<'t> {
         let (e, hs) = rest.split_at_mut(m);
         let hs = &mut hs[..m];
         let ix = |i: usize, j: usize| j * m + i;
-        tred2_reduce(a, d, e, m, ix);
+        tred2_reduce(a, d, e, m);
         // The reflectors' scalars (d[i] = h_i after step i), then T's diagonal (left on V's: step
         // i transforms the leading i x i block only).
         hs.copy_from_slice(d);
@@ -674,8 +703,9 @@ impl<'t> Tridiagonal<'t> {
                 let r = if k > 0 { be[k].abs() } else { 0.0 } + be.get(k + 1).map_or(0.0, |x| x.abs());
                 (l.min(bd[k] - r), h.max(bd[k] + r))
             });
-            lo = lo.min(laguerre(bd, be, glo));
-            hi = hi.max(laguerre(bd, be, ghi));
+            let [l, h] = laguerre_pair(bd, be, [glo, ghi]);
+            lo = lo.min(l);
+            hi = hi.max(h);
             start = i;
         }
         (lo, hi)
@@ -727,6 +757,27 @@ impl<'t> Tridiagonal<'t> {
         }
     }
 
+    /// [`Tridiagonal::back_transform`] of two vectors, interleaved (each reflector read once; the
+    /// same operations for each vector).
+    fn back_transform_pair(&self, a: &[f64], v: [&mut [f64]; 2]) {
+        let m = self.d.len();
+        let [v0, v1] = v;
+        if v0.len() < m || v1.len() < m || a.len() < m * m {
+            return;
+        }
+        for i in 1..m {
+            let h = self.hs[i];
+            if h != 0.0 {
+                let u = &a[i * m..i * m + i];
+                let (g0, g1) = (dot(u, &v0[..i]) / h, dot(u, &v1[..i]) / h);
+                for ((x, y), u) in v0[..i].iter_mut().zip(v1[..i].iter_mut()).zip(u) {
+                    *x -= g0 * u;
+                    *y -= g1 * u;
+                }
+            }
+        }
+    }
+
     /// `x = Q y` in place, `Q = P_{m-1} ⋯ P_1`, `P_i = I - u_i u_iᵀ / h_i` with `u_i` in column i
     /// (rows < i) of the reduced `a`.
     fn back_transform(&self, a: &[f64], v: &mut [f64]) {
@@ -761,48 +812,64 @@ pub(crate) fn normalize(v: &mut [f64]) -> f64 {
     n
 }
 
-/// `det(T - x I)` and its first two derivatives for the symmetric tridiagonal `T` (diagonal `d`,
-/// subdiagonal `e[1..]`), by the three-term recurrence.
+/// [`char_poly`] at two points in one pass (two independent chains side by side; each point's
+/// operations are those of [`char_poly`]).
 #[inline(always)]
-fn char_poly(d: &[f64], e: &[f64], x: f64) -> (f64, f64, f64) {
-    let (mut p0, mut p1) = (1.0, d[0] - x);
-    let (mut q0, mut q1) = (0.0, -1.0);
-    let (mut r0, mut r1) = (0.0, 0.0);
+fn char_poly_pair(d: &[f64], e: &[f64], x: [f64; 2]) -> [(f64, f64, f64); 2] {
+    let (mut p0, mut p1) = ([1.0; 2], [d[0] - x[0], d[0] - x[1]]);
+    let (mut q0, mut q1) = ([0.0; 2], [-1.0; 2]);
+    let (mut r0, mut r1) = ([0.0; 2], [0.0; 2]);
     for k in 1..d.len() {
-        let (a, b) = (d[k] - x, e[k] * e[k]);
-        let p2 = a * p1 - b * p0;
-        let q2 = a * q1 - p1 - b * q0;
-        let r2 = a * r1 - 2.0 * q1 - b * r0;
-        (p0, p1, q0, q1, r0, r1) = (p1, p2, q1, q2, r1, r2);
+        let b = e[k] * e[k];
+        for s in 0..2 {
+            let a = d[k] - x[s];
+            let p2 = a * p1[s] - b * p0[s];
+            let q2 = a * q1[s] - p1[s] - b * q0[s];
+            let r2 = a * r1[s] - 2.0 * q1[s] - b * r0[s];
+            (p0[s], p1[s], q0[s], q1[s], r0[s], r1[s]) = (p1[s], p2, q1[s], q2, r1[s], r2);
+        }
     }
-    (p1, q1, r1)
+    [(p1[0], q1[0], r1[0]), (p1[1], q1[1], r1[1])]
 }
 
-/// The eigenvalue of `T` ([`char_poly`]) adjacent to `x0`, for `x0` outside the spectrum:
-/// Laguerre's iteration, at most 64 steps, until a step is below 2 ε (T has norm ~1).
+/// [`laguerre`] from two starting points at once (for T's smallest and largest eigenvalue from
+/// below and above its spectrum), the two iterations interleaved: each is latency-bound, a chain
+/// of dependent multiply-adds, so two take about the time of one. Each point gets the steps
+/// [`laguerre`] gives it (the same operations: the same bits).
 #[inline(always)]
-fn laguerre(d: &[f64], e: &[f64], x0: f64) -> f64 {
+fn laguerre_pair(d: &[f64], e: &[f64], x0: [f64; 2]) -> [f64; 2] {
     if d.len() == 1 {
-        return d[0];
+        return [d[0]; 2];
     }
     let n = d.len() as f64;
     let mut x = x0;
+    let mut live = [true; 2];
     for _ in 0..64 {
-        let (p, dp, ddp) = char_poly(d, e, x);
-        if p == 0.0 || !p.is_finite() {
+        if live == [false; 2] {
             break;
         }
-        let g = dp / p;
-        let h = g * g - ddp / p;
-        let disc = ((n - 1.0) * (n * h - g * g)).max(0.0).sqrt();
-        let den = if g >= 0.0 { g + disc } else { g - disc };
-        if den == 0.0 || !den.is_finite() {
-            break;
-        }
-        let step = n / den;
-        x -= step;
-        if step.abs() <= 2.0 * f64::EPSILON {
-            break;
+        let polys = char_poly_pair(d, e, x);
+        for ((x, live), (p, dp, ddp)) in x.iter_mut().zip(live.iter_mut()).zip(polys) {
+            if !*live {
+                continue;
+            }
+            if p == 0.0 || !p.is_finite() {
+                *live = false;
+                continue;
+            }
+            let g = dp / p;
+            let h = g * g - ddp / p;
+            let disc = ((n - 1.0) * (n * h - g * g)).max(0.0).sqrt();
+            let den = if g >= 0.0 { g + disc } else { g - disc };
+            if den == 0.0 || !den.is_finite() {
+                *live = false;
+                continue;
+            }
+            let step = n / den;
+            *x -= step;
+            if step.abs() <= 2.0 * f64::EPSILON {
+                *live = false;
+            }
         }
     }
     x
@@ -817,69 +884,97 @@ fn hypot(a: f64, b: f64) -> f64 {
     if s.is_normal() { s.sqrt() } else { a.hypot(b) }
 }
 
-/// Householder reduction of the symmetric `V` to tridiagonal form (the first half of EISPACK's
-/// `tred2`): the subdiagonal in `e[1..]`, the Householder vectors in `V`, their scalars in `d`.
+/// Householder reduction of the symmetric n x n `v` (column-major; only its lower triangle is
+/// read) to tridiagonal form (the first half of EISPACK's `tred2`): the subdiagonal in `e[1..]`,
+/// the Householder vectors in `v` (u_i in column i, rows < i), their scalars in `d[1..]`, T's
+/// diagonal on `v`'s, and `v`'s row i zero left of the diagonal (what [`tred2_accumulate`] and
+/// [`Tridiagonal::back_transform`] read).
+///
+/// The same operations in the same order as `tred2`, so the same bits, but with the active
+/// block kept whole (both triangles, mirrored from the lower one first; the rank-2 update keeps
+/// it exactly symmetric, since `u_j q_k + q_j u_k` is the same sum either way round): the product
+/// `p = A u` is then a sum of A's columns, `p_j += A_jk u_k` for k ascending — `tred2`'s order,
+/// which reads column j below the diagonal and row j left of it — with unit stride and no chain
+/// of dependent additions, and the next step's row is the column above the diagonal.
 #[inline(always)]
-fn tred2_reduce(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize, ix: impl Fn(usize, usize) -> usize) {
+fn tred2_reduce(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
+    if n == 0 || v.len() < n * n || d.len() < n || e.len() < n {
+        return;
+    }
     for j in 0..n {
-        d[j] = v[ix(n - 1, j)];
+        for k in j + 1..n {
+            v[k * n + j] = v[j * n + k];
+        }
     }
     for i in (1..n).rev() {
-        let scale: f64 = d[..i].iter().map(|x| x.abs()).sum();
+        let (head, tail) = v.split_at_mut(i * n);
+        // Row i left of the diagonal, which is column i above it: u_i is formed in place.
+        let x = &mut tail[..i];
+        let scale: f64 = x.iter().map(|x| x.abs()).sum();
         let mut h = 0.0;
         if scale == 0.0 {
-            e[i] = d[i - 1];
-            for j in 0..i {
-                d[j] = v[ix(i - 1, j)];
-                v[ix(i, j)] = 0.0;
-                v[ix(j, i)] = 0.0;
-            }
+            e[i] = x[i - 1];
+            x.fill(0.0);
         } else {
             let inv = 1.0 / scale;
-            for x in d[..i].iter_mut() {
+            for x in x.iter_mut() {
                 *x *= inv;
                 h += *x * *x;
             }
-            let mut f = d[i - 1];
+            let f = x[i - 1];
             let mut g = h.sqrt();
             if f > 0.0 {
                 g = -g;
             }
             e[i] = scale * g;
             h -= f * g;
-            d[i - 1] = f - g;
-            e[..i].fill(0.0);
-            for j in 0..i {
-                f = d[j];
-                v[ix(j, i)] = f;
-                g = e[j] + v[ix(j, j)] * f;
-                for k in j + 1..i {
-                    g += v[ix(k, j)] * d[k];
-                    e[k] += v[ix(k, j)] * f;
+            x[i - 1] = f - g;
+            let u = &*x;
+            // p = A u / h (in e[..i]), A the active i x i block, by columns.
+            // Four rows at a time, held in registers over all i columns.
+            let p = &mut e[..i];
+            let mut r = 0;
+            while r + 4 <= i {
+                let mut acc = [0.0; 4];
+                for (col, &uk) in head.chunks_exact(n).zip(u) {
+                    for (acc, &a) in acc.iter_mut().zip(&col[r..r + 4]) {
+                        *acc += a * uk;
+                    }
                 }
-                e[j] = g;
+                p[r..r + 4].copy_from_slice(&acc);
+                r += 4;
             }
-            f = 0.0;
+            for (r, p) in p.iter_mut().enumerate().skip(r) {
+                let mut acc = 0.0;
+                for (col, &uk) in head.chunks_exact(n).zip(u) {
+                    acc += col[r] * uk;
+                }
+                *p = acc;
+            }
             let inv = 1.0 / h;
-            for j in 0..i {
-                e[j] *= inv;
-                f += e[j] * d[j];
+            let mut f = 0.0;
+            for (p, &u) in p.iter_mut().zip(u) {
+                *p *= inv;
+                f += *p * u;
             }
             let hh = f / (h + h);
-            for j in 0..i {
-                e[j] -= hh * d[j];
+            for (p, &u) in p.iter_mut().zip(u) {
+                *p -= hh * u;
             }
-            for j in 0..i {
-                let (f, g) = (d[j], e[j]);
-                for k in j..i {
-                    v[ix(k, j)] -= f * e[k] + g * d[k];
+            // A -= u qᵀ + q uᵀ with q in e[..i].
+            let q = &*p;
+            for (col, (&uj, &qj)) in head.chunks_exact_mut(n).zip(u.iter().zip(q)) {
+                for ((a, &qk), &uk) in col[..i].iter_mut().zip(q).zip(u) {
+                    *a -= uj * qk + qj * uk;
                 }
-                d[j] = v[ix(i - 1, j)];
-                v[ix(i, j)] = 0.0;
             }
+        }
+        for col in head.chunks_exact_mut(n) {
+            col[i] = 0.0;
         }
         d[i] = h;
     }
+    d[0] = v[0];
 }
 
 /// The second half of `tred2`: `V` becomes the accumulated orthogonal transformation, the
@@ -1002,6 +1097,115 @@ fn tql(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize, ix: impl Fn(usize,
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+
+    /// `tred2`'s reduction as EISPACK (and JAMA) write it, the lower triangle only: the order of
+    /// operations [`tred2_reduce`] keeps.
+    fn tred2_reduce_eispack(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize, ix: impl Fn(usize, usize) -> usize) {
+        for j in 0..n {
+            d[j] = v[ix(n - 1, j)];
+        }
+        for i in (1..n).rev() {
+            let scale: f64 = d[..i].iter().map(|x| x.abs()).sum();
+            let mut h = 0.0;
+            if scale == 0.0 {
+                e[i] = d[i - 1];
+                for j in 0..i {
+                    d[j] = v[ix(i - 1, j)];
+                    v[ix(i, j)] = 0.0;
+                    v[ix(j, i)] = 0.0;
+                }
+            } else {
+                let inv = 1.0 / scale;
+                for x in d[..i].iter_mut() {
+                    *x *= inv;
+                    h += *x * *x;
+                }
+                let mut f = d[i - 1];
+                let mut g = h.sqrt();
+                if f > 0.0 {
+                    g = -g;
+                }
+                e[i] = scale * g;
+                h -= f * g;
+                d[i - 1] = f - g;
+                e[..i].fill(0.0);
+                for j in 0..i {
+                    f = d[j];
+                    v[ix(j, i)] = f;
+                    g = e[j] + v[ix(j, j)] * f;
+                    for k in j + 1..i {
+                        g += v[ix(k, j)] * d[k];
+                        e[k] += v[ix(k, j)] * f;
+                    }
+                    e[j] = g;
+                }
+                f = 0.0;
+                let inv = 1.0 / h;
+                for j in 0..i {
+                    e[j] *= inv;
+                    f += e[j] * d[j];
+                }
+                let hh = f / (h + h);
+                for j in 0..i {
+                    e[j] -= hh * d[j];
+                }
+                for j in 0..i {
+                    let (f, g) = (d[j], e[j]);
+                    for k in j..i {
+                        v[ix(k, j)] -= f * e[k] + g * d[k];
+                    }
+                    d[j] = v[ix(i - 1, j)];
+                    v[ix(i, j)] = 0.0;
+                }
+            }
+            d[i] = h;
+        }
+    }
+
+    /// `det(T - x I)` and its first two derivatives for the symmetric tridiagonal `T` (diagonal `d`,
+    /// subdiagonal `e[1..]`), by the three-term recurrence.
+    fn char_poly(d: &[f64], e: &[f64], x: f64) -> (f64, f64, f64) {
+        let (mut p0, mut p1) = (1.0, d[0] - x);
+        let (mut q0, mut q1) = (0.0, -1.0);
+        let (mut r0, mut r1) = (0.0, 0.0);
+        for k in 1..d.len() {
+            let (a, b) = (d[k] - x, e[k] * e[k]);
+            let p2 = a * p1 - b * p0;
+            let q2 = a * q1 - p1 - b * q0;
+            let r2 = a * r1 - 2.0 * q1 - b * r0;
+            (p0, p1, q0, q1, r0, r1) = (p1, p2, q1, q2, r1, r2);
+        }
+        (p1, q1, r1)
+    }
+
+    /// The eigenvalue of `T` ([`char_poly`]) adjacent to `x0`, for `x0` outside the spectrum:
+    /// Laguerre's iteration, at most 64 steps, until a step is below 2 ε (T has norm ~1).
+    fn laguerre(d: &[f64], e: &[f64], x0: f64) -> f64 {
+        if d.len() == 1 {
+            return d[0];
+        }
+        let n = d.len() as f64;
+        let mut x = x0;
+        for _ in 0..64 {
+            let (p, dp, ddp) = char_poly(d, e, x);
+            if p == 0.0 || !p.is_finite() {
+                break;
+            }
+            let g = dp / p;
+            let h = g * g - ddp / p;
+            let disc = ((n - 1.0) * (n * h - g * g)).max(0.0).sqrt();
+            let den = if g >= 0.0 { g + disc } else { g - disc };
+            if den == 0.0 || !den.is_finite() {
+                break;
+            }
+            let step = n / den;
+            x -= step;
+            if step.abs() <= 2.0 * f64::EPSILON {
+                break;
+            }
+        }
+        x
+    }
 
     /// Uniform numbers in [-1, 1) from a fixed seed (xorshift64).
     pub(crate) fn numbers(seed: u64) -> impl FnMut() -> f64 {
@@ -1139,6 +1343,107 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn the_reduction_keeps_tred2s_bits() {
+        // Symmetric matrices of every size up to 20 (full rank, rank-deficient, with zero rows
+        // and columns: the branch that skips a step), and unsymmetric ones, of which both
+        // reductions read the lower triangle only.
+        let mut r = numbers(0x9e37_79b9_7f4a_7c15);
+        for m in 1..=20 {
+            for case in 0..6 {
+                let mut a: Vec<f64> = match case {
+                    0 => spd(m, 17 + m as u64),
+                    1 => {
+                        let k = m.div_ceil(2);
+                        let b: Vec<f64> = (0..k * m).map(|_| r()).collect();
+                        (0..m * m).map(|x| (0..k).map(|l| b[l * m + x / m] * b[l * m + x % m]).sum()).collect()
+                    }
+                    2 => {
+                        let mut a = spd(m, 5 + m as u64);
+                        for i in (0..m).step_by(3) {
+                            for j in 0..m {
+                                a[i * m + j] = 0.0;
+                                a[j * m + i] = 0.0;
+                            }
+                        }
+                        a
+                    }
+                    3 => (0..m * m).map(|_| r()).collect(),
+                    4 => vec![0.0; m * m],
+                    _ => (0..m * m).map(|x| if x % (m + 1) == 0 { r() } else { 1e-300 * r() }).collect(),
+                };
+                if case == 2 && m > 1 {
+                    a[1] = -0.0;
+                }
+                let mut b = a.clone();
+                let (mut d0, mut e0, mut d1, mut e1) = (vec![7.0; m], vec![7.0; m], vec![7.0; m], vec![7.0; m]);
+                tred2_reduce_eispack(&mut a, &mut d0, &mut e0, m, |i, j| j * m + i);
+                tred2_reduce(&mut b, &mut d1, &mut e1, m);
+                let bits = |x: &[f64]| x.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&d0), bits(&d1), "m = {m}, case {case}: d");
+                assert_eq!(bits(&e0[1..]), bits(&e1[1..]), "m = {m}, case {case}: e");
+                // What the accumulation and the back-transformation read: the Householder vectors
+                // (column i above the diagonal), the diagonal, row i left of it.
+                for i in 0..m {
+                    for j in 0..=i {
+                        let (lo, up) = (j * m + i, i * m + j);
+                        assert_eq!(a[lo].to_bits(), b[lo].to_bits(), "m = {m}, case {case}: ({i}, {j})");
+                        assert_eq!(a[up].to_bits(), b[up].to_bits(), "m = {m}, case {case}: ({j}, {i})");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn paired_iterations_keep_the_single_ones_bits() {
+        // Laguerre from both ends of the Gershgorin interval, against one point at a time, on
+        // random tridiagonals (some with a negligible coupling, some of size 1 or 2).
+        let mut r = numbers(0x5851_f42d_4c95_7f2d);
+        for case in 0..400 {
+            let m = 1 + case % 19;
+            let d: Vec<f64> = (0..m).map(|_| r()).collect();
+            let mut e: Vec<f64> = (0..m).map(|_| r()).collect();
+            e[0] = 0.0;
+            if case % 7 == 3 && m > 2 {
+                e[m / 2] = 1e-20;
+            }
+            let (glo, ghi) = (-3.0, 3.0);
+            let [lo, hi] = laguerre_pair(&d, &e, [glo, ghi]);
+            assert_eq!(lo.to_bits(), laguerre(&d, &e, glo).to_bits(), "case {case}: smallest");
+            assert_eq!(hi.to_bits(), laguerre(&d, &e, ghi).to_bits(), "case {case}: largest");
+        }
+        // The extreme pairs' vectors, interleaved in sym_extremes, against the steps one vector
+        // at a time.
+        for m in 1..=18 {
+            let a = spd(m, 40 + m as u64);
+            let (mut b, mut work) = (a.clone(), vec![0.0; 7 * m]);
+            let (mut lo_v, mut hi_v) = (vec![0.0; m], vec![0.0; m]);
+            let (lo, hi) = sym_extremes(&mut b, m, &mut work, &mut lo_v, &mut hi_v);
+            let mut c = a.clone();
+            let mut t = vec![0.0; 3 * m];
+            let scale = Tridiagonal::reduce(&mut c, m, &mut t).expect("finite");
+            let tri = Tridiagonal::of(&t, m);
+            let (l, h) = tri.extreme_eigenvalues();
+            assert_eq!(((l * scale).to_bits(), (h * scale).to_bits()), (lo.to_bits(), hi.to_bits()), "m = {m}");
+            for (got, shift, sign) in [(&lo_v, l - 1e-10, 1.0), (&hi_v, h + 1e-10, -1.0)] {
+                let (mut piv, mut mult, mut v) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+                tri.factor_shifted(shift, sign, &mut piv, &mut mult);
+                for (i, x) in v.iter_mut().enumerate() {
+                    *x = 1.0 + (i as f64 * 0.618_033_988_749_895).fract();
+                }
+                for _ in 0..3 {
+                    solve_shifted(&piv, &mult, &mut v);
+                    normalize(&mut v);
+                }
+                tri.back_transform(&c, &mut v);
+                normalize(&mut v);
+                let bits = |x: &[f64]| x.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(got), bits(&v), "m = {m}, sign {sign}");
+            }
+        }
+    }
+
+    #[test]
     fn sym_eigen_agrees_with_nalgebra_and_decomposes_the_matrix() {
         let mut cases: Vec<Vec<f64>> = Vec::new();
         for m in 1..=20 {
@@ -1168,7 +1473,7 @@ pub(crate) mod tests {
             // vectors' residuals far below the shift (δ = 1e-10 ‖A‖; at most 2e-11 ‖A‖ here, for
             // the cases whose extreme eigenvalues are closer than δ, where the vector is one of
             // their span).
-            let (mut work3, mut scratch) = (a.clone(), vec![f64::NAN; 5 * m]);
+            let (mut work3, mut scratch) = (a.clone(), vec![f64::NAN; 7 * m]);
             let (mut v_lo, mut v_hi) = (vec![f64::NAN; m], vec![f64::NAN; m]);
             let (lo, hi) = sym_extremes(&mut work3, m, &mut scratch, &mut v_lo, &mut v_hi);
             assert!((lo - truth[0]).abs() <= 1e-13 * norm, "m {m} smallest: {lo} vs {}", truth[0]);
@@ -1220,7 +1525,7 @@ pub(crate) mod tests {
             let mut truth = g.clone().symmetric_eigen().eigenvalues.as_slice().to_vec();
             truth.sort_by(f64::total_cmp);
             let norm = g.norm();
-            let (mut work, mut scratch) = (flat, vec![0.0; 5 * m]);
+            let (mut work, mut scratch) = (flat, vec![0.0; 7 * m]);
             let (mut v_lo, mut v_hi) = (vec![0.0; m], vec![0.0; m]);
             let (lo, hi) = sym_extremes(&mut work, m, &mut scratch, &mut v_lo, &mut v_hi);
             let err = ((lo - truth[0]).abs()).max((hi - truth[m - 1]).abs()) / norm;
@@ -1352,7 +1657,7 @@ pub(crate) mod tests {
             sym_eigen(&mut a.clone(), 12, &mut v, &mut w);
             // The extreme pairs: NaN eigenvalues (the caller's checks then flag the stack), and
             // unit vectors all the same.
-            let (mut scratch, mut lo_v, mut hi_v) = (vec![0.0; 60], vec![0.0; 12], vec![0.0; 12]);
+            let (mut scratch, mut lo_v, mut hi_v) = (vec![0.0; 84], vec![0.0; 12], vec![0.0; 12]);
             let (mut b, mut basis, mut eval) = (a.clone(), vec![0.0; 144], vec![0.0; 12]);
             let found = sym_low_space(&mut b, 12, 1e-8, &mut [0.0; 72], &mut basis, &mut eval);
             assert_eq!(found, Truncation::Failed, "{bad}");
@@ -1364,7 +1669,7 @@ pub(crate) mod tests {
         }
         // Too little scratch: NaN, no panic.
         let mut a = spd(4, 1);
-        let (lo, hi) = sym_extremes(&mut a, 4, &mut [0.0; 19], &mut [0.0; 4], &mut [0.0; 4]);
+        let (lo, hi) = sym_extremes(&mut a, 4, &mut [0.0; 27], &mut [0.0; 4], &mut [0.0; 4]);
         assert!(lo.is_nan() && hi.is_nan());
     }
 }

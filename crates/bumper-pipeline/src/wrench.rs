@@ -195,7 +195,7 @@ pub struct WrenchEstimator {
     y2: Vec<f64>,
     evec: Vec<f64>,
     eval: Vec<f64>,
-    /// Scratch of `linalg::sym_low_space` (6 m_max).
+    /// Scratch of `linalg::sym_extremes` and `linalg::sym_low_space` (7 m_max).
     work: Vec<f64>,
     cols: Vec<usize>,
     out: Vec<WrenchEstimate>,
@@ -328,7 +328,7 @@ impl WrenchEstimator {
             y2: vec![0.0; nr + 6],
             evec: vec![0.0; m_max * m_max],
             eval: vec![0.0; m_max],
-            work: vec![0.0; 6 * m_max],
+            work: vec![0.0; 7 * m_max],
             cols: Vec::with_capacity(m_max),
             out,
             stats: WrenchStats::default(),
@@ -679,7 +679,7 @@ impl WrenchEstimator {
             let (lo, hi) = sym_extremes(
                 &mut self.l[..m * m],
                 m,
-                &mut self.evec,
+                &mut self.work,
                 &mut h.v_min[vs.clone()],
                 &mut h.v_max[vs.clone()],
             );

@@ -170,6 +170,13 @@ fn rank_flag_trips_in_singular_configurations() {
     let est = w.step(&panda, terms.data(), &vec![0.5; panda.nv], &[]).to_vec();
     assert!(!est[0].diag.rank_deficient && est[0].diag.rank == 6, "hand: {:?}", est[0].diag);
     assert!(est[1].diag.rank_deficient && est[1].diag.rank == 5, "link5: {:?}", est[1].diag);
+    // No feet (m = 6, the smallest stack): σ on this first tick come from the extreme eigenpairs
+    // of G, as for any other size (their scratch is sized by m; too little gave NaN, read as 0).
+    let hand = stacked(&panda, &terms, &[], panda.frame_id("panda_hand").expect("hand"));
+    let sv = hand.svd(false, false).singular_values;
+    let d = est[0].diag;
+    assert!((d.sigma_min - sv.min()).abs() <= 1e-10 * sv.max(), "hand σ_min {} vs {}", d.sigma_min, sv.min());
+    assert!((d.sigma_max - sv.max()).abs() <= 1e-10 * sv.max(), "hand σ_max {} vs {}", d.sigma_max, sv.max());
 
     // Bad configuration: unknown frames, no hypothesis, bad tolerance or damping.
     let good = defaults::anymal_wrench();
