@@ -849,30 +849,40 @@ fn laguerre_pair(d: &[f64], e: &[f64], x0: [f64; 2]) -> [f64; 2] {
             break;
         }
         let polys = char_poly_pair(d, e, x);
-        for ((x, live), (p, dp, ddp)) in x.iter_mut().zip(live.iter_mut()).zip(polys) {
+        for ((x, live), poly) in x.iter_mut().zip(live.iter_mut()).zip(polys) {
             if !*live {
                 continue;
             }
-            if p == 0.0 || !p.is_finite() {
-                *live = false;
-                continue;
-            }
-            let g = dp / p;
-            let h = g * g - ddp / p;
-            let disc = ((n - 1.0) * (n * h - g * g)).max(0.0).sqrt();
-            let den = if g >= 0.0 { g + disc } else { g - disc };
-            if den == 0.0 || !den.is_finite() {
-                *live = false;
-                continue;
-            }
-            let step = n / den;
-            *x -= step;
-            if step.abs() <= 2.0 * f64::EPSILON {
-                *live = false;
+            match laguerre_step(n, poly) {
+                Some(step) => {
+                    *x -= step;
+                    if step.abs() <= 2.0 * f64::EPSILON {
+                        *live = false;
+                    }
+                }
+                None => *live = false,
             }
         }
     }
     x
+}
+
+/// Laguerre's step `n / (G ± sqrt((n - 1)(n H - G²)))` for a polynomial of degree n from its
+/// value and first two derivatives at x (`G = p'/p`, `H = G² - p''/p`, the sign that makes the
+/// denominator largest); `None` at a root or where the step is not defined.
+#[inline(always)]
+fn laguerre_step(n: f64, (p, dp, ddp): (f64, f64, f64)) -> Option<f64> {
+    if p == 0.0 || !p.is_finite() {
+        return None;
+    }
+    let g = dp / p;
+    let h = g * g - ddp / p;
+    let disc = ((n - 1.0) * (n * h - g * g)).max(0.0).sqrt();
+    let den = if g >= 0.0 { g + disc } else { g - disc };
+    if den == 0.0 || !den.is_finite() {
+        return None;
+    }
+    Some(n / den)
 }
 
 /// `sqrt(a² + b²)`: the direct formula where its sum is a normal number, else `f64::hypot`
@@ -1187,18 +1197,9 @@ pub(crate) mod tests {
         let n = d.len() as f64;
         let mut x = x0;
         for _ in 0..64 {
-            let (p, dp, ddp) = char_poly(d, e, x);
-            if p == 0.0 || !p.is_finite() {
+            let Some(step) = laguerre_step(n, char_poly(d, e, x)) else {
                 break;
-            }
-            let g = dp / p;
-            let h = g * g - ddp / p;
-            let disc = ((n - 1.0) * (n * h - g * g)).max(0.0).sqrt();
-            let den = if g >= 0.0 { g + disc } else { g - disc };
-            if den == 0.0 || !den.is_finite() {
-                break;
-            }
-            let step = n / den;
+            };
             x -= step;
             if step.abs() <= 2.0 * f64::EPSILON {
                 break;
