@@ -91,8 +91,13 @@ enum Command {
         are on the held-apart validation logs (every --validation-every-th log), so methods compete on equal terms.")]
     Compare(CompareArgs),
     /// Per-stage median, p99 and p99.9 time per tick on this machine for a robot (size your control
-    /// loop), and how often the machine itself stalls a running thread (the floor under every tail).
-    #[command(after_help = "Examples:\n  bumper bench\n  bumper bench --urdf builtin:panda --config panda.toml --json")]
+    /// loop), and how often the machine itself stalls a running thread (the floor under every tail);
+    /// with --log, every tick of a recorded log replayed through the pipeline and timed, by kind of
+    /// tick (contact changes, lost ticks, rank-deficient stacks, as they occur in that stream).
+    #[command(
+        after_help = "Examples:\n  bumper bench\n  bumper bench --urdf builtin:panda --config panda.toml --json\n  \
+        bumper bench --log trot__r00.csv.gz\n  bumper bench --urdf my.urdf --floating-base --config my.toml --log my_log.csv.gz --json"
+    )]
     Bench(BenchArgs),
     /// The pipeline's TOML configuration.
     #[command(subcommand)]
@@ -237,6 +242,10 @@ struct BenchArgs {
     /// Ticks timed per stage (at most 2,000 of them at the control rate, T_s of wall time each).
     #[arg(long, default_value_t = 20000)]
     ticks: usize,
+    /// Replay this log (.csv or .csv.gz, read ahead in chunks; the reading is not timed) through the
+    /// pipeline and time each tick, instead of the per-stage table.
+    #[arg(long, value_name = "LOG")]
+    log: Option<String>,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -1241,8 +1250,23 @@ fn cmd_compare(args: &CompareArgs) -> Result<ExitCode> {
 }
 
 fn cmd_bench(args: &BenchArgs) -> Result<ExitCode> {
-    let (model, cfg, _) =
+    let (model, cfg, columns) =
         load_robot_and_config(&args.robot.urdf, args.robot.floating_base, args.robot.config.as_deref())?;
+    if let Some(log) = &args.log {
+        if log == bumper_io::STDIN_ARG {
+            bail!("--log -: a replay reads its log from a file, not from standard input");
+        }
+        let read = bumper_io::ReadOptions { columns, ..Default::default() };
+        warn_fixed_base(&model, std::slice::from_ref(log), &read);
+        let reader = bumper_io::LogReader::open(log, &model, read)?;
+        let report = bumper_eval::bench::replay(reader, &model, &cfg)?;
+        if args.json {
+            print_json(&report)?;
+        } else {
+            print!("{}", report.to_text());
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
     let report = bumper_eval::bench::bench(&model, &cfg, args.ticks.max(100))?;
     if args.json {
         print_json(&report)?;

@@ -431,6 +431,28 @@ fn bench_prints_every_stage_as_json() {
 }
 
 #[test]
+fn bench_replays_a_log_and_names_a_missing_one() {
+    let log = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/bumper-io/data/demo/stance_noload__r00.csv.gz");
+    let out = bumper(&["bench", "--json", "--log", &log.to_string_lossy()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v["ticks"].as_u64(), Some(8266), "{v}");
+    let kinds = v["kinds"].as_object().expect("kinds");
+    assert_eq!(kinds["warming up"]["ticks"].as_u64(), Some(1000), "{v}");
+    assert_eq!(kinds.values().map(|k| k["ticks"].as_u64().expect("ticks")).sum::<u64>(), 8266, "{v}");
+    assert!(v["all"]["timing"]["median_ns"].as_f64().expect("median") > 0.0, "{v}");
+    assert_eq!(v["slowest"].as_array().expect("slowest").len(), 5, "{v}");
+    let text = bumper(&["bench", "--log", &log.to_string_lossy()]);
+    let t = String::from_utf8_lossy(&text.stdout);
+    assert!(text.status.success() && t.contains("warming up") && t.contains("slowest ticks:"), "{t}");
+    let missing = bumper(&["bench", "--log", "no/such/log.csv.gz"]);
+    let err = String::from_utf8_lossy(&missing.stderr);
+    assert!(!missing.status.success() && err.contains("no/such/log.csv.gz"), "{err}");
+    let stdin = bumper(&["bench", "--log", "-"]);
+    assert!(!stdin.status.success() && String::from_utf8_lossy(&stdin.stderr).contains("standard input"));
+}
+
+#[test]
 fn tune_writes_a_valid_configuration_with_its_reasons() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/bumper-io/data/demo");
     let logs: Vec<String> = ["stance_noload__r00", "gripper_stance__r00", "armmotion_noload__r00"]

@@ -8,6 +8,7 @@
 //! dominate single calls): their median and p99 are over batch means, so the p99 of a single
 //! call can be higher. The whole pipeline tick (`pipeline`) is timed call by call.
 
+use crate::runner::{ContactMap, RunError, tick_input};
 use bumper_dynamics::{
     Data, Matrix6xX, Model, ReferenceFrame, compute_joint_jacobians, coriolis_matrix, crba, frame_jacobian, gravity,
     nonlinear_effects, rnea,
@@ -22,7 +23,7 @@ use bumper_pipeline::estimate::{
 };
 use bumper_pipeline::identify::Identifier;
 use bumper_pipeline::isolate::Isolator;
-use bumper_pipeline::pipeline::{EventStage, Mode, Pipeline, TickInput};
+use bumper_pipeline::pipeline::{EventStage, Mode, Pipeline, TickInput, TickStatus};
 use bumper_pipeline::terms::{DofRoles, Role, TermsNeed};
 use bumper_pipeline::wrench::WrenchEstimator;
 use bumper_pipeline::{ConfigError, EstimatorInput, PipelineConfig, Terms, TorqueEstimator, defaults};
@@ -667,4 +668,165 @@ pub fn bench(model: &Model, cfg: &PipelineConfig, ticks: usize) -> Result<BenchR
         k0 += apart;
     }
     Ok(BenchReport { robot: model.name.clone(), nv: model.nv, stages, machine, mbko_kernels })
+}
+
+/// Ticks read ahead of the replay in [`replay`] (the reading is not timed; memory stays bounded
+/// for logs of any length).
+pub const REPLAY_CHUNK: usize = 1 << 13;
+
+/// One kind of tick in a replayed log ([`ReplayReport::kinds`]).
+#[derive(Clone, Debug, Serialize)]
+pub struct KindTiming {
+    /// Ticks of this kind.
+    pub ticks: u64,
+    /// Median, p99, p99.9 (ns).
+    pub timing: Timing,
+    /// The longest (ns).
+    pub max_ns: f64,
+}
+
+/// A tick among the slowest of a replayed log.
+#[derive(Clone, Debug, Serialize)]
+pub struct SlowTick {
+    /// Its time in the log (s).
+    pub t: f64,
+    /// Its place in the log: the n-th tick read, from 1.
+    pub tick: u64,
+    /// How long `Pipeline::step` took (ns).
+    pub ns: f64,
+    /// Its kind ([`ReplayReport::kinds`]).
+    pub kind: String,
+}
+
+/// `bumper bench --log`: a log replayed through the pipeline tick by tick, each
+/// `Pipeline::step` timed, with the inputs read ahead in chunks of [`REPLAY_CHUNK`] ticks — the
+/// latencies a control loop would see on this robot's own stream (contact changes, lost ticks,
+/// singular poses as they occur in it), on this machine.
+#[derive(Clone, Debug, Serialize)]
+pub struct ReplayReport {
+    /// The log's name.
+    pub file: String,
+    /// Ticks stepped.
+    pub ticks: u64,
+    /// Every tick.
+    pub all: KindTiming,
+    /// By kind, each tick counted once, in this order of precedence: `skipped` (not used: a
+    /// duplicate, a non-finite or corrupt input), `re-anchored` (after a long gap), `bridged`
+    /// (after a short one), `warming up`, `contact change` (the contact set differs from the last
+    /// tick's, after the pipeline's hold), `rank-deficient` (some hypothesis's stack),
+    /// `ordinary`.
+    pub kinds: BTreeMap<String, KindTiming>,
+    /// The slowest ticks, slowest first (at most 5).
+    pub slowest: Vec<SlowTick>,
+    /// The machine's stalls, measured before the replay (the floor under every tail).
+    pub machine: Stalls,
+}
+
+/// The kinds of [`ReplayReport::kinds`], in their order of precedence.
+const KINDS: [&str; 7] =
+    ["skipped", "re-anchored", "bridged", "warming up", "contact change", "rank-deficient", "ordinary"];
+
+fn kind_timing(v: Vec<f64>) -> KindTiming {
+    let ticks = v.len() as u64;
+    let max_ns = v.iter().copied().fold(0.0, f64::max);
+    KindTiming { ticks, timing: quantiles(v), max_ns }
+}
+
+/// Replays `reader`'s log through a new pipeline for `cfg` and times every tick
+/// ([`ReplayReport`]); a bad row ends it with the reader's error (file and line named).
+pub fn replay(mut reader: bumper_io::LogReader, model: &Model, cfg: &PipelineConfig) -> Result<ReplayReport, RunError> {
+    let has_mode = reader.has_mode();
+    reader.select(bumper_io::Wanted { vdes: cfg.reads_vdes(has_mode), ft: cfg.ft.is_some(), gt_point: false });
+    let machine = stalls(1.0);
+    let mut pipe = Pipeline::new(cfg, model)?;
+    let mut contacts = ContactMap::new(&reader, cfg);
+    let mut chunk: Vec<bumper_io::Sample> = Vec::new();
+    // Per kind, each tick's time (ns in an f32: 4 bytes a tick, for logs of millions of ticks).
+    let mut by_kind: Vec<Vec<f32>> = vec![Vec::new(); KINDS.len()];
+    let mut slowest: Vec<SlowTick> = Vec::with_capacity(6);
+    let mut ticks = 0u64;
+    let mut more = true;
+    while more {
+        let mut filled = 0;
+        while filled < REPLAY_CHUNK {
+            if filled == chunk.len() {
+                chunk.push(reader.new_sample(model));
+            }
+            if !reader.next_into(&mut chunk[filled])? {
+                more = false;
+                break;
+            }
+            filled += 1;
+        }
+        for s in &chunk[..filled] {
+            let before = pipe.stats();
+            let contact = contacts.apply(&s.contact);
+            let input = tick_input(s, contact, has_mode);
+            let clock = Instant::now();
+            pipe.step(&input);
+            // Kept as f32 (exact below 16.7 ms), the slowest ticks' too.
+            let ns = f64::from(clock.elapsed().as_nanos() as f32);
+            ticks += 1;
+            let after = pipe.stats();
+            let status = pipe.status();
+            let k = match status {
+                _ if !status.used() => 0,
+                TickStatus::Reanchored => 1,
+                TickStatus::Bridged => 2,
+                TickStatus::WarmingUp => 3,
+                _ if after.contact_changes > before.contact_changes => 4,
+                _ if after.rank_deficient > before.rank_deficient => 5,
+                _ => 6,
+            };
+            by_kind[k].push(ns as f32);
+            if slowest.len() < 5 || slowest.last().is_some_and(|l| ns > l.ns) {
+                let at = slowest.iter().position(|x| ns > x.ns).unwrap_or(slowest.len());
+                slowest.insert(at, SlowTick { t: s.t, tick: ticks, ns, kind: KINDS[k].into() });
+                slowest.truncate(5);
+            }
+        }
+    }
+    let widen = |v: &[f32]| v.iter().map(|&x| f64::from(x)).collect::<Vec<f64>>();
+    let mut kinds = BTreeMap::new();
+    for (v, name) in by_kind.iter().zip(KINDS) {
+        if !v.is_empty() {
+            kinds.insert(name.to_string(), kind_timing(widen(v)));
+        }
+    }
+    let all = kind_timing(by_kind.iter().flat_map(|v| widen(v)).collect());
+    Ok(ReplayReport { file: reader.file().to_string(), ticks, all, kinds, slowest, machine })
+}
+
+impl ReplayReport {
+    /// A text table.
+    pub fn to_text(&self) -> String {
+        let mut s = format!(
+            "bumper bench --log {}: {} ticks replayed (read ahead {} at a time), ns per Pipeline::step\n\
+             {:<16} {:>9} {:>10} {:>10} {:>10} {:>10}\n",
+            self.file, self.ticks, REPLAY_CHUNK, "ticks", "count", "median", "p99", "p99.9", "max"
+        );
+        let row = |s: &mut String, name: &str, k: &KindTiming| {
+            s.push_str(&format!(
+                "{name:<16} {:>9} {:>10.0} {:>10.0} {:>10.0} {:>10.0}\n",
+                k.ticks, k.timing.median_ns, k.timing.p99_ns, k.timing.p999_ns, k.max_ns
+            ));
+        };
+        row(&mut s, "all", &self.all);
+        for name in KINDS {
+            if let Some(k) = self.kinds.get(name) {
+                row(&mut s, name, k);
+            }
+        }
+        s.push_str("slowest ticks:");
+        for t in &self.slowest {
+            s.push_str(&format!(" {:.1} us at t = {:.4} s (tick {}, {});", t.ns / 1e3, t.t, t.tick, t.kind));
+        }
+        let m = &self.machine;
+        s.push_str(&format!(
+            "\nmachine: a thread reading the clock lost the CPU for more than 15 us {:.0} times per second \
+             (more than 5 us: {:.0}/s; longest {:.0} us): single slow ticks of every kind can be the machine's\n",
+            m.over_15us_per_s, m.over_5us_per_s, m.max_us
+        ));
+        s
+    }
 }
