@@ -1260,6 +1260,9 @@ fn cmd_bench(args: &BenchArgs) -> Result<ExitCode> {
         warn_fixed_base(&model, std::slice::from_ref(log), &read);
         let reader = bumper_io::LogReader::open(log, &model, read)?;
         let report = bumper_eval::bench::replay(reader, &model, &cfg)?;
+        if report.ticks == 0 {
+            bail!("{log}: no data rows to replay (a header only)");
+        }
         if args.json {
             print_json(&report)?;
         } else {

@@ -448,6 +448,15 @@ fn bench_replays_a_log_and_names_a_missing_one() {
     let missing = bumper(&["bench", "--log", "no/such/log.csv.gz"]);
     let err = String::from_utf8_lossy(&missing.stderr);
     assert!(!missing.status.success() && err.contains("no/such/log.csv.gz"), "{err}");
+    let empty = fresh_dir("bumper-bench-empty").join("header_only.csv");
+    let header = String::from_utf8(
+        bumper_io::inflate::gunzip_whole(&std::fs::read(&log).expect("log"), 1 << 26).expect("gunzip"),
+    )
+    .expect("utf-8");
+    std::fs::write(&empty, format!("{}\n", header.lines().next().expect("header"))).expect("write");
+    let e = bumper(&["bench", "--log", &empty.to_string_lossy()]);
+    let err = String::from_utf8_lossy(&e.stderr);
+    assert!(!e.status.success() && err.contains("header_only.csv: no data rows"), "{err}");
     let stdin = bumper(&["bench", "--log", "-"]);
     assert!(!stdin.status.success() && String::from_utf8_lossy(&stdin.stderr).contains("standard input"));
 }
