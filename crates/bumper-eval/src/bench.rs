@@ -712,8 +712,8 @@ pub struct ReplayReport {
     pub all: KindTiming,
     /// By kind, each tick counted once, in this order of precedence: `skipped` (not used: a
     /// duplicate, a non-finite or corrupt input), `re-anchored` (after a long gap), `bridged`
-    /// (after a short one), `warming up`, `contact change` (the contact set differs from the last
-    /// tick's, after the pipeline's hold), `rank-deficient` (some hypothesis's stack),
+    /// (after a short one), `warming up`, `contact change` (`Pipeline::contact_set` changed: a
+    /// touchdown, or a lifted foot's hold ran out), `rank-deficient` (some hypothesis's stack),
     /// `ordinary`.
     pub kinds: BTreeMap<String, KindTiming>,
     /// The slowest ticks, slowest first (at most 5).
@@ -745,6 +745,7 @@ pub fn replay(mut reader: bumper_io::LogReader, model: &Model, cfg: &PipelineCon
     let mut by_kind: Vec<Vec<f32>> = vec![Vec::new(); KINDS.len()];
     let mut slowest: Vec<SlowTick> = Vec::with_capacity(6);
     let mut ticks = 0u64;
+    let mut set: Vec<bool> = pipe.contact_set().to_vec();
     let mut more = true;
     while more {
         let mut filled = 0;
@@ -760,6 +761,7 @@ pub fn replay(mut reader: bumper_io::LogReader, model: &Model, cfg: &PipelineCon
         }
         for s in &chunk[..filled] {
             let before = pipe.stats();
+            set.copy_from_slice(pipe.contact_set());
             let contact = contacts.apply(&s.contact);
             let input = tick_input(s, contact, has_mode);
             let clock = Instant::now();
@@ -774,7 +776,7 @@ pub fn replay(mut reader: bumper_io::LogReader, model: &Model, cfg: &PipelineCon
                 TickStatus::Reanchored => 1,
                 TickStatus::Bridged => 2,
                 TickStatus::WarmingUp => 3,
-                _ if after.contact_changes > before.contact_changes => 4,
+                _ if pipe.contact_set() != set.as_slice() => 4,
                 _ if after.rank_deficient > before.rank_deficient => 5,
                 _ => 6,
             };

@@ -12,7 +12,8 @@ fn anymal() -> Model {
     Model::from_urdf_str(urdf, "anymal-kinova.urdf", RootJoint::Floating).expect("model")
 }
 
-/// The demo stance log with a foot lifted for 0.25 s three times, 80 ticks (0.2 s) lost, 3
+/// The demo stance log with a foot lifted for 0.25 s three times and for 0.05 s once (within the
+/// pipeline's hold of 0.1 s), 80 ticks (0.2 s) lost, 3
 /// ticks lost and a NaN torque, all after the warm-up (2.5 s) and apart (the reader rejects a
 /// duplicated time: the pipeline's own duplicates come from its callers).
 fn edited_log() -> Vec<u8> {
@@ -26,7 +27,7 @@ fn edited_log() -> Vec<u8> {
     let mut out = format!("{header}\n");
     for (k, line) in lines.enumerate() {
         let mut f: Vec<String> = line.split(',').map(str::to_string).collect();
-        if [1600, 2800, 4000].iter().any(|&s| (s..s + 100).contains(&k)) {
+        if [1600, 2800, 4000].iter().any(|&s| (s..s + 100).contains(&k)) || (4600..4620).contains(&k) {
             f[foot] = "0".into();
         }
         if (5200..5280).contains(&k) || (6000..6003).contains(&k) {
@@ -61,8 +62,10 @@ fn a_replay_times_every_tick_once_by_kind() {
     // stepped through in all), the tick after the 80 lost ones re-anchors.
     assert_eq!((count("skipped"), count("re-anchored"), count("bridged")), (1, 1, 2), "{st:?}");
     assert_eq!((st.gaps, st.bridged), (2, 4), "{st:?}");
-    // Three lifts, each a lift-off and a touchdown (the hold, 0.1 s, is shorter than the lift).
-    assert_eq!(st.contact_changes, 6, "{st:?}");
+    // Three lifts of 0.25 s: the flags change at each lift-off and touchdown, the contact set
+    // (`Pipeline::contact_set`, the kind's measure) when the hold of 0.1 s runs out and at the
+    // touchdown. The lift of 0.05 s changes the flags twice and the set never.
+    assert_eq!(st.contact_changes, 8, "{st:?}");
     assert_eq!(count("contact change"), 6, "{:?}", rep.kinds);
     assert!(count("ordinary") > 5000);
     for (name, k) in rep.kinds.iter().chain([(&"all".to_string(), &rep.all)]) {

@@ -338,7 +338,9 @@ pub struct PipelineStats {
     /// Ticks whose F/T reading was not finite or beyond [`defaults::INPUT_LIMIT`] (the sensor is
     /// ignored for that tick).
     pub ft_nonfinite: u64,
-    /// Ticks at which the contact set changed.
+    /// Ticks at which the contact flags changed, as given (before the hold of
+    /// [`PipelineConfig::contact_hold`]: a lift-off counts when its flag clears, and the foot
+    /// leaves [`Pipeline::contact_set`] later).
     pub contact_changes: u64,
     /// Ticks with a rank-deficient hypothesis.
     pub rank_deficient: u64,
@@ -999,6 +1001,14 @@ impl Pipeline {
         self.unused_ticks
     }
 
+    /// The contact set of the last used tick (Eq. (3) of Paper 2, one flag per configured foot):
+    /// the feet the wrench estimate took as supporting, each held for
+    /// [`PipelineConfig::contact_hold`] after its flag cleared. It changes at a touchdown and when
+    /// a lifted foot's hold runs out — the ticks at which the wrench stage meets a new set.
+    pub fn contact_set(&self) -> &[bool] {
+        &self.contact_held
+    }
+
     /// The torque estimator (its state, e.g. the Kalman covariance).
     pub fn estimator(&self) -> &Estimator {
         &self.estimator
@@ -1144,6 +1154,9 @@ impl Pipeline {
             }
             &self.contact_held
         } else {
+            if input.contact.len() == self.contact_held.len() {
+                self.contact_held.copy_from_slice(input.contact);
+            }
             input.contact
         };
         let est = self.wrench.step(&self.model, self.terms.data(), tau_hat.as_slice(), contact);

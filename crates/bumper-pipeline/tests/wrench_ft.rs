@@ -504,11 +504,13 @@ fn contact_hold_absorbs_the_observer_lag_at_lift_off() {
     let all = [true; 4];
     let lifted = [false, true, true, true];
     let (tau4, tau3) = (holding_torques(&model, &terms, &all, None), holding_torques(&model, &terms, &lifted, None));
-    let run = |hold: f64| -> (f64, f64, f64) {
+    let run = |hold: f64| -> (f64, f64, f64, Option<usize>) {
         let mut cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
         cfg.contact_hold = hold;
         let mut pipe = Pipeline::new(&cfg, &model).expect("pipeline");
         let (mut before, mut after, mut late) = (0.0f64, 0.0f64, 0.0f64);
+        // The first tick whose contact set (`Pipeline::contact_set`) no longer holds LF.
+        let mut left = None;
         for k in 0..2400 {
             let t = k as f64 * 0.0025;
             let up = t >= 4.0;
@@ -525,6 +527,11 @@ fn contact_hold_absorbs_the_observer_lag_at_lift_off() {
             });
             let f = out[0].force;
             let mag = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
+            let set = pipe.contact_set();
+            assert_eq!(&set[1..], &[true; 3], "tick {k}");
+            if !set[0] && left.is_none() {
+                left = Some(k);
+            }
             if (3.5..4.0).contains(&t) {
                 before = before.max(mag);
             } else if (4.0..4.3).contains(&t) {
@@ -533,10 +540,13 @@ fn contact_hold_absorbs_the_observer_lag_at_lift_off() {
                 late = late.max(mag);
             }
         }
-        (before, after, late)
+        (before, after, late, left)
     };
-    let (b0, a0, l0) = run(0.0);
-    let (b1, a1, l1) = run(0.1);
+    let (b0, a0, l0, left0) = run(0.0);
+    let (b1, a1, l1, left1) = run(0.1);
+    // The flag clears at tick 1600 (t = 4 s): without the hold the foot leaves the set there;
+    // held 0.1 s (40 ticks, the clearing tick included), at tick 1639.
+    assert_eq!((left0, left1), (Some(1600), Some(1639)));
     println!("max |F_arm| (N): flags as given {b0:.3e} / {a0:.2} / {l0:.3}, held 0.1 s {b1:.3e} / {a1:.2} / {l1:.3}");
     assert!(b0 < 1e-2 && b1 < 1e-2, "converged before the lift-off: {b0}, {b1}");
     // Without the hold the residual of a ~100 N foot force shows on the arm.
