@@ -180,6 +180,11 @@ int bumper_pipeline_ongoing(const bumper_pipeline *p, bumper_event *out);
  * estimator's output, in v's coordinates: N on the base's linear rows, N m elsewhere) into out
  * (n = nv); BUMPER_OK, BUMPER_ERR_NULL or BUMPER_ERR_LENGTH. */
 int bumper_pipeline_tau_ext(const bumper_pipeline *p, double *out, size_t n);
+/* The contact set the last used tick's wrench estimate took (Eq. (3) of Paper 2: the contact
+ * flags, each foot held for contact_hold after its flag cleared), one byte (1 in contact, 0 not)
+ * per configured foot into out (n = bumper_pipeline_feet()); BUMPER_OK, BUMPER_ERR_NULL or
+ * BUMPER_ERR_LENGTH. */
+int bumper_pipeline_contact_set(const bumper_pipeline *p, uint8_t *out, size_t n);
 /* The isolated body group while in collision, else -1. */
 int64_t bumper_pipeline_isolated_body(const bumper_pipeline *p);
 /* The mode used at the last tick (BUMPER_MODE_STANCE, _ARM_MOTION, _TROT); -1 for NULL. */

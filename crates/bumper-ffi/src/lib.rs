@@ -628,6 +628,27 @@ pub unsafe extern "C" fn bumper_pipeline_tau_ext(p: *const BumperPipeline, out: 
     BUMPER_OK
 }
 
+/// `bumper_pipeline_contact_set` (bumper.h): the contact set the last used tick's wrench
+/// estimate took (`Pipeline::contact_set`), one byte (0 or 1) per configured foot.
+///
+/// # Safety
+/// `p` NULL or live; `out` NULL or `n` writable bytes.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn bumper_pipeline_contact_set(p: *const BumperPipeline, out: *mut u8, n: usize) -> c_int {
+    // SAFETY: the caller's contract.
+    let (Some(p), Some(out)) = (unsafe { get(p) }, unsafe { slice_mut(out, n) }) else {
+        return BUMPER_ERR_NULL;
+    };
+    let set = p.pipe.contact_set();
+    if n != set.len() {
+        return BUMPER_ERR_LENGTH;
+    }
+    for (o, &c) in out.iter_mut().zip(set) {
+        *o = u8::from(c);
+    }
+    BUMPER_OK
+}
+
 /// `bumper_pipeline_isolated_body` (bumper.h): the isolated body group while in collision, -1
 /// otherwise or for NULL.
 ///

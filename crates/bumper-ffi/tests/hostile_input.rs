@@ -124,6 +124,24 @@ fn hostile_ticks_never_panic_and_never_give_non_finite_outputs() {
             // SAFETY: `p` live; `tau_ext` has nv entries.
             assert_eq!(unsafe { bumper_pipeline_tau_ext(p, tau_ext.as_mut_ptr(), nv) }, BUMPER_OK);
             assert!(tau_ext.iter().all(|x| x.is_finite()), "tick {k}: τ̂_ext");
+            // The contact set: bytes 0 or 1; after a used tick it holds every foot whose flag is
+            // set (all of them without flags), and the feet held after their flags cleared.
+            let mut set = vec![7u8; feet + 1];
+            // SAFETY: `p` live; `set` has feet + 1 bytes; a NULL pipeline is refused.
+            unsafe {
+                assert_eq!(bumper_pipeline_contact_set(p, set.as_mut_ptr(), feet + 1), BUMPER_ERR_LENGTH);
+                assert_eq!(bumper_pipeline_contact_set(std::ptr::null(), set.as_mut_ptr(), feet), BUMPER_ERR_NULL);
+                assert_eq!(bumper_pipeline_contact_set(p, set.as_mut_ptr(), feet), BUMPER_OK);
+            }
+            assert!(set[..feet].iter().all(|&b| b <= 1) && set[feet] == 7, "tick {k}: {set:?}");
+            // SAFETY: `p` live.
+            let status = unsafe { bumper_pipeline_status(p, std::ptr::null_mut()) };
+            if (BUMPER_STATUS_ARMED..=BUMPER_STATUS_REANCHORED).contains(&status) {
+                for j in 0..feet {
+                    let flag = ncontact == 0 || contact[j] != 0;
+                    assert!(!flag || set[j] == 1, "tick {k}: foot {j} flagged but not in the set {set:?}");
+                }
+            }
             let mut ev = BumperEvent::default();
             // SAFETY: `p` live, `ev` writable.
             unsafe {
@@ -143,4 +161,61 @@ fn hostile_ticks_never_panic_and_never_give_non_finite_outputs() {
     // About one tick in ten carries a NaN/Inf (poisoned q, v or tau, or a non-finite time); the
     // others ran the whole pipeline.
     assert!(st.skipped_nonfinite > accepted / 40 && st.skipped_nonfinite < accepted / 5, "{st:?}");
+}
+
+/// `bumper_pipeline_contact_set` against the hold: a foot whose flag clears stays in the set for
+/// `contact_hold` (0.1 s, 40 ticks with the clearing one) and then leaves it; the others stay.
+#[test]
+fn the_contact_set_holds_a_lifted_foot_for_the_hold_then_drops_it() {
+    let robot = CString::new("builtin:anymal-kinova").expect("no NUL");
+    // SAFETY: a NUL-terminated string; no error buffer.
+    let p = unsafe { bumper_pipeline_new(robot.as_ptr(), 1, std::ptr::null(), std::ptr::null_mut(), 0) };
+    assert!(!p.is_null());
+    // SAFETY: `p` is live.
+    let (nq, nv, feet, nh) = unsafe {
+        (bumper_pipeline_nq(p), bumper_pipeline_nv(p), bumper_pipeline_feet(p), bumper_pipeline_hypotheses(p))
+    };
+    let mut q = vec![0.0; nq];
+    q[6] = 1.0;
+    let (v, tau) = (vec![0.0; nv], vec![0.0; nv]);
+    let mut out = vec![BumperHypothesisOutput::default(); nh];
+    let mut set = vec![0u8; feet];
+    let mut left = None;
+    for k in 0..200 {
+        let mut contact = vec![1u8; feet];
+        if k >= 100 {
+            contact[0] = 0;
+        }
+        let tick = BumperTickInput {
+            t: k as f64 * 0.0025,
+            q: q.as_ptr(),
+            nq,
+            v: v.as_ptr(),
+            nv,
+            tau: tau.as_ptr(),
+            ntau: nv,
+            vdes: std::ptr::null(),
+            nvdes: 0,
+            contact: contact.as_ptr(),
+            ncontact: feet,
+            ft: std::ptr::null(),
+            mode: BUMPER_MODE_STANCE,
+            gap: 0,
+        };
+        // SAFETY: `p` live; the arrays have the lengths given; `out` has nh entries, `set` feet.
+        unsafe {
+            assert_eq!(bumper_pipeline_step(p, &tick, out.as_mut_ptr(), nh), nh as i32, "tick {k}");
+            assert_eq!(bumper_pipeline_contact_set(p, set.as_mut_ptr(), feet), BUMPER_OK);
+        }
+        assert!(set[1..].iter().all(|&b| b == 1), "tick {k}: {set:?}");
+        if set[0] == 0 && left.is_none() {
+            left = Some(k);
+        }
+        if left.is_some() {
+            assert_eq!(set[0], 0, "tick {k}: the foot came back");
+        }
+    }
+    // SAFETY: `p` live, freed once.
+    unsafe { bumper_pipeline_free(p) };
+    assert_eq!(left, Some(139), "the lifted foot leaves the set after its hold");
 }
