@@ -29,8 +29,8 @@ impl Rng {
     }
 }
 
-#[test]
-fn hostile_ticks_never_panic_and_never_give_non_finite_outputs() {
+/// A pipeline for the bundled quadruped and its sizes `(nq, nv, feet, hypotheses)`.
+fn anymal_pipeline() -> (*mut BumperPipeline, usize, usize, usize, usize) {
     let robot = CString::new("builtin:anymal-kinova").expect("no NUL");
     // SAFETY: a NUL-terminated string; no error buffer.
     let p = unsafe { bumper_pipeline_new(robot.as_ptr(), 1, std::ptr::null(), std::ptr::null_mut(), 0) };
@@ -39,6 +39,12 @@ fn hostile_ticks_never_panic_and_never_give_non_finite_outputs() {
     let (nq, nv, feet, nh) = unsafe {
         (bumper_pipeline_nq(p), bumper_pipeline_nv(p), bumper_pipeline_feet(p), bumper_pipeline_hypotheses(p))
     };
+    (p, nq, nv, feet, nh)
+}
+
+#[test]
+fn hostile_ticks_never_panic_and_never_give_non_finite_outputs() {
+    let (p, nq, nv, feet, nh) = anymal_pipeline();
     let mut rng = Rng(0x2545_f491_4f6c_dd1d);
     let (mut q, mut v, mut tau, mut vdes) =
         (vec![0.0; nq + 2], vec![0.0; nv + 2], vec![0.0; nv + 2], vec![0.0; nv + 2]);
@@ -167,14 +173,7 @@ fn hostile_ticks_never_panic_and_never_give_non_finite_outputs() {
 /// `contact_hold` (0.1 s, 40 ticks with the clearing one) and then leaves it; the others stay.
 #[test]
 fn the_contact_set_holds_a_lifted_foot_for_the_hold_then_drops_it() {
-    let robot = CString::new("builtin:anymal-kinova").expect("no NUL");
-    // SAFETY: a NUL-terminated string; no error buffer.
-    let p = unsafe { bumper_pipeline_new(robot.as_ptr(), 1, std::ptr::null(), std::ptr::null_mut(), 0) };
-    assert!(!p.is_null());
-    // SAFETY: `p` is live.
-    let (nq, nv, feet, nh) = unsafe {
-        (bumper_pipeline_nq(p), bumper_pipeline_nv(p), bumper_pipeline_feet(p), bumper_pipeline_hypotheses(p))
-    };
+    let (p, nq, nv, feet, nh) = anymal_pipeline();
     let mut q = vec![0.0; nq];
     q[6] = 1.0;
     let (v, tau) = (vec![0.0; nv], vec![0.0; nv]);
