@@ -8,7 +8,7 @@
 //! dominate single calls): their median and p99 are over batch means, so the p99 of a single
 //! call can be higher. The whole pipeline tick (`pipeline`) is timed call by call.
 
-use crate::runner::{ContactMap, RunError, tick_input};
+use crate::runner::{ContactMap, RunError, select_columns, tick_input};
 use bumper_dynamics::{
     Data, Matrix6xX, Model, ReferenceFrame, compute_joint_jacobians, coriolis_matrix, crba, frame_jacobian, gravity,
     nonlinear_effects, rnea,
@@ -735,8 +735,7 @@ fn kind_timing(v: Vec<f64>) -> KindTiming {
 /// Replays `reader`'s log through a new pipeline for `cfg` and times every tick
 /// ([`ReplayReport`]); a bad row ends it with the reader's error (file and line named).
 pub fn replay(mut reader: bumper_io::LogReader, model: &Model, cfg: &PipelineConfig) -> Result<ReplayReport, RunError> {
-    let has_mode = reader.has_mode();
-    reader.select(bumper_io::Wanted { vdes: cfg.reads_vdes(has_mode), ft: cfg.ft.is_some(), gt_point: false });
+    let has_mode = select_columns(&mut reader, cfg);
     let machine = stalls(1.0);
     let mut pipe = Pipeline::new(cfg, model)?;
     let mut contacts = ContactMap::new(&reader, cfg);

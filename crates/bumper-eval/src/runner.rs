@@ -362,6 +362,14 @@ pub fn log_mode(mode: bumper_io::Mode, has_mode_column: bool) -> Option<PMode> {
     }
 }
 
+/// Has `reader` parse only the columns `cfg` reads (the others are extra columns); whether the
+/// log has a `mode` column (for [`tick_input`]).
+pub fn select_columns(reader: &mut LogReader, cfg: &PipelineConfig) -> bool {
+    let has_mode = reader.has_mode();
+    reader.select(bumper_io::Wanted { vdes: cfg.reads_vdes(has_mode), ft: cfg.ft.is_some(), gt_point: false });
+    has_mode
+}
+
 /// The pipeline's input for one log sample (contacts already in the feet's order).
 pub fn tick_input<'a>(s: &'a bumper_io::Sample, contact: &'a [bool], has_mode_column: bool) -> TickInput<'a> {
     TickInput {
@@ -409,9 +417,7 @@ pub fn run_log(
     progress: &mut dyn FnMut(f64, u64),
     live: Option<&LiveSink>,
 ) -> Result<LogResult, RunError> {
-    let has_mode = reader.has_mode();
-    // Only the columns this configuration reads are parsed (the others are extra columns).
-    reader.select(bumper_io::Wanted { vdes: cfg.reads_vdes(has_mode), ft: cfg.ft.is_some(), gt_point: false });
+    let has_mode = select_columns(&mut reader, cfg);
     let mut s = reader.new_sample(model);
     let mut pipe = Pipeline::new(cfg, model)?;
     let has_gt = reader.has_ground_truth();

@@ -1147,16 +1147,14 @@ impl Pipeline {
         self.prev_tau.copy_from(&self.tau);
         let tau_hat = self.estimator.step(&EstimatorInput { terms: &self.terms, tau: self.tau.as_slice(), gap });
         // The contact set of Eq. (3): the flags, each foot held for `contact_hold` after it lifts.
-        let contact: &[bool] = if input.contact.len() == self.contact_held.len() && self.hold_ticks > 0 {
+        // (With no hold the set is the flags: a cleared flag's count is 0 at once.)
+        let contact: &[bool] = if input.contact.len() == self.contact_held.len() {
             for ((held, left), &c) in self.contact_held.iter_mut().zip(self.hold_left.iter_mut()).zip(input.contact) {
                 *left = if c { self.hold_ticks } else { left.saturating_sub(1) };
                 *held = c || *left > 0;
             }
             &self.contact_held
         } else {
-            if input.contact.len() == self.contact_held.len() {
-                self.contact_held.copy_from_slice(input.contact);
-            }
             input.contact
         };
         let est = self.wrench.step(&self.model, self.terms.data(), tau_hat.as_slice(), contact);
