@@ -1080,11 +1080,19 @@ impl LogReader {
 
 /// Ground-truth collisions: maximal intervals where |gt.f| >= `threshold` N, merged when closer
 /// than `merge` s. Feed ticks in time order with [`GtIntervals::push`].
+///
+/// Missing ticks (a hole in the log's time) say nothing about the force: a collision whose last
+/// tick before the hole and first tick after it are both above the threshold, with the same
+/// label, is one collision however long the hole (ticks whose force is not finite count as
+/// missing). Without this a hole longer than `merge` inside a push split it in two, which
+/// counted one true collision twice in a log with dropouts.
 #[derive(Clone, Debug)]
 pub struct GtIntervals {
     threshold: f64,
     merge: f64,
     open: Option<GtCollision>,
+    /// Time of the last tick seen with a finite force below the threshold.
+    last_below: f64,
     /// Closed collisions.
     pub done: Vec<GtCollision>,
 }
@@ -1107,15 +1115,19 @@ pub struct GtCollision {
 impl GtIntervals {
     /// With the evaluation's defaults: 1 N, 0.1 s.
     pub fn new(threshold: f64, merge: f64) -> Self {
-        GtIntervals { threshold, merge, open: None, done: Vec::new() }
+        GtIntervals { threshold, merge, open: None, last_below: f64::NEG_INFINITY, done: Vec::new() }
     }
 
     /// Adds one tick.
     pub fn push(&mut self, t: f64, gt: &GroundTruth) {
         let f = (gt.force[0].powi(2) + gt.force[1].powi(2) + gt.force[2].powi(2)).sqrt();
+        if f.is_finite() && f < self.threshold {
+            self.last_below = t;
+        }
         if f.is_finite() && f >= self.threshold {
+            let last_below = self.last_below;
             match &mut self.open {
-                Some(c) if t - c.end <= self.merge => {
+                Some(c) if t - c.end <= self.merge || (last_below < c.end && c.label == gt.label) => {
                     c.end = t;
                     if f > c.peak {
                         c.peak = f;

@@ -305,6 +305,35 @@ fn ground_truth_intervals_merge_and_peak() {
 }
 
 #[test]
+fn a_hole_in_the_log_does_not_split_a_ground_truth_collision() {
+    // (t, |f|, label); f = NaN is a tick whose ground truth was not recorded.
+    let intervals = |series: &[(f64, f64, &str)]| {
+        let mut g = GtIntervals::new(1.0, 0.1);
+        let mut gt = bumper_io::GroundTruth::default();
+        for &(t, f, label) in series {
+            gt.force = [0.0, f, 0.0];
+            gt.label = label.into();
+            g.push(t, &gt);
+        }
+        g.finish().iter().map(|c| (c.start, c.end, c.label.clone())).collect::<Vec<_>>()
+    };
+    // A push of 0.1-0.9 s with 0.5 s of ticks lost inside it: one collision.
+    let holed = [(0.0, 0.0, ""), (0.1, 2.0, "a"), (0.2, 3.0, "a"), (0.7, 4.0, "a"), (0.9, 2.0, "a"), (1.0, 0.0, "")];
+    assert_eq!(intervals(&holed), [(0.1, 0.9, "a".to_string())]);
+    // The same with the ticks in the hole present but without a finite force.
+    let unknown = [(0.0, 0.0, ""), (0.1, 2.0, "a"), (0.3, f64::NAN, "a"), (0.5, f64::NAN, "a"), (0.7, 4.0, "a")];
+    assert_eq!(intervals(&unknown), [(0.1, 0.7, "a".to_string())]);
+    // Unlabelled logs: the same.
+    let unlabelled = [(0.1, 2.0, ""), (0.2, 3.0, ""), (0.7, 4.0, "")];
+    assert_eq!(intervals(&unlabelled), [(0.1, 0.7, String::new())]);
+    // A tick below the threshold in between, or another label after the hole: two collisions.
+    let ended = [(0.1, 2.0, "a"), (0.2, 3.0, "a"), (0.4, 0.5, "a"), (0.7, 4.0, "a")];
+    assert_eq!(intervals(&ended), [(0.1, 0.2, "a".to_string()), (0.7, 0.7, "a".to_string())]);
+    let other = [(0.1, 2.0, "a"), (0.2, 3.0, "a"), (0.7, 4.0, "b")];
+    assert_eq!(intervals(&other), [(0.1, 0.2, "a".to_string()), (0.7, 0.7, "b".to_string())]);
+}
+
+#[test]
 fn quoted_fields_crlf_and_blank_lines_read_like_plain_ones() {
     // The same rows written plainly and in every way a CSV writer may: CRLF line ends, blank
     // lines, quoted numbers, a quoted label holding a comma, a quote and a newline.
