@@ -42,7 +42,11 @@ pub fn momentum_terms(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> R
         let (o, mut ov) =
             if j.parent == 0 { (li, Motion::zero()) } else { (data.o_mi[j.parent].mul(&li), data.ov[j.parent]) };
         data.li_mi[i] = li;
-        data.o_mi[i] = o;
+        // Stored field by field: a whole-struct copy went through the stack, where its 16-byte
+        // reload straddled two smaller stores of `o` and waited for them (a failed store-to-load
+        // forward: 12 % of this function's samples in `perf annotate`, ~4 % of its time).
+        data.o_mi[i].rot = o.rot;
+        data.o_mi[i].trans = o.trans;
         let dofs = j.idx_v..j.idx_v + j.nv;
         if let Some(c) = j.axis_code.column() {
             // A revolute joint about a coordinate axis: S = (0, e_c), so o.act_motion(S) is
