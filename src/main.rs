@@ -96,7 +96,7 @@ enum Command {
     /// tick (contact changes, lost ticks, rank-deficient stacks, as they occur in that stream).
     #[command(
         after_help = "Examples:\n  bumper bench\n  bumper bench --urdf builtin:panda --config panda.toml --json\n  \
-        bumper bench --log trot__r00.csv.gz\n  bumper bench --urdf my.urdf --floating-base --config my.toml --log my_log.csv.gz --json"
+        bumper bench --log trot__r00.csv.gz --warm-up\n  bumper bench --urdf my.urdf --floating-base --config my.toml --log my_log.csv.gz --json"
     )]
     Bench(BenchArgs),
     /// The pipeline's TOML configuration.
@@ -246,6 +246,11 @@ struct BenchArgs {
     /// pipeline and time each tick, instead of the per-stage table.
     #[arg(long, value_name = "LOG")]
     log: Option<String>,
+    /// With --log: warm the pipeline up on the log's first row first (`Pipeline::warm_up`, what a
+    /// control loop calls before arming its deadline watchdog), so that the first tick is timed
+    /// after it.
+    #[arg(long, requires = "log")]
+    warm_up: bool,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -1259,7 +1264,7 @@ fn cmd_bench(args: &BenchArgs) -> Result<ExitCode> {
         let read = bumper_io::ReadOptions { columns, ..Default::default() };
         warn_fixed_base(&model, std::slice::from_ref(log), &read);
         let reader = bumper_io::LogReader::open(log, &model, read)?;
-        let report = bumper_eval::bench::replay(reader, &model, &cfg)?;
+        let report = bumper_eval::bench::replay(reader, &model, &cfg, args.warm_up)?;
         if report.ticks == 0 {
             bail!("{log}: no data rows to replay (a header only)");
         }

@@ -718,6 +718,13 @@ pub struct ReplayReport {
     pub kinds: BTreeMap<String, KindTiming>,
     /// The slowest ticks, slowest first (at most 5).
     pub slowest: Vec<SlowTick>,
+    /// The first tick's time (ns): the first call of `Pipeline::step` in this process, which
+    /// also pays for the code's first run (page faults, cold caches and branch predictors) and
+    /// the first contact set's factorisations. 0 for a log without rows.
+    pub first_tick_ns: f64,
+    /// Whether the pipeline was warmed up on the log's first row before the replay
+    /// (`Pipeline::warm_up`, `bumper bench --log LOG --warm-up`).
+    pub warmed_up: bool,
     /// The machine's stalls, measured before the replay (the floor under every tail).
     pub machine: Stalls,
 }
@@ -734,7 +741,12 @@ fn kind_timing(v: Vec<f64>) -> KindTiming {
 
 /// Replays `reader`'s log through a new pipeline for `cfg` and times every tick
 /// ([`ReplayReport`]); a bad row ends it with the reader's error (file and line named).
-pub fn replay(mut reader: bumper_io::LogReader, model: &Model, cfg: &PipelineConfig) -> Result<ReplayReport, RunError> {
+pub fn replay(
+    mut reader: bumper_io::LogReader,
+    model: &Model,
+    cfg: &PipelineConfig,
+    warm_up: bool,
+) -> Result<ReplayReport, RunError> {
     let has_mode = select_columns(&mut reader, cfg);
     let machine = stalls(1.0);
     let mut pipe = Pipeline::new(cfg, model)?;
@@ -744,6 +756,7 @@ pub fn replay(mut reader: bumper_io::LogReader, model: &Model, cfg: &PipelineCon
     let mut by_kind: Vec<Vec<f32>> = vec![Vec::new(); KINDS.len()];
     let mut slowest: Vec<SlowTick> = Vec::with_capacity(6);
     let mut ticks = 0u64;
+    let mut first_tick_ns = 0.0;
     let mut set: Vec<bool> = pipe.contact_set().to_vec();
     let mut more = true;
     while more {
@@ -758,6 +771,10 @@ pub fn replay(mut reader: bumper_io::LogReader, model: &Model, cfg: &PipelineCon
             }
             filled += 1;
         }
+        if let (true, 0, Some(s)) = (warm_up, ticks, chunk[..filled].first()) {
+            let contact = contacts.apply(&s.contact);
+            pipe.warm_up(&tick_input(s, contact, has_mode));
+        }
         for s in &chunk[..filled] {
             let before = pipe.stats();
             set.copy_from_slice(pipe.contact_set());
@@ -767,6 +784,9 @@ pub fn replay(mut reader: bumper_io::LogReader, model: &Model, cfg: &PipelineCon
             pipe.step(&input);
             // Kept as f32 (exact below 16.7 ms), the slowest ticks' too.
             let ns = f64::from(clock.elapsed().as_nanos() as f32);
+            if ticks == 0 {
+                first_tick_ns = ns;
+            }
             ticks += 1;
             let after = pipe.stats();
             let status = pipe.status();
@@ -795,7 +815,16 @@ pub fn replay(mut reader: bumper_io::LogReader, model: &Model, cfg: &PipelineCon
         }
     }
     let all = kind_timing(by_kind.iter().flat_map(|v| widen(v)).collect());
-    Ok(ReplayReport { file: reader.file().to_string(), ticks, all, kinds, slowest, machine })
+    Ok(ReplayReport {
+        file: reader.file().to_string(),
+        ticks,
+        all,
+        kinds,
+        slowest,
+        first_tick_ns,
+        warmed_up: warm_up,
+        machine,
+    })
 }
 
 impl ReplayReport {
@@ -818,6 +847,15 @@ impl ReplayReport {
                 row(&mut s, name, k);
             }
         }
+        s.push_str(&format!(
+            "first tick: {:.1} us ({})\n",
+            self.first_tick_ns / 1e3,
+            if self.warmed_up {
+                "after Pipeline::warm_up on the first row"
+            } else {
+                "the process's first run of the code"
+            }
+        ));
         s.push_str("slowest ticks:");
         for t in &self.slowest {
             s.push_str(&format!(" {:.1} us at t = {:.4} s (tick {}, {});", t.ns / 1e3, t.t, t.tick, t.kind));

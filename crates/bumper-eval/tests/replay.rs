@@ -49,7 +49,7 @@ fn a_replay_times_every_tick_once_by_kind() {
     let cfg = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
     let bytes = edited_log();
     let open = || LogReader::from_bytes(bytes.clone(), "edited.csv", &model, ReadOptions::default()).expect("log");
-    let rep = replay(open(), &model, &cfg).expect("replay");
+    let rep = replay(open(), &model, &cfg, false).expect("replay");
     // The same log through `run`: its counters say how many ticks of each kind there are.
     let res = run_log(open(), &model, &cfg, &RunOptions::default(), None, &mut |_, _| {}, None).expect("run");
     let st = res.stats;
@@ -80,6 +80,14 @@ fn a_replay_times_every_tick_once_by_kind() {
         assert!(rep.kinds.contains_key(&s.kind) && (1..=rep.ticks).contains(&s.tick), "{s:?}");
         assert!((0.0..=21.0).contains(&s.t), "{s:?}");
     }
+    assert!(rep.first_tick_ns > 0.0 && rep.first_tick_ns <= rep.all.max_ns && !rep.warmed_up);
+    // Warmed up on the first row first (`Pipeline::warm_up`): every tick of the same kind, as
+    // the warm-up leaves the pipeline as it was.
+    let warm = replay(open(), &model, &cfg, true).expect("replay");
+    assert!(warm.warmed_up && warm.first_tick_ns > 0.0);
+    let counts =
+        |r: &bumper_eval::bench::ReplayReport| r.kinds.iter().map(|(k, t)| (k.clone(), t.ticks)).collect::<Vec<_>>();
+    assert_eq!(counts(&warm), counts(&rep));
 }
 
 #[test]
@@ -94,6 +102,6 @@ fn a_bad_row_ends_a_replay_with_the_file_and_line() {
     let head: Vec<&str> = text.lines().take(3000).collect();
     bytes = format!("{}\n{bad}\n", head.join("\n")).into_bytes();
     let r = LogReader::from_bytes(bytes, "cut.csv", &model, ReadOptions::default()).expect("header");
-    let err = replay(r, &model, &cfg).expect_err("a bad row").to_string();
+    let err = replay(r, &model, &cfg, false).expect_err("a bad row").to_string();
     assert!(err.contains("cut.csv") && err.contains("3001"), "{err}");
 }

@@ -59,6 +59,13 @@ static int check_errors(bumper_pipeline *p, size_t nq, size_t nv) {
     in.tau = tau;
     in.mode = 7;
     if (bumper_pipeline_step(p, &in, out, MAX_HYP) != BUMPER_ERR_MODE) return fail(19, "mode 7");
+    if (bumper_pipeline_warm_up(p, &in) != BUMPER_ERR_MODE) return fail(29, "warm-up with mode 7");
+    in.mode = BUMPER_MODE_STANCE;
+    in.nq = nq - 1;
+    if (bumper_pipeline_warm_up(p, &in) != BUMPER_ERR_LENGTH) return fail(30, "warm-up with a short q");
+    in.nq = nq;
+    if (bumper_pipeline_warm_up(NULL, &in) != BUMPER_ERR_NULL || bumper_pipeline_warm_up(p, NULL) != BUMPER_ERR_NULL)
+        return fail(31, "warm-up NULL");
     if (bumper_pipeline_take_event(p, NULL) != BUMPER_ERR_NULL) return fail(20, "take_event NULL");
     if (bumper_pipeline_take_start(NULL, &ev) != BUMPER_ERR_NULL) return fail(21, "take_start NULL");
     if (bumper_pipeline_stats(p, &st) != BUMPER_OK || st.ticks != 0) return fail(22, "a rejected call was counted");
@@ -99,6 +106,7 @@ int bumper_c_control_loop(const char *data, const char *out_path) {
     size_t nvdes;
     unsigned long long status_counts[8] = {0};
     uint64_t unused = 0;
+    int warmed = 0;
     /* The loop: read a tick, step, react to starts and ends. */
     while (fscanf(in, "%lf %d %zu", &t, &mode, &nvdes) == 3) {
         if (nvdes != 0 && nvdes != nv) return fail(5, "vdes length");
@@ -120,6 +128,10 @@ int bumper_c_control_loop(const char *data, const char *out_path) {
             .vdes = nvdes ? vdes : NULL, .nvdes = nvdes, .contact = contact, .ncontact = feet, .ft = NULL,
             .mode = mode, .gap = 0,
         };
+        /* Before the first tick, as a loop with a deadline would: the outputs stay the Rust
+         * pipeline's (which is not warmed up) bit for bit. */
+        if (!warmed && bumper_pipeline_warm_up(p, &tick) != BUMPER_OK) return fail(32, "warm-up");
+        warmed = 1;
         int n = bumper_pipeline_step(p, &tick, o, MAX_HYP);
         if (n != (int)nh) return fail(6, "step");
         for (int h = 0; h < n; h++) {

@@ -200,46 +200,56 @@ impl BumperPipeline {
     /// One tick from C's arrays (already turned into slices): validates the lengths and the
     /// mode, then [`Pipeline::step`]. Returns the number of hypotheses or a negative code.
     pub fn step(&mut self, t: &SliceInput<'_>, out: &mut [BumperHypothesisOutput]) -> c_int {
-        let (nq, nv) = (self.pipe.model().nq, self.pipe.model().nv);
-        if t.q.len() != nq || t.v.len() != nv || t.tau.len() != nv {
-            return BUMPER_ERR_LENGTH;
-        }
-        if !(t.vdes.is_empty() || t.vdes.len() == nv)
-            || !(t.contact.is_empty() || t.contact.len() == self.contact.len())
-        {
-            return BUMPER_ERR_LENGTH;
-        }
-        let mode = match t.mode {
-            BUMPER_MODE_RULE => None,
-            BUMPER_MODE_STANCE => Some(Mode::Stance),
-            BUMPER_MODE_ARM_MOTION => Some(Mode::ArmMotion),
-            BUMPER_MODE_TROT => Some(Mode::Trot),
-            _ => return BUMPER_ERR_MODE,
+        let input = match tick_input(self.pipe.model(), &mut self.contact, t) {
+            Ok(i) => i,
+            Err(code) => return code,
         };
-        let contact: &[bool] = if t.contact.is_empty() {
-            &[]
-        } else {
-            for (c, &b) in self.contact.iter_mut().zip(t.contact) {
-                *c = b != 0;
-            }
-            &self.contact
-        };
-        let outputs = self.pipe.step(&TickInput {
-            t: t.t,
-            q: t.q,
-            v: t.v,
-            tau: t.tau,
-            vdes: t.vdes,
-            contact,
-            mode,
-            ft: t.ft,
-            gap: t.gap,
-        });
+        let outputs = self.pipe.step(&input);
         for (o, h) in out.iter_mut().zip(outputs) {
             *o = h.into();
         }
         c_int::try_from(outputs.len()).unwrap_or(c_int::MAX)
     }
+
+    /// [`Pipeline::warm_up`] on C's arrays, checked as [`BumperPipeline::step`] checks them: 0 or
+    /// a negative code (then nothing ran).
+    pub fn warm_up(&mut self, t: &SliceInput<'_>) -> c_int {
+        match tick_input(self.pipe.model(), &mut self.contact, t) {
+            Ok(input) => {
+                self.pipe.warm_up(&input);
+                0
+            }
+            Err(code) => code,
+        }
+    }
+}
+
+/// `t` as the pipeline's input: the lengths and the mode checked (a negative code otherwise),
+/// the contact flags converted into `contact` (one per foot).
+fn tick_input<'a>(model: &Model, contact: &'a mut [bool], t: &SliceInput<'a>) -> Result<TickInput<'a>, c_int> {
+    let (nq, nv) = (model.nq, model.nv);
+    if t.q.len() != nq || t.v.len() != nv || t.tau.len() != nv {
+        return Err(BUMPER_ERR_LENGTH);
+    }
+    if !(t.vdes.is_empty() || t.vdes.len() == nv) || !(t.contact.is_empty() || t.contact.len() == contact.len()) {
+        return Err(BUMPER_ERR_LENGTH);
+    }
+    let mode = match t.mode {
+        BUMPER_MODE_RULE => None,
+        BUMPER_MODE_STANCE => Some(Mode::Stance),
+        BUMPER_MODE_ARM_MOTION => Some(Mode::ArmMotion),
+        BUMPER_MODE_TROT => Some(Mode::Trot),
+        _ => return Err(BUMPER_ERR_MODE),
+    };
+    let contact: &[bool] = if t.contact.is_empty() {
+        &[]
+    } else {
+        for (c, &b) in contact.iter_mut().zip(t.contact) {
+            *c = b != 0;
+        }
+        contact
+    };
+    Ok(TickInput { t: t.t, q: t.q, v: t.v, tau: t.tau, vdes: t.vdes, contact, mode, ft: t.ft, gap: t.gap })
 }
 
 /// A tick's input as slices (what [`bumper_pipeline_step`] makes of a `bumper_tick_input`).
@@ -504,23 +514,45 @@ pub unsafe extern "C" fn bumper_pipeline_step(
         return BUMPER_ERR_NULL;
     };
     // SAFETY: the caller's contract on the arrays and on `out`.
-    let slices = unsafe {
-        (
-            slice(i.q, i.nq),
-            slice(i.v, i.nv),
-            slice(i.tau, i.ntau),
-            slice(i.vdes, i.nvdes),
-            slice(i.contact, i.ncontact),
-            slice_mut(out, n_out),
-        )
-    };
-    let (Some(q), Some(v), Some(tau), Some(vdes), Some(contact), Some(out)) = slices else {
+    let (Some(t), Some(out)) = (unsafe { slice_input(i) }, unsafe { slice_mut(out, n_out) }) else {
         return BUMPER_ERR_NULL;
+    };
+    guard(BUMPER_ERR_INTERNAL, || p.step(&t, out))
+}
+
+/// C's tick input as slices; None when an array is NULL with a non-zero length.
+///
+/// # Safety
+/// The arrays of `i` valid for their lengths (`ft`: NULL or 6 values), for `'a`.
+unsafe fn slice_input<'a>(i: &'a BumperTickInput) -> Option<SliceInput<'a>> {
+    // SAFETY: the caller's contract on the arrays.
+    let slices = unsafe {
+        (slice(i.q, i.nq), slice(i.v, i.nv), slice(i.tau, i.ntau), slice(i.vdes, i.nvdes), slice(i.contact, i.ncontact))
+    };
+    let (Some(q), Some(v), Some(tau), Some(vdes), Some(contact)) = slices else {
+        return None;
     };
     // SAFETY: a non-NULL `ft` points to 6 values by the contract.
     let ft = unsafe { i.ft.cast::<[f64; 6]>().as_ref() };
-    let t = SliceInput { t: i.t, q, v, tau, vdes, contact, ft, mode: i.mode, gap: i.gap != 0 };
-    guard(BUMPER_ERR_INTERNAL, || p.step(&t, out))
+    Some(SliceInput { t: i.t, q, v, tau, vdes, contact, ft, mode: i.mode, gap: i.gap != 0 })
+}
+
+/// `bumper_pipeline_warm_up` (bumper.h): 0, or a negative code.
+///
+/// # Safety
+/// `p` NULL or a live pointer from [`bumper_pipeline_new`], used by no other thread now; `input`
+/// NULL or valid, its arrays valid for their lengths (`ft`: 6 values).
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn bumper_pipeline_warm_up(p: *mut BumperPipeline, input: *const BumperTickInput) -> c_int {
+    // SAFETY: the caller's contract on `p` and `input`.
+    let (Some(p), Some(i)) = (unsafe { p.as_mut() }, unsafe { input.as_ref() }) else {
+        return BUMPER_ERR_NULL;
+    };
+    // SAFETY: the caller's contract on the arrays.
+    let Some(t) = (unsafe { slice_input(i) }) else {
+        return BUMPER_ERR_NULL;
+    };
+    guard(BUMPER_ERR_INTERNAL, || p.warm_up(&t))
 }
 
 /// A mutable slice from C's (pointer, length); None for NULL with a non-zero length.

@@ -19,9 +19,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // The robot's state stream (here: a recorded log without a mode column: the mode rule decides).
     let mut log = DEMO_LOGS[1].reader(&model)?;
     let mut s = log.new_sample(&model);
+    let mut warmed = false;
     while log.next_into(&mut s)? {
         // Every tick: q (nq), v (nv), Sᵀτ_m (nv), q̇_des (nv), foot contacts.
-        let out = pipe.step(&TickInput {
+        let input = TickInput {
             t: s.t,
             q: &s.q,
             v: &s.v,
@@ -33,7 +34,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             // Lost ticks show in `t`: the pipeline bridges up to 50 ms of them and re-anchors
             // after longer gaps. `gap: true` forces the re-anchoring (a restarted stream).
             gap: false,
-        });
+        };
+        if !warmed {
+            // Once, on the state at start-up, before a deadline watchdog is armed: the first
+            // tick then does not pay for the code's first run (it allocates; nothing changes).
+            pipe.warm_up(&input);
+            warmed = true;
+        }
+        let out = pipe.step(&input);
         // out[h]: per hypothesis (arm, base) F_ext, F', threshold, detector phase, ε, F_dis, F_c.
         let _eps_arm = out[0].detection.epsilon;
         // Whether the bumper can detect at this tick: a safety layer slows the robot down when

@@ -406,16 +406,19 @@ pub struct TickInput<'a> {
 // One per hypothesis, built once: the size difference does not matter, and the band-pass
 // (the common choice) stays inline.
 #[allow(clippy::large_enum_variant)]
+#[derive(Clone)]
 enum HypFilter {
     Band { band: BandPass<3>, band_trot: BandPass<3> },
     Spectral(Box<SpectralFilter<3>>),
 }
 
+#[derive(Clone)]
 enum HypDetector {
     TimeSpan(TimeSpanDetector),
     Conventional(ConventionalDetector),
 }
 
+#[derive(Clone)]
 struct Hyp {
     /// Whether this hypothesis's detection counts in the collision flag.
     detect: bool,
@@ -498,6 +501,7 @@ impl Hyp {
 /// Steps 2–4 on the outputs of step 1: per hypothesis force filter → threshold → detector (the
 /// collision flag is the OR over hypotheses) → isolation on the band-passed joint torques →
 /// identification → collision events. Allocation-free per tick; built by [`EventStage::new`].
+#[derive(Clone)]
 pub struct EventStage {
     /// Sampling time (s) and the last tick's time: lost ticks count in the detectors' durations.
     ts: f64,
@@ -861,7 +865,12 @@ impl EventStage {
     }
 }
 
+/// Ticks [`Pipeline::warm_up`] runs: the first tick, an ordinary one, and the σ refresh of
+/// the wrench stage's diagnostics (every fourth).
+pub const WARM_UP_TICKS: usize = 4;
+
 /// The composed pipeline.
+#[derive(Clone)]
 pub struct Pipeline {
     model: Model,
     terms: Terms,
@@ -967,6 +976,27 @@ impl Pipeline {
             unused_ticks: 0,
             model: model.clone(),
         })
+    }
+
+    /// Runs [`WARM_UP_TICKS`] ticks of `input` (at `input.t`, `input.t + T_s`, ...) and then
+    /// puts the pipeline back as it was: afterwards it gives the same outputs, to the bit, as
+    /// one that never ran them (test `warm_up_changes_no_output`).
+    ///
+    /// What it is for: a process's first `step` also pays for the code's first run (its pages
+    /// faulted in, cold caches and branch predictors) and for the first contact set's
+    /// factorisations: 62–73 us on the bundled robot on this project's AMD VM against a
+    /// median tick of 3.2 us (`bumper bench --log LOG` against `bumper bench --log LOG
+    /// --warm-up`, README *Speed*). Call it once after construction, with a representative
+    /// state (the robot's state at start-up: a singular pose such as straight legs would warm
+    /// the rank-deficient path instead), before a deadline watchdog is armed. It allocates (a
+    /// copy of the pipeline, whose buffers, written by the copy, are the ones kept); it is not
+    /// for the control loop.
+    pub fn warm_up(&mut self, input: &TickInput) {
+        let pristine = self.clone();
+        for k in 0..WARM_UP_TICKS {
+            self.step(&TickInput { t: input.t + k as f64 * self.ts, gap: false, ..*input });
+        }
+        *self = pristine;
     }
 
     /// Names of the isolation body groups (the `body` of events indexes this).

@@ -667,3 +667,48 @@ fn holes_every_4_s() {
         }
     }
 }
+
+/// `Pipeline::warm_up` leaves no trace: a warmed pipeline gives the outputs of a cold one to the
+/// bit at every tick (per-hypothesis outputs, τ̂_ext, status, contact set, counters, events), on
+/// the stance and the arm-motion demo logs, with the default estimator and with the MBKO (the
+/// estimator with the most state). The warm-up input is each log's first row, as a control loop
+/// would use its state at start-up.
+#[test]
+fn warm_up_changes_no_output() {
+    let model = common::anymal();
+    let base = PipelineConfig::anymal_kinova(&model, 0.0025).expect("cfg");
+    let roles = bumper_pipeline::defaults::anymal_roles(&model).expect("roles");
+    let mbko = PipelineConfig {
+        estimator: bumper_pipeline::EstimatorConfig::Mbko(bumper_pipeline::defaults::mbko(&roles, 0.0025)),
+        ..base.clone()
+    };
+    for (cfg, name) in [(&base, "mbo"), (&mbko, "mbko")] {
+        for log in &DEMO_LOGS[..2] {
+            let rows = rows_with_modes(log.reader(&model).expect("reader"), &model);
+            let (mut cold, mut warm) =
+                (Pipeline::new(cfg, &model).expect("cold"), Pipeline::new(cfg, &model).expect("warm"));
+            warm.warm_up(&rows[0].0.input(rows[0].1));
+            let mut events = 0;
+            for (k, (r, mode)) in rows.iter().enumerate() {
+                let a = format!("{:?}", cold.step(&r.input(*mode)));
+                let b = format!("{:?}", warm.step(&r.input(*mode)));
+                assert_eq!(a, b, "{name}, {}: tick {k}", log.name);
+                let state = |p: &Pipeline| {
+                    format!(
+                        "{:?} {:?} {:?} {:?} {:?}",
+                        p.tau_ext(),
+                        p.status(),
+                        p.contact_set(),
+                        p.stats(),
+                        p.isolated_body()
+                    )
+                };
+                assert_eq!(state(&cold), state(&warm), "{name}, {}: tick {k}", log.name);
+                let (ea, eb) = (cold.take_event(), warm.take_event());
+                assert_eq!(format!("{ea:?}"), format!("{eb:?}"), "{name}, {}: tick {k}", log.name);
+                events += usize::from(ea.is_some());
+            }
+            assert!(events > 0, "{name}, {}: the log's collisions are detected", log.name);
+        }
+    }
+}
