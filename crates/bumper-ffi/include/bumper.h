@@ -174,8 +174,8 @@ int bumper_pipeline_step(bumper_pipeline *p, const bumper_tick_input *in, bumper
  * outputs afterwards are those of a pipeline that never ran them, to the bit. Call it once after
  * bumper_pipeline_new with the robot's state at start-up, before a deadline watchdog is armed:
  * the first bumper_pipeline_step then does not pay for the code's first run in the process
- * (62-73 us on the bundled robot on this project's AMD VM; 17-21 us after the warm-up). It
- * allocates (a copy of the pipeline): not for the control loop. Returns 0, or a negative
+ * (60-85 us on the bundled robot on this project's AMD VM; 17-21 us, once 38 us, after the
+ * warm-up). It allocates (a copy of the pipeline): not for the control loop. Returns 0, or a negative
  * BUMPER_ERR_* for the input errors of bumper_pipeline_step (then nothing ran).
  */
 int bumper_pipeline_warm_up(bumper_pipeline *p, const bumper_tick_input *in);

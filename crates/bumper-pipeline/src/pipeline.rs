@@ -984,9 +984,9 @@ impl Pipeline {
     ///
     /// What it is for: a process's first `step` also pays for the code's first run (its pages
     /// faulted in, cold caches and branch predictors) and for the first contact set's
-    /// factorisations: 62–73 us on the bundled robot on this project's AMD VM against a
-    /// median tick of 3.2 us (`bumper bench --log LOG` against `bumper bench --log LOG
-    /// --warm-up`, README *Speed*). Call it once after construction, with a representative
+    /// factorisations: 60–85 us on the bundled robot on this project's AMD VM, 17–21 us (once
+    /// 38 us) after this warm-up, against a median tick of 3.2 us (`bumper bench --log LOG`
+    /// against `bumper bench --log LOG --warm-up`, README *Speed*). Call it once after construction, with a representative
     /// state (the robot's state at start-up: a singular pose such as straight legs would warm
     /// the rank-deficient path instead), before a deadline watchdog is armed. It allocates (a
     /// copy of the pipeline, whose buffers, written by the copy, are the ones kept); it is not
