@@ -49,3 +49,20 @@ unsafe impl GlobalAlloc for Counting {
 pub fn allocations() -> usize {
     ALLOCS.with(|c| c.get())
 }
+
+/// The thread stack (bytes) that the per-tick tests run their counted ticks on: 16 KiB, glibc's
+/// `PTHREAD_STACK_MIN`, the smallest stack a POSIX thread can be given. A control loop's
+/// real-time thread may be created with little more (and prefaults what it has), so every
+/// per-tick call must fit it.
+pub const TICK_STACK: usize = 16 * 1024;
+
+/// Runs `f` on a new thread whose stack is [`TICK_STACK`] bytes (std adds the thread-local
+/// storage it needs and rounds up to a page) and returns its value; a panic in `f` is resumed
+/// here. Overflowing the stack aborts the test process (the guard page), which fails the test.
+/// [`allocations`] counts per thread: read it inside `f`.
+pub fn on_tick_stack<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    std::thread::scope(|s| {
+        let h = std::thread::Builder::new().stack_size(TICK_STACK).spawn_scoped(s, f).expect("spawn a thread");
+        h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))
+    })
+}

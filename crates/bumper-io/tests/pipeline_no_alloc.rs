@@ -1,6 +1,7 @@
 //! The composed pipeline allocates nothing per tick, for every estimator x filter x threshold x
 //! detector choice of the configuration file (counting global allocator), on a MuJoCo log with
-//! collisions, a missing mode column (the mode rule decides) and desired velocities.
+//! collisions, a missing mode column (the mode rule decides) and desired velocities; the counted
+//! ticks run on the smallest thread stack (`bumper_alloc_counter::TICK_STACK`, 16 KiB).
 
 use bumper_dynamics::{Model, RootJoint};
 use bumper_io::Sample;
@@ -85,17 +86,20 @@ fn every_configuration_steps_without_allocating() {
         for (k, row) in rows.iter().enumerate().take(100) {
             assert!(step(&mut pipe, row, k));
         }
-        let before = bumper_alloc_counter::allocations();
-        for (k, row) in rows.iter().enumerate().skip(100) {
-            // Three lost ticks: the estimator is stepped through them (the bridge).
-            if (1200..1203).contains(&k) {
-                continue;
+        // The counted ticks run on the smallest thread stack (16 KiB): they fit it too.
+        bumper_alloc_counter::on_tick_stack(|| {
+            let before = bumper_alloc_counter::allocations();
+            for (k, row) in rows.iter().enumerate().skip(100) {
+                // Three lost ticks: the estimator is stepped through them (the bridge).
+                if (1200..1203).contains(&k) {
+                    continue;
+                }
+                assert!(step(&mut pipe, row, k), "{label}: non-finite output at tick {k}");
+                assert!(pipe.status().used(), "{label}: tick {k}");
             }
-            assert!(step(&mut pipe, row, k), "{label}: non-finite output at tick {k}");
-            assert!(pipe.status().used(), "{label}: tick {k}");
-        }
-        let allocs = bumper_alloc_counter::allocations() - before;
-        assert_eq!(allocs, 0, "{label}: {allocs} allocations");
+            let allocs = bumper_alloc_counter::allocations() - before;
+            assert_eq!(allocs, 0, "{label}: {allocs} allocations");
+        });
         assert_eq!(pipe.stats().bridged, 3, "{label}");
         checked += 1;
     }

@@ -1,4 +1,5 @@
-//! Every stage of step 1 is allocation-free per tick (counting global allocator).
+//! Every stage of step 1 is allocation-free per tick (counting global allocator), and its
+//! per-tick calls fit the smallest thread stack (`bumper_alloc_counter::TICK_STACK`, 16 KiB).
 
 mod common;
 
@@ -76,29 +77,32 @@ fn step_one_stages_do_not_allocate() {
     for w in [&mut deficient, &mut whole] {
         w.step(&model, straight_terms.data(), &tau, &[true; 4]);
     }
-    let before = bumper_alloc_counter::allocations();
-    for k in 0..200 {
-        for w in [&mut deficient, &mut whole] {
-            let e = w.step(&model, straight_terms.data(), &tau, &[true; 4]);
-            assert!(e[1].diag.rank_deficient && e[1].force.iter().all(|x| x.is_finite()), "tick {k}");
+    // The counted ticks run on the smallest thread stack (16 KiB): they fit it too.
+    bumper_alloc_counter::on_tick_stack(|| {
+        let before = bumper_alloc_counter::allocations();
+        for k in 0..200 {
+            for w in [&mut deficient, &mut whole] {
+                let e = w.step(&model, straight_terms.data(), &tau, &[true; 4]);
+                assert!(e[1].diag.rank_deficient && e[1].force.iter().all(|x| x.is_finite()), "tick {k}");
+            }
+            q[7] += 1e-4;
+            terms.update(&model, &q, &v).expect("terms");
+            let tau_ft = ft.step(&model, terms.data(), &raw);
+            for (t, f) in tau.iter_mut().zip(tau_ft.iter()) {
+                *t = 0.5 + f;
+            }
+            if k == 100 {
+                tau[3] = f64::NAN; // a dropout
+            }
+            for e in ests.iter_mut() {
+                let out = e.step(&EstimatorInput { terms: &terms, tau: &tau, gap: k == 150 });
+                let est = out.as_slice();
+                let w = wrench.step(&model, terms.data(), est, &contact);
+                assert!(w[0].force[0].is_finite());
+            }
         }
-        q[7] += 1e-4;
-        terms.update(&model, &q, &v).expect("terms");
-        let tau_ft = ft.step(&model, terms.data(), &raw);
-        for (t, f) in tau.iter_mut().zip(tau_ft.iter()) {
-            *t = 0.5 + f;
-        }
-        if k == 100 {
-            tau[3] = f64::NAN; // a dropout
-        }
-        for e in ests.iter_mut() {
-            let out = e.step(&EstimatorInput { terms: &terms, tau: &tau, gap: k == 150 });
-            let est = out.as_slice();
-            let w = wrench.step(&model, terms.data(), est, &contact);
-            assert!(w[0].force[0].is_finite());
-        }
-    }
-    assert_eq!(bumper_alloc_counter::allocations() - before, 0, "heap allocations in per-tick calls");
+        assert_eq!(bumper_alloc_counter::allocations() - before, 0, "heap allocations in per-tick calls");
+    });
 }
 
 #[test]
@@ -149,23 +153,25 @@ fn detection_isolation_identification_do_not_allocate() {
     .expect("iso");
     let vdes = vec![0.3; 18];
     let mut tau = vec![0.0; model.nv];
-    let before = bumper_alloc_counter::allocations();
-    for k in 0..3000 {
-        let t = k as f64 * ts;
-        let f = [2.0 + (t * 3.0).sin() * 10.0, 1.0, if k == 1500 { f64::NAN } else { -1.0 }];
-        let fb = bpf.step(&f);
-        let fs = spec.step(&f);
-        let _ = lp.step(&f);
-        let b1 = vt.step(&vdes);
-        let b2 = st.step(&f);
-        let d1 = conv.step(&fb, &b1);
-        let d2 = tsd.step(&fs, &b2);
-        let r = id.step(&f, d1.collision || d2.collision);
-        tau[18] = f[0];
-        let g = iso.step(&tau, d1.collision);
-        assert!(r.magnitude.is_finite() && g.is_none_or(|g| g < 2));
-    }
-    assert_eq!(bumper_alloc_counter::allocations() - before, 0, "heap allocations in per-tick calls");
+    bumper_alloc_counter::on_tick_stack(|| {
+        let before = bumper_alloc_counter::allocations();
+        for k in 0..3000 {
+            let t = k as f64 * ts;
+            let f = [2.0 + (t * 3.0).sin() * 10.0, 1.0, if k == 1500 { f64::NAN } else { -1.0 }];
+            let fb = bpf.step(&f);
+            let fs = spec.step(&f);
+            let _ = lp.step(&f);
+            let b1 = vt.step(&vdes);
+            let b2 = st.step(&f);
+            let d1 = conv.step(&fb, &b1);
+            let d2 = tsd.step(&fs, &b2);
+            let r = id.step(&f, d1.collision || d2.collision);
+            tau[18] = f[0];
+            let g = iso.step(&tau, d1.collision);
+            assert!(r.magnitude.is_finite() && g.is_none_or(|g| g < 2));
+        }
+        assert_eq!(bumper_alloc_counter::allocations() - before, 0, "heap allocations in per-tick calls");
+    });
 }
 
 #[test]
@@ -194,30 +200,32 @@ fn the_composed_pipeline_does_not_allocate() {
             gap: false,
         });
     }
-    let before = bumper_alloc_counter::allocations();
-    for k in 50..3000 {
-        q[7] += 1e-5;
-        tau[20] = if (1200..1800).contains(&k) { 30.0 } else { 0.0 };
-        let mode = if k > 2500 { Mode::Trot } else { Mode::Stance };
-        // Contact sets change as in a trot, every set (all 16, flight phase included) is seen
-        // for the first time inside the counted ticks, then again.
-        if k >= 300 && k % 37 == 0 {
-            let set = (k / 37) % 16;
-            contact = std::array::from_fn(|j| (set >> j) & 1 == 1);
+    bumper_alloc_counter::on_tick_stack(|| {
+        let before = bumper_alloc_counter::allocations();
+        for k in 50..3000 {
+            q[7] += 1e-5;
+            tau[20] = if (1200..1800).contains(&k) { 30.0 } else { 0.0 };
+            let mode = if k > 2500 { Mode::Trot } else { Mode::Stance };
+            // Contact sets change as in a trot, every set (all 16, flight phase included) is seen
+            // for the first time inside the counted ticks, then again.
+            if k >= 300 && k % 37 == 0 {
+                let set = (k / 37) % 16;
+                contact = std::array::from_fn(|j| (set >> j) & 1 == 1);
+            }
+            let out = pipe.step(&TickInput {
+                t: k as f64 * 0.0025,
+                q: &q,
+                v: &v,
+                tau: &tau,
+                contact: &contact,
+                mode: Some(mode),
+                vdes: &[],
+                ft: None,
+                gap: k == 2000,
+            });
+            assert!(out[0].force.iter().all(|x| x.is_finite()));
+            let _ = pipe.take_event();
         }
-        let out = pipe.step(&TickInput {
-            t: k as f64 * 0.0025,
-            q: &q,
-            v: &v,
-            tau: &tau,
-            contact: &contact,
-            mode: Some(mode),
-            vdes: &[],
-            ft: None,
-            gap: k == 2000,
-        });
-        assert!(out[0].force.iter().all(|x| x.is_finite()));
-        let _ = pipe.take_event();
-    }
-    assert_eq!(bumper_alloc_counter::allocations() - before, 0, "heap allocations in Pipeline::step");
+        assert_eq!(bumper_alloc_counter::allocations() - before, 0, "heap allocations in Pipeline::step");
+    });
 }
