@@ -243,7 +243,8 @@ struct BenchArgs {
     #[arg(long, default_value_t = 20000)]
     ticks: usize,
     /// Replay this log (.csv or .csv.gz, read ahead in chunks; the reading is not timed) through the
-    /// pipeline and time each tick, instead of the per-stage table.
+    /// pipeline and time each tick, instead of the per-stage table; also counts the page faults
+    /// taken while stepping (Linux).
     #[arg(long, value_name = "LOG")]
     log: Option<String>,
     /// With --log: warm the pipeline up on the log's first row first (`Pipeline::warm_up`, what a

@@ -727,6 +727,61 @@ pub struct ReplayReport {
     pub warmed_up: bool,
     /// The machine's stalls, measured before the replay (the floor under every tail).
     pub machine: Stalls,
+    /// Page faults (minor and major) the replaying thread took while stepping: over the timed
+    /// loops (the steps and their bookkeeping, into buffers touched before; not the reading
+    /// ahead), and in the first tick alone. `None` where the kernel does not count them per
+    /// thread (`/proc/thread-self/stat`, Linux). A page fault costs microseconds: a loop with
+    /// deadlines wants none after its start-up ([`Pipeline::warm_up`] takes the first tick's).
+    pub page_faults: Option<PageFaults>,
+}
+
+/// [`ReplayReport::page_faults`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct PageFaults {
+    /// Over every timed loop.
+    pub stepping: u64,
+    /// In the first tick.
+    pub first_tick: u64,
+}
+
+/// The calling thread's page faults, minor and major (fields 10 and 12 of
+/// `/proc/thread-self/stat`), read without allocating: the file stays open (it names the thread
+/// that opened it) and is read again from its start into a buffer on the stack, so that reading
+/// the count takes no page fault of its own.
+struct FaultCounter {
+    #[cfg(unix)]
+    stat: std::fs::File,
+}
+
+impl FaultCounter {
+    /// `None` where the kernel does not count page faults per thread.
+    fn open() -> Option<FaultCounter> {
+        #[cfg(unix)]
+        {
+            let c = FaultCounter { stat: std::fs::File::open("/proc/thread-self/stat").ok()? };
+            c.read().map(|_| c)
+        }
+        #[cfg(not(unix))]
+        None
+    }
+
+    fn read(&self) -> Option<u64> {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::FileExt;
+            let mut buf = [0u8; 4096];
+            let n = self.stat.read_at(&mut buf, 0).ok()?;
+            let stat = std::str::from_utf8(buf.get(..n)?).ok()?;
+            // The command name (field 2) is in parentheses and may hold spaces: count after the
+            // last ')'.
+            let mut rest = stat.get(stat.rfind(')')? + 1..)?.split_ascii_whitespace();
+            let minor: u64 = rest.nth(7)?.parse().ok()?;
+            let major: u64 = rest.nth(1)?.parse().ok()?;
+            Some(minor + major)
+        }
+        #[cfg(not(unix))]
+        None
+    }
 }
 
 /// The kinds of [`ReplayReport::kinds`], in their order of precedence.
@@ -758,6 +813,13 @@ pub fn replay(
     let mut ticks = 0u64;
     let mut first_tick_ns = 0.0;
     let mut set: Vec<bool> = pipe.contact_set().to_vec();
+    // This chunk's tick times and kinds, written in the timed loop: touched here, so that the
+    // loop's own stores take no page fault.
+    let mut times: Vec<(f32, u8)> = vec![(1.0, 1); REPLAY_CHUNK];
+    times.fill((0.0, 0));
+    let counter = FaultCounter::open();
+    let count = || counter.as_ref().and_then(FaultCounter::read);
+    let mut faults = counter.as_ref().map(|_| PageFaults::default());
     let mut more = true;
     while more {
         let mut filled = 0;
@@ -775,17 +837,23 @@ pub fn replay(
             let contact = contacts.apply(&s.contact);
             pipe.warm_up(&tick_input(s, contact, has_mode));
         }
-        for s in &chunk[..filled] {
+        let chunk_start = ticks;
+        let faults_before = count();
+        for (s, slot) in chunk[..filled].iter().zip(times.iter_mut()) {
             let before = pipe.stats();
             set.copy_from_slice(pipe.contact_set());
             let contact = contacts.apply(&s.contact);
             let input = tick_input(s, contact, has_mode);
+            let first = (ticks == 0).then(count).flatten();
             let clock = Instant::now();
             pipe.step(&input);
             // Kept as f32 (exact below 16.7 ms), the slowest ticks' too.
             let ns = f64::from(clock.elapsed().as_nanos() as f32);
             if ticks == 0 {
                 first_tick_ns = ns;
+                if let (Some(f), Some(a), Some(b)) = (faults.as_mut(), first, count()) {
+                    f.first_tick = b.saturating_sub(a);
+                }
             }
             ticks += 1;
             let after = pipe.stats();
@@ -799,10 +867,19 @@ pub fn replay(
                 _ if after.rank_deficient > before.rank_deficient => 5,
                 _ => 6,
             };
-            by_kind[k].push(ns as f32);
+            *slot = (ns as f32, k as u8);
+        }
+        if let (Some(f), Some(a), Some(b)) = (faults.as_mut(), faults_before, count()) {
+            f.stepping += b.saturating_sub(a);
+        }
+        // Outside the timed loop: the times by kind, and the slowest ticks.
+        for (i, (&(ns32, k), s)) in times.iter().zip(&chunk[..filled]).enumerate() {
+            let (ns, k) = (f64::from(ns32), usize::from(k));
+            by_kind[k].push(ns32);
             if slowest.len() < 5 || slowest.last().is_some_and(|l| ns > l.ns) {
                 let at = slowest.iter().position(|x| ns > x.ns).unwrap_or(slowest.len());
-                slowest.insert(at, SlowTick { t: s.t, tick: ticks, ns, kind: KINDS[k].into() });
+                let tick = chunk_start + i as u64 + 1;
+                slowest.insert(at, SlowTick { t: s.t, tick, ns, kind: KINDS[k].into() });
                 slowest.truncate(5);
             }
         }
@@ -824,6 +901,7 @@ pub fn replay(
         first_tick_ns,
         warmed_up: warm_up,
         machine,
+        page_faults: faults,
     })
 }
 
@@ -856,6 +934,13 @@ impl ReplayReport {
                 "the process's first run of the code"
             }
         ));
+        match self.page_faults {
+            Some(f) => s.push_str(&format!(
+                "page faults while stepping: {} ({} in the first tick)\n",
+                f.stepping, f.first_tick
+            )),
+            None => s.push_str("page faults while stepping: not counted here (no /proc/thread-self/stat)\n"),
+        }
         s.push_str("slowest ticks:");
         for t in &self.slowest {
             s.push_str(&format!(" {:.1} us at t = {:.4} s (tick {}, {});", t.ns / 1e3, t.t, t.tick, t.kind));

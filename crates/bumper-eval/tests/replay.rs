@@ -88,6 +88,13 @@ fn a_replay_times_every_tick_once_by_kind() {
     let counts =
         |r: &bumper_eval::bench::ReplayReport| r.kinds.iter().map(|(k, t)| (k.clone(), t.ticks)).collect::<Vec<_>>();
     assert_eq!(counts(&warm), counts(&rep));
+    // Page faults are counted per thread on Linux; the warm-up ran the first tick's code on the
+    // same row, so that tick takes none.
+    #[cfg(target_os = "linux")]
+    {
+        let (cold, warmed) = (rep.page_faults.expect("counted"), warm.page_faults.expect("counted"));
+        assert!(cold.first_tick <= cold.stepping && warmed.first_tick == 0, "{cold:?} {warmed:?}");
+    }
 }
 
 #[test]
