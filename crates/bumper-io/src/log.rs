@@ -47,6 +47,16 @@ pub enum LogError {
         /// Why it is required.
         why: &'static str,
     },
+    /// The header is one field holding another separator: the log is not comma-separated.
+    #[error(
+        "{file}: line 1: the header's fields are separated by {separator}, not commas: bumper reads comma-separated logs (docs/log-format.md)"
+    )]
+    NotCommaSeparated {
+        /// File.
+        file: String,
+        /// The separator found (`';'`, `tabs`, `'|'`).
+        separator: &'static str,
+    },
     /// A header names a joint or frame the model does not have.
     #[error("{file}: line 1: column '{column}': {what}")]
     UnknownColumn {
@@ -768,11 +778,19 @@ impl LogReader {
                     file: file.into(),
                     message: format!("line {}: header field {} is not UTF-8", rows.line(), i + 1),
                 })?;
-                headers.push_field(name);
+                // A UTF-8 byte order mark (spreadsheet exports write one) is not part of the
+                // first column's name.
+                headers.push_field(if i == 0 { name.strip_prefix('\u{feff}').unwrap_or(name) } else { name });
             }
         }
         if headers.is_empty() || (headers.len() == 1 && headers[0].trim().is_empty()) {
             return Err(LogError::Empty { file: file.into() });
+        }
+        if headers.len() == 1 {
+            let seps = [(';', "';'"), ('\t', "tabs"), ('|', "'|'")];
+            if let Some(&(_, separator)) = seps.iter().find(|(c, _)| headers[0].contains(*c)) {
+                return Err(LogError::NotCommaSeparated { file: file.into(), separator });
+            }
         }
         let map = match &opts.columns {
             Some(m) => Arc::clone(m),

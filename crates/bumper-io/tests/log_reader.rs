@@ -149,6 +149,15 @@ fn bad_logs_name_file_line_and_column() {
     assert!(e.contains("no data rows"), "{e}");
     let e = err_of("hello world\nthis is not a log\n", "prose.csv", ReadOptions::default());
     assert!(e.contains("missing column 't'"), "{e}");
+    // Other separators (a spreadsheet's export in a locale with decimal commas).
+    for (sep, name) in [(";", "';'"), ("\t", "tabs"), ("|", "'|'")] {
+        let t = panda_log(&[(0.0, 0.1)], "", &[]).replace(',', sep);
+        let e = err_of(&t, "semicolons.csv", ReadOptions::default());
+        assert!(
+            e.contains(&format!("semicolons.csv: line 1: the header's fields are separated by {name}, not commas")),
+            "{e}"
+        );
+    }
     let e = err_of(&panda_log(&[(0.0, 0.1)], ",mode", &[",walking"]), "mode.csv", ReadOptions::default());
     assert!(e.contains("column 'mode'") && e.contains("walking"), "{e}");
     let p = Path::new("/no/such/log.csv");
@@ -368,6 +377,17 @@ fn quoted_fields_crlf_and_blank_lines_read_like_plain_ones() {
     assert_eq!(gt.link, "panda_link5");
     // Lines are physical lines of the file: header 1, row 2, blank 3, quoted row 4..5, row 6.
     assert_eq!([got[0].line, got[1].line, got[2].line], [2, 4, 6]);
+    // A UTF-8 byte order mark before the header (spreadsheet exports), plain and gzip.
+    let bom = [b"\xef\xbb\xbf".as_slice(), plain.as_bytes()].concat();
+    let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+    gz.write_all(&bom).expect("gzip");
+    for (name, bytes) in [("bom.csv", bom.clone()), ("bom.csv.gz", gz.finish().expect("gzip"))] {
+        let got = read_all(&tmp(name, &bytes), &m, ReadOptions::default()).expect(name);
+        assert_eq!(got.len(), 3, "{name}");
+        for (g, w) in got.iter().zip(&want) {
+            assert_eq!((g.t, &g.q, &g.v, &g.tau, g.line), (w.t, &w.q, &w.v, &w.tau, w.line), "{name}");
+        }
+    }
 }
 
 /// Every sample of `r` as its debug text (NaN there equals NaN), or the error's message.
