@@ -813,10 +813,10 @@ pub fn replay(
     let mut ticks = 0u64;
     let mut first_tick_ns = 0.0;
     let mut set: Vec<bool> = pipe.contact_set().to_vec();
-    // This chunk's tick times and kinds, written in the timed loop: touched here, so that the
-    // loop's own stores take no page fault.
-    let mut times: Vec<(f32, u8)> = vec![(1.0, 1); REPLAY_CHUNK];
-    times.fill((0.0, 0));
+    // This chunk's tick times and kinds, written in the timed loop. Filled with a value that is
+    // not zero, so that its pages are touched here (a zeroed allocation's are mapped only when
+    // first written) and the loop's own stores take no page fault.
+    let mut times: Vec<(f32, u8)> = vec![(f32::NAN, u8::MAX); REPLAY_CHUNK];
     let counter = FaultCounter::open();
     let count = || counter.as_ref().and_then(FaultCounter::read);
     let mut faults = counter.as_ref().map(|_| PageFaults::default());
